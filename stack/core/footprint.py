@@ -1,0 +1,51 @@
+"""Where the two bodies are: outlines and centre lines from the state, vectorised over states."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from stack.core.geometry import rectangles, separation
+from stack.core.kinematics import hitch_point, trailer_axle
+from stack.core.vehicle import VehicleParams
+
+
+def car_polygon(x: np.ndarray, p: VehicleParams) -> np.ndarray:
+    """Car body outline ``[..., 4, 2]`` (counter-clockwise) for states ``x[..., 4]``."""
+    return rectangles(x[..., 0], x[..., 1], x[..., 2], p.wheelbase + p.front_overhang, p.rear_overhang, 0.5 * p.width)
+
+
+def trailer_polygon(x: np.ndarray, p: VehicleParams) -> np.ndarray:
+    """Trailer body outline ``[..., 4, 2]`` (counter-clockwise) for states ``x[..., 4]``."""
+    t = trailer_axle(x, p)
+    return rectangles(t[..., 0], t[..., 1], x[..., 3], p.trailer_front, p.trailer_rear, 0.5 * p.trailer_width)
+
+
+def body_polygons(x: np.ndarray, p: VehicleParams) -> np.ndarray:
+    """Both outlines stacked ``[..., 2, 4, 2]``: index 0 the car, 1 the trailer."""
+    return np.stack((car_polygon(x, p), trailer_polygon(x, p)), axis=-3)
+
+
+def self_overlap(x: np.ndarray, p: VehicleParams) -> np.ndarray:
+    """Whether the car and trailer bodies overlap each other (a folded hitch) ``[...]``."""
+    return separation(car_polygon(x, p), trailer_polygon(x, p)) <= 0.0
+
+
+def centreline_points(x: np.ndarray, p: VehicleParams, spacing: float) -> np.ndarray:
+    """The paper's body reconstruction (Section IV-D, Fig. 9): points ``[..., K, 2]`` along both centre lines.
+
+    The car's runs from rear to front bumper, the trailer's from its rear face to the hitch, at most
+    ``spacing`` apart, placed with the transport formula from the axle centres.
+    """
+    n_car = max(2, int(np.ceil(p.car_length / spacing)) + 1)
+    n_tr = max(2, int(np.ceil((p.trailer_rear + p.trailer_wheelbase) / spacing)) + 1)
+    s_car = np.linspace(-p.rear_overhang, p.wheelbase + p.front_overhang, n_car)
+    s_tr = np.linspace(-p.trailer_rear, p.trailer_wheelbase, n_tr)
+    t = trailer_axle(x, p)
+    car = x[..., None, :2] + s_car[:, None] * np.stack((np.cos(x[..., 2]), np.sin(x[..., 2])), axis=-1)[..., None, :]
+    tr = t[..., None, :] + s_tr[:, None] * np.stack((np.cos(x[..., 3]), np.sin(x[..., 3])), axis=-1)[..., None, :]
+    return np.concatenate((car, tr), axis=-2)
+
+
+def key_points(x: np.ndarray, p: VehicleParams) -> dict[str, np.ndarray]:
+    """Rear axle, hitch and trailer axle positions ``[..., 2]`` for drawing and metrics."""
+    return {"rear_axle": x[..., :2], "hitch": hitch_point(x, p), "trailer_axle": trailer_axle(x, p)}

@@ -1,0 +1,70 @@
+"""Inverse kinematics through the trailer's virtual steering angle, paper eqs. (7)-(11) and (15)-(17)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from stack.core.kinematics import NUMPY_MATH, rates, trailer_speed
+from stack.core.vehicle import VehicleParams
+
+
+def rear_speed_for_trailer_speed(v_t, hitch, delta_t, m: Any = NUMPY_MATH):
+    """Eq. (9) solved for V_R: the rear-axle speed that gives trailer speed ``v_t``."""
+    return v_t * (m.cos(hitch) + m.sin(hitch) * m.tan(delta_t))
+
+
+def trailer_speed_for_rear_speed(v_r, hitch, delta_t, m: Any = NUMPY_MATH):
+    """Eq. (9): trailer axle speed V_T from rear-axle speed V_R under virtual steer ``delta_t``."""
+    return v_r / (m.cos(hitch) + m.sin(hitch) * m.tan(delta_t))
+
+
+def steer_for_virtual(hitch, delta_t, p: VehicleParams, m: Any = NUMPY_MATH):
+    """Eq. (10): the front steer angle that realises virtual steer ``delta_t`` at hitch angle ``hitch``."""
+    s, c, t = m.sin(hitch), m.cos(hitch), m.tan(delta_t)
+    return m.atan(p.wheelbase / p.hitch_offset * (s - c * t) / (c + s * t))
+
+
+def virtual_for_steer(hitch, delta_f, p: VehicleParams):
+    """Eq. (15): the virtual steer angle produced by front steer ``delta_f`` at hitch angle ``hitch``."""
+    s, c, t = np.sin(hitch), np.cos(hitch), np.tan(delta_f)
+    return np.arctan((p.wheelbase * s - p.hitch_offset * c * t) / (p.wheelbase * c + p.hitch_offset * s * t))
+
+
+def virtual_steer_bounds(hitch, p: VehicleParams):
+    """Eq. (15) at the steering limits: ``(delta_T,lb1, delta_T,ub1)``, the range the car can realise."""
+    a = virtual_for_steer(hitch, -p.max_steer, p)
+    b = virtual_for_steer(hitch, p.max_steer, p)
+    return np.minimum(a, b), np.maximum(a, b)
+
+
+def admissible_virtual_steer(hitch, p: VehicleParams):
+    """Eq. (16): ``[delta_T,min, delta_T,max]``, the realisable range cut to ``|delta_T| <= max_virtual_steer``.
+
+    Where the two ranges do not meet (at extreme hitch angles) the returned ``lo > hi``.
+    """
+    lb1, ub1 = virtual_steer_bounds(hitch, p)
+    return np.maximum(lb1, -p.max_virtual_steer), np.minimum(ub1, p.max_virtual_steer)
+
+
+def intermediate_virtual_steer(hitch, p: VehicleParams):
+    """Eq. (17): the mid-point of the admissible virtual steer range."""
+    lo, hi = admissible_virtual_steer(hitch, p)
+    return 0.5 * (lo + hi)
+
+
+def actual_virtual_steer(x: np.ndarray, u: np.ndarray, p: VehicleParams):
+    """Eq. (11): the virtual steer angle the model actually shows, from the hitch-point velocity direction.
+
+    ``atan(Ydot_H / Xdot_H) - psi2`` with the hitch velocity of the trailer's rigid body; the ratio form
+    (atan, not atan2) keeps reverse motion, where the hitch moves backwards, at small angles as in the paper.
+    """
+    psi1, psi2 = x[..., 2], x[..., 3]
+    v_t = trailer_speed(psi1, psi2, u[..., 0], u[..., 1], p)
+    dpsi2 = rates(psi1, psi2, u[..., 0], u[..., 1], p)[3]
+    lt = p.trailer_wheelbase
+    num = v_t * np.sin(psi2) + lt * dpsi2 * np.cos(psi2)
+    den = v_t * np.cos(psi2) - lt * dpsi2 * np.sin(psi2)
+    a = np.arctan(num / den) - psi2
+    return (a + 0.5 * np.pi) % np.pi - 0.5 * np.pi

@@ -1,0 +1,123 @@
+"""The one kinematic car-trailer model, paper eqs. (1)-(6).
+
+State ``x = (x_r, y_r, psi1, psi2)``: car rear-axle centre, car yaw, trailer yaw.
+Input ``u = (v_r, delta_f)``: rear-axle speed (negative in reverse), front steer angle.
+Hitch angle ``psi1 - psi2``.
+
+The right-hand side is written once, in terms of a small math namespace, so the same lines serve the
+vectorised numpy plant and planner and the CasADi NMPC (see :func:`symbolic_rhs`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from types import SimpleNamespace
+from typing import Any, Callable
+
+import numpy as np
+
+from stack.core.vehicle import VehicleParams
+
+STATE_NAMES = ("x_r", "y_r", "psi1", "psi2")
+INPUT_NAMES = ("v_r", "delta_f")
+
+NUMPY_MATH = SimpleNamespace(sin=np.sin, cos=np.cos, tan=np.tan, atan=np.arctan)
+
+
+def rates(psi1, psi2, v_r, delta_f, p: VehicleParams, m: Any = NUMPY_MATH):
+    """Eqs. (1)-(3) and (6): time derivatives of (x_r, y_r, psi1, psi2).
+
+    ``m`` supplies sin/cos/tan: numpy (default, elementwise on arrays) or casadi.
+    """
+    hitch = psi1 - psi2
+    tan_d = m.tan(delta_f)
+    dx_r = v_r * m.cos(psi1)
+    dy_r = v_r * m.sin(psi1)
+    dpsi1 = v_r / p.wheelbase * tan_d
+    dpsi2 = v_r / p.trailer_wheelbase * (m.sin(hitch) - p.hitch_offset / p.wheelbase * m.cos(hitch) * tan_d)
+    return dx_r, dy_r, dpsi1, dpsi2
+
+
+def trailer_speed(psi1, psi2, v_r, delta_f, p: VehicleParams, m: Any = NUMPY_MATH):
+    """Trailer axle-centre speed along the trailer axis, the bracket of eqs. (4)-(5) times V_R."""
+    hitch = psi1 - psi2
+    return v_r * (m.cos(hitch) + p.hitch_offset / p.wheelbase * m.sin(hitch) * m.tan(delta_f))
+
+
+def derivative(x: np.ndarray, u: np.ndarray, p: VehicleParams) -> np.ndarray:
+    """Vectorised state derivative: ``x[..., 4]``, ``u[..., 2]`` -> ``xdot[..., 4]``."""
+    return np.stack(rates(x[..., 2], x[..., 3], u[..., 0], u[..., 1], p), axis=-1)
+
+
+def rk4_step(x: np.ndarray, u: np.ndarray, dt: float, p: VehicleParams) -> np.ndarray:
+    """One classical Runge-Kutta step with the input held constant (zero-order hold)."""
+    k1 = derivative(x, u, p)
+    k2 = derivative(x + 0.5 * dt * k1, u, p)
+    k3 = derivative(x + 0.5 * dt * k2, u, p)
+    k4 = derivative(x + dt * k3, u, p)
+    return x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+def rollout(x0: np.ndarray, u: np.ndarray, dt: float, steps: int, p: VehicleParams) -> np.ndarray:
+    """Integrate constant inputs for ``steps`` RK4 steps.
+
+    ``x0[..., 4]`` and ``u[..., 2]`` broadcast together (one start, many primitives, say); returns
+    ``x[steps + 1, ..., 4]`` including the start.
+    """
+    x = np.broadcast_to(x0, np.broadcast_shapes(x0.shape, u.shape[:-1] + (4,))).astype(float)
+    out = np.empty((steps + 1,) + x.shape)
+    out[0] = x
+    for k in range(steps):
+        x = rk4_step(x, u, dt, p)
+        out[k + 1] = x
+    return out
+
+
+def hitch_point(x: np.ndarray, p: VehicleParams) -> np.ndarray:
+    """Hitch joint position ``[..., 2]``, ``L_H`` behind the rear axle."""
+    return np.stack(
+        (x[..., 0] - p.hitch_offset * np.cos(x[..., 2]), x[..., 1] - p.hitch_offset * np.sin(x[..., 2])), axis=-1
+    )
+
+
+def trailer_axle(x: np.ndarray, p: VehicleParams) -> np.ndarray:
+    """Trailer axle centre ``(x_t, y_t)[..., 2]`` from the hitch geometry."""
+    h = hitch_point(x, p)
+    return np.stack(
+        (h[..., 0] - p.trailer_wheelbase * np.cos(x[..., 3]), h[..., 1] - p.trailer_wheelbase * np.sin(x[..., 3])),
+        axis=-1,
+    )
+
+
+def state_from_trailer(x_t: float, y_t: float, psi2: float, hitch: float, p: VehicleParams) -> np.ndarray:
+    """The car state whose trailer axle is at ``(x_t, y_t)`` with trailer yaw ``psi2`` and the given hitch angle."""
+    psi1 = psi2 + hitch
+    hx = x_t + p.trailer_wheelbase * np.cos(psi2)
+    hy = y_t + p.trailer_wheelbase * np.sin(psi2)
+    return np.array([hx + p.hitch_offset * np.cos(psi1), hy + p.hitch_offset * np.sin(psi1), psi1, psi2])
+
+
+@dataclass(frozen=True, slots=True)
+class SymbolicModel:
+    """CasADi form of the same model: ``f(x[4], u[2]) -> xdot[4]``."""
+
+    f: Callable
+    """casadi.Function mapping (x, u) to the state derivative."""
+
+
+def casadi_math() -> SimpleNamespace:
+    """The math namespace for symbolic use of :func:`rates` and the inverse kinematics."""
+    import casadi as ca
+
+    return SimpleNamespace(sin=ca.sin, cos=ca.cos, tan=ca.tan, atan=ca.atan)
+
+
+def symbolic_rhs(p: VehicleParams) -> SymbolicModel:
+    """Build the CasADi function of :func:`rates` (casadi is imported only here)."""
+    import casadi as ca
+
+    x = ca.SX.sym("x", 4)
+    u = ca.SX.sym("u", 2)
+    cm = casadi_math()
+    xdot = ca.vertcat(*rates(x[2], x[3], u[0], u[1], p, cm))
+    return SymbolicModel(ca.Function("trailer_rhs", [x, u], [xdot], ["x", "u"], ["xdot"]))

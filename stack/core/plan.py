@@ -1,0 +1,72 @@
+"""What a planner returns: a sampled path with its inputs, the explored tree and statistics."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True, slots=True)
+class ExploredTree:
+    """Every motion primitive the search simulated, for drawing (the paper's Fig. 11)."""
+
+    trailer_xy: np.ndarray
+    """``[P, S, 2]`` trailer axle positions along each primitive."""
+    rear_xy: np.ndarray
+    """``[P, S, 2]`` car rear-axle positions along each primitive."""
+    collided: np.ndarray
+    """``[P]`` True where the primitive was rejected by the collision or safety checks."""
+
+
+@dataclass(frozen=True, slots=True)
+class PlanStats:
+    """How the search went."""
+
+    algorithm: str
+    """Which planner ran."""
+    reason: str
+    """'found', or why not: 'unreachable', 'budget', 'start_in_collision', 'goal_in_collision'."""
+    expansions: int
+    """Nodes expanded."""
+    generated: int
+    """Primitives simulated."""
+    planning_time_s: float
+    """Wall time spent planning [s]."""
+
+
+@dataclass(frozen=True, slots=True)
+class Plan:
+    """A planned path sampled at a fixed period; row k's inputs hold from ``t[k]`` to ``t[k+1]``."""
+
+    t: np.ndarray
+    """``[N]`` time [s]."""
+    x: np.ndarray
+    """``[N, 4]`` states (x_r, y_r, psi1, psi2)."""
+    u: np.ndarray
+    """``[N, 2]`` inputs (v_r, delta_f); the last row has zero speed."""
+    gear: np.ndarray
+    """``[N]`` -1 reverse, +1 forward, 0 at rest (the last row)."""
+    explored: ExploredTree
+    """The search tree."""
+    stats: PlanStats
+    """Search statistics."""
+
+    @property
+    def dt(self) -> float:
+        """Sampling period [s]."""
+        return float(self.t[1] - self.t[0]) if len(self.t) > 1 else 0.0
+
+
+class PlanningFailed(Exception):
+    """No plan: the reason (see :class:`PlanStats`), the statistics and what was explored."""
+
+    def __init__(self, stats: PlanStats, explored: ExploredTree):
+        self.stats, self.explored = stats, explored
+        super().__init__(f"{stats.algorithm} planner: {stats.reason} after {stats.expansions} expansions "
+                         f"in {stats.planning_time_s:.2f} s")
+
+    @property
+    def reason(self) -> str:
+        """Why planning failed."""
+        return self.stats.reason

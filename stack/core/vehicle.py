@@ -1,0 +1,46 @@
+"""Geometry and limits of the car-trailer rig (paper Table I, defaults from Table V)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from stack.core.params import param
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleParams:
+    """A passenger car with one trailer hitched behind its rear axle. SI units, radians."""
+
+    wheelbase: float = param(2.896, "L: front axle to rear axle [m]", lo=0.0, lo_open=True, hi=20.0)
+    hitch_offset: float = param(1.159, "L_H: rear axle centre to hitch joint, behind the axle [m]",
+                                lo=0.0, lo_open=True, hi=10.0)
+    trailer_wheelbase: float = param(2.693, "L_T: hitch joint to trailer axle centre [m]",
+                                     lo=0.0, lo_open=True, hi=30.0)
+    width: float = param(1.9, "car body width [m]", lo=0.0, lo_open=True, hi=5.0)
+    front_overhang: float = param(0.9, "front axle to front bumper [m]", lo=0.0, hi=10.0)
+    rear_overhang: float = param(1.0, "rear axle to rear bumper [m]", lo=0.0, hi=10.0)
+    trailer_width: float = param(2.0, "trailer body width [m]", lo=0.0, lo_open=True, hi=5.0)
+    trailer_front: float = param(2.0, "trailer axle to the front face of the trailer body [m] (< trailer_wheelbase)",
+                                 lo=0.0, hi=30.0)
+    trailer_rear: float = param(1.0, "trailer axle to the rear face of the trailer body [m]", lo=0.0, hi=30.0)
+    max_steer: float = param(math.degrees(0.75), "|delta_f| limit (paper: 0.75 rad)", lo=0.0, lo_open=True, hi=80.0,
+                             deg=True)
+    max_virtual_steer: float = param(math.degrees(0.5), "|delta_T| limit, the paper's delta_T,ub2 (0.5 rad)",
+                                     lo=0.0, lo_open=True, hi=80.0, deg=True)
+    max_hitch: float = param(60.0, "jackknife guard on |psi1 - psi2|", lo=0.0, lo_open=True, hi=170.0, deg=True)
+
+    @property
+    def car_length(self) -> float:
+        """Bumper to bumper [m]."""
+        return self.rear_overhang + self.wheelbase + self.front_overhang
+
+    @property
+    def trailer_length(self) -> float:
+        """Rear face to front face of the trailer body [m]."""
+        return self.trailer_rear + self.trailer_front
+
+    @property
+    def inflation_radius(self) -> float:
+        """The paper's map inflation: the larger of the two half widths [m]."""
+        return 0.5 * max(self.width, self.trailer_width)

@@ -1,0 +1,330 @@
+"""Scenario files (format v1): the only YAML reader. Validates every key and fills in defaults.
+
+The sections ``vehicle``, ``start``, ``goal``, ``planner`` (and the later ones) map one to one onto frozen
+dataclasses in :mod:`stack.core`; their field declarations (:func:`stack.core.params.param`) drive the
+validation, the resolved-scenario writer and the JSON Schema, so the three cannot drift apart.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import typing
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from stack.core.config import Goal, PlannerConfig, StartPose
+from stack.core.footprint import trailer_polygon
+from stack.core.geometry import box_polygon, is_convex
+from stack.core.grid import MAX_CELLS
+from stack.core.kinematics import state_from_trailer
+from stack.core.params import file_key
+from stack.core.vehicle import VehicleParams
+from stack.core.world import FootprintChecker, World
+
+FORMAT_VERSION = 1
+MAX_FILE_BYTES = 1_000_000
+
+
+class ScenarioError(ValueError):
+    """A scenario file that cannot be used; names the file, the key path and what was expected."""
+
+    def __init__(self, source: str, key: str, message: str):
+        self.source, self.key, self.message = source, key, message
+        super().__init__(f"{source}: {key}: {message}" if key else f"{source}: {message}")
+
+
+@dataclass(frozen=True, slots=True)
+class Obstacle:
+    """An obstacle as written in the file: an oriented box or a convex polygon."""
+
+    kind: str
+    """'box' or 'polygon'."""
+    values: tuple
+    """box: (cx, cy, length, width, yaw_deg); polygon: ((x, y), ...)."""
+
+    def polygon(self) -> np.ndarray:
+        """Vertices ``[n, 2]``."""
+        if self.kind == "box":
+            cx, cy, length, width, yaw_deg = self.values
+            return box_polygon(cx, cy, length, width, math.radians(yaw_deg))
+        return np.array(self.values, dtype=float)
+
+
+@dataclass(frozen=True, slots=True)
+class MapSpec:
+    """The ``map`` section."""
+
+    bounds: tuple[float, float, float, float]
+    """(x_min, y_min, x_max, y_max) [m]."""
+    resolution: float
+    """Occupancy-grid cell [m]."""
+    obstacles: tuple[Obstacle, ...]
+    """Obstacles in file order."""
+
+
+@dataclass(frozen=True, slots=True)
+class Scenario:
+    """A fully resolved scenario: every default filled in, every value checked."""
+
+    name: str
+    """Scenario name (defaults to the file stem)."""
+    vehicle: VehicleParams
+    """The rig."""
+    map: MapSpec
+    """The map as written."""
+    start: StartPose
+    """Start pose of the trailer and hitch angle."""
+    goal: Goal
+    """Goal pose of the trailer and its tolerance."""
+    planner: PlannerConfig
+    """Planner choice and tunables."""
+    source: str = "<memory>"
+    """Where it was read from."""
+
+    @property
+    def world(self) -> World:
+        """The map as geometry."""
+        return World.build(self.map.bounds, [o.polygon() for o in self.map.obstacles], self.map.resolution)
+
+    def start_state(self) -> np.ndarray:
+        """The car state ``(x_r, y_r, psi1, psi2)`` of the start pose."""
+        s = self.start
+        return state_from_trailer(s.x, s.y, s.yaw, s.hitch, self.vehicle)
+
+
+SECTIONS: dict[str, type] = {"vehicle": VehicleParams, "start": StartPose, "goal": Goal, "planner": PlannerConfig}
+TOP_KEYS = ("version", "name", "vehicle", "map", "start", "goal", "planner")
+
+
+class _NoAliasLoader(yaml.SafeLoader):
+    """Safe YAML without anchors and aliases, which are never needed here and allow "billion laughs" files."""
+
+    def compose_node(self, parent, index):  # noqa: D401 - PyYAML hook
+        if self.check_event(yaml.AliasEvent):
+            event = self.peek_event()
+            raise yaml.YAMLError(f"line {event.start_mark.line + 1}: YAML aliases (*{event.anchor}) are not allowed")
+        return super().compose_node(parent, index)
+
+
+def _suggest(key: str, allowed) -> str:
+    close = difflib.get_close_matches(key, list(allowed), n=1)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+class _Reader:
+    """Walks the parsed YAML, checking as it goes, with the file name for messages."""
+
+    def __init__(self, source: str):
+        self.source = source
+
+    def fail(self, key: str, message: str):
+        raise ScenarioError(self.source, key, message)
+
+    def mapping(self, value: Any, key: str, allowed) -> dict:
+        if value is None:
+            return {}
+        if not isinstance(value, dict):
+            self.fail(key, f"expected a mapping of keys, got {type(value).__name__}")
+        for k in value:
+            if not isinstance(k, str):
+                self.fail(key, f"keys must be strings, got {k!r}")
+            if k not in allowed:
+                where = f"{key}.{k}" if key else k
+                self.fail(where, f"unknown key{_suggest(k, allowed)}; allowed: {', '.join(allowed)}")
+        return value
+
+    def number(self, value: Any, key: str, integer: bool = False) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            self.fail(key, f"expected {'an integer' if integer else 'a number'}, got {value!r}")
+        if integer and not (isinstance(value, int) or float(value).is_integer()):
+            self.fail(key, f"expected an integer, got {value!r}")
+        if not math.isfinite(value):
+            self.fail(key, f"expected a finite number, got {value!r}")
+        return int(value) if integer else float(value)
+
+    def ranged(self, v: float, key: str, meta: dict) -> None:
+        lo, hi, lo_open = meta.get("lo"), meta.get("hi"), meta.get("lo_open")
+        if lo is not None and (v < lo or (lo_open and v == lo)):
+            self.fail(key, f"must be {'>' if lo_open else '>='} {lo}, got {v}")
+        if hi is not None and v > hi:
+            self.fail(key, f"must be <= {hi}, got {v}")
+
+    def dataclass(self, cls: type, value: Any, key: str):
+        fields = dataclasses.fields(cls)
+        hints = typing.get_type_hints(cls)
+        keys = {file_key(f): f for f in fields}
+        data = self.mapping(value, key, tuple(keys))
+        kwargs = {}
+        for k, raw in data.items():
+            f = keys[k]
+            path = f"{key}.{k}" if key else k
+            kwargs[f.name] = self.field_value(hints[f.name], f.metadata, raw, path)
+        return cls(**kwargs)
+
+    def field_value(self, typ, meta: dict, raw: Any, path: str):
+        if dataclasses.is_dataclass(typ):
+            return self.dataclass(typ, raw, path)
+        if typ is bool:
+            if not isinstance(raw, bool):
+                self.fail(path, f"expected true or false, got {raw!r}")
+            return raw
+        if typ is str:
+            if not isinstance(raw, str):
+                self.fail(path, f"expected a string, got {raw!r}")
+            if meta.get("choices") and raw not in meta["choices"]:
+                self.fail(path, f"expected one of {', '.join(meta['choices'])}, got {raw!r}")
+            return raw
+        if typ in (int, float):
+            v = self.number(raw, path, integer=typ is int)
+            self.ranged(v, path, meta)
+            return math.radians(v) if meta.get("deg") else v
+        raise TypeError(f"unsupported field type {typ}")  # a programming error, not a user error
+
+    def map(self, value: Any) -> MapSpec:
+        data = self.mapping(value, "map", ("bounds", "resolution", "obstacles"))
+        if "bounds" not in data:
+            self.fail("map.bounds", "is required: [x_min, y_min, x_max, y_max] in metres")
+        b = data["bounds"]
+        if not isinstance(b, list) or len(b) != 4:
+            self.fail("map.bounds", f"expected [x_min, y_min, x_max, y_max], got {b!r}")
+        bounds = tuple(self.number(v, f"map.bounds[{i}]") for i, v in enumerate(b))
+        if bounds[2] <= bounds[0] or bounds[3] <= bounds[1]:
+            self.fail("map.bounds", f"x_max must exceed x_min and y_max y_min, got {list(bounds)}")
+        res = self.number(data.get("resolution", 0.1), "map.resolution")
+        if not 0.01 <= res <= 1.0:
+            self.fail("map.resolution", f"must be within [0.01, 1.0] m, got {res}")
+        cells = math.ceil((bounds[2] - bounds[0]) / res) * math.ceil((bounds[3] - bounds[1]) / res)
+        if cells > MAX_CELLS:
+            self.fail("map", f"{cells:.3g} grid cells at resolution {res} m exceed the limit of {MAX_CELLS:.3g}; "
+                             "use a coarser resolution or smaller bounds")
+        raw_obs = data.get("obstacles", [])
+        if raw_obs is None:
+            raw_obs = []
+        if not isinstance(raw_obs, list):
+            self.fail("map.obstacles", "expected a list of {box: [...]} or {polygon: [...]} entries")
+        return MapSpec(bounds, res, tuple(self.obstacle(o, f"map.obstacles[{i}]") for i, o in enumerate(raw_obs)))
+
+    def obstacle(self, value: Any, key: str) -> Obstacle:
+        data = self.mapping(value, key, ("box", "polygon"))
+        if len(data) != 1:
+            self.fail(key, "expected exactly one of box: [cx, cy, length, width, yaw_deg] or polygon: [[x, y], ...]")
+        if "box" in data:
+            b = data["box"]
+            if not isinstance(b, list) or len(b) != 5:
+                self.fail(f"{key}.box", f"expected [cx, cy, length, width, yaw_deg], got {b!r}")
+            vals = tuple(self.number(v, f"{key}.box[{i}]") for i, v in enumerate(b))
+            if vals[2] <= 0 or vals[3] <= 0:
+                self.fail(f"{key}.box", f"length and width must be > 0, got {vals[2]} and {vals[3]}")
+            return Obstacle("box", vals)
+        pts = data["polygon"]
+        if not isinstance(pts, list) or len(pts) < 3:
+            self.fail(f"{key}.polygon", "expected at least three [x, y] vertices")
+        verts = []
+        for i, v in enumerate(pts):
+            if not isinstance(v, list) or len(v) != 2:
+                self.fail(f"{key}.polygon[{i}]", f"expected [x, y], got {v!r}")
+            verts.append((self.number(v[0], f"{key}.polygon[{i}][0]"), self.number(v[1], f"{key}.polygon[{i}][1]")))
+        if not is_convex(np.array(verts)):
+            self.fail(f"{key}.polygon", "must be convex with distinct vertices; split a concave shape into convex parts")
+        return Obstacle("polygon", tuple(verts))
+
+
+def _check_geometry(r: _Reader, sc: Scenario) -> None:
+    v = sc.vehicle
+    if v.trailer_front >= v.trailer_wheelbase:
+        r.fail("vehicle.trailer_front", f"must be less than trailer_wheelbase ({v.trailer_wheelbase} m) so the "
+                                        f"trailer body clears the hitch, got {v.trailer_front}")
+    if v.rear_overhang >= v.hitch_offset:
+        r.fail("vehicle.rear_overhang", f"must be less than hitch_offset ({v.hitch_offset} m): the hitch sits "
+                                        f"behind the rear bumper, got {v.rear_overhang}")
+    if abs(sc.start.hitch) > v.max_hitch:
+        r.fail("start.hitch_deg", f"|{math.degrees(sc.start.hitch):.1f}| exceeds vehicle.max_hitch_deg "
+                                  f"({math.degrees(v.max_hitch):.1f})")
+    x0, y0, x1, y1 = sc.map.bounds
+    for name, pose in (("start", sc.start), ("goal", sc.goal)):
+        if not (x0 <= pose.x <= x1 and y0 <= pose.y <= y1):
+            r.fail(f"{name}", f"({pose.x}, {pose.y}) lies outside map.bounds {list(sc.map.bounds)}")
+    checker = FootprintChecker.build(sc.world, v)
+    clear = float(checker.clearance(sc.start_state()))
+    if clear < 0.0:
+        r.fail("start", f"the rig's footprint overlaps an obstacle or the map edge (by {-clear:.2f} m); "
+                        "move the start pose")
+    # The goal fixes only the trailer pose, so only the trailer body is checked there.
+    goal_trailer = trailer_polygon(state_from_trailer(sc.goal.x, sc.goal.y, sc.goal.yaw, 0.0, v), v)
+    clear = float(checker.polygon_clearance(goal_trailer))
+    if clear < 0.0:
+        r.fail("goal", f"the trailer's footprint at the goal overlaps an obstacle or the map edge (by {-clear:.2f} m)")
+
+
+def parse(data: Any, source: str = "<memory>", default_name: str = "scenario") -> Scenario:
+    """Validate a parsed YAML document and build the resolved :class:`Scenario`."""
+    r = _Reader(source)
+    if data is None:
+        r.fail("", "the file is empty; a scenario needs at least map, start and goal")
+    data = r.mapping(data, "", TOP_KEYS)
+    if "version" in data and data["version"] != FORMAT_VERSION:
+        r.fail("version", f"this stack reads scenario format {FORMAT_VERSION}, got {data['version']!r}")
+    for required in ("map", "start", "goal"):
+        if required not in data:
+            r.fail(required, "is required")
+    name = data.get("name", default_name)
+    if not isinstance(name, str) or not name or any(c in name for c in "/\\\0") or name.startswith("."):
+        r.fail("name", f"expected a plain name usable as a folder name, got {name!r}")
+    sections = {k: r.dataclass(cls, data.get(k), k) for k, cls in SECTIONS.items()}
+    sc = Scenario(name=name, map=r.map(data["map"]), source=source, **sections)
+    _check_geometry(r, sc)
+    return sc
+
+
+def load(path: str | Path) -> Scenario:
+    """Read and validate a scenario file."""
+    path = Path(path)
+    src = str(path)
+    if not path.exists():
+        raise ScenarioError(src, "", "no such file")
+    if path.is_dir():
+        raise ScenarioError(src, "", "is a directory; give a scenario .yaml file")
+    if path.stat().st_size > MAX_FILE_BYTES:
+        raise ScenarioError(src, "", f"larger than {MAX_FILE_BYTES} bytes; not a scenario file")
+    try:
+        text = path.read_text(encoding="utf-8")
+        data = yaml.load(text, Loader=_NoAliasLoader)  # noqa: S506 - a SafeLoader subclass
+    except UnicodeDecodeError:
+        raise ScenarioError(src, "", "is not UTF-8 text") from None
+    except yaml.YAMLError as e:
+        raise ScenarioError(src, "", f"is not valid YAML: {str(e).splitlines()[0] if str(e) else e}") from None
+    return parse(data, src, default_name=path.stem)
+
+
+def _dataclass_to_dict(obj) -> dict:
+    out = {}
+    for f in dataclasses.fields(obj):
+        v = getattr(obj, f.name)
+        if dataclasses.is_dataclass(v):
+            v = _dataclass_to_dict(v)
+        elif f.metadata.get("deg"):
+            v = round(math.degrees(v), 10)
+        out[file_key(f)] = v
+    return out
+
+
+def to_dict(sc: Scenario) -> dict:
+    """The resolved scenario in file format (degrees where the file uses degrees)."""
+    obstacles = [{o.kind: list(o.values) if o.kind == "box" else [list(p) for p in o.values]} for o in sc.map.obstacles]
+    out: dict[str, Any] = {"version": FORMAT_VERSION, "name": sc.name}
+    out["vehicle"] = _dataclass_to_dict(sc.vehicle)
+    out["map"] = {"bounds": list(sc.map.bounds), "resolution": sc.map.resolution, "obstacles": obstacles}
+    for k in ("start", "goal", "planner"):
+        out[k] = _dataclass_to_dict(getattr(sc, k))
+    return out
+
+
+def dump(sc: Scenario) -> str:
+    """The resolved scenario as YAML text that :func:`load` reads back to an equal scenario."""
+    return yaml.safe_dump(to_dict(sc), sort_keys=False, default_flow_style=None)

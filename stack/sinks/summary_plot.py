@@ -1,0 +1,129 @@
+"""summary.png: the map, the explored tree (paper Fig. 11), the path with both bodies (Fig. 12), the inputs."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
+
+from stack.core.footprint import car_polygon, trailer_polygon  # noqa: E402
+from stack.core.grid import OccupancyGrid  # noqa: E402
+from stack.core.kinematics import trailer_axle  # noqa: E402
+from stack.core.plan import ExploredTree, Plan  # noqa: E402
+from stack.core.vehicle import VehicleParams  # noqa: E402
+from stack.core.world import World  # noqa: E402
+
+
+def _draw_map(ax, world: World, grid: OccupancyGrid, inflated: OccupancyGrid) -> None:
+    x0, y0, x1, y1 = world.bounds
+    shade = np.where(grid.occupied, 1.0, np.where(inflated.occupied, 0.45, 0.0))
+    ax.imshow(shade, origin="lower", extent=(x0, x1, y0, y1), cmap="Greys", vmin=0, vmax=1.6,
+              interpolation="nearest")
+    for poly in world.obstacles:
+        ax.fill(poly[:, 0], poly[:, 1], facecolor="none", edgecolor="k", lw=0.8)
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+
+
+def _draw_tree(ax, tree: ExploredTree) -> None:
+    if len(tree.collided) == 0:
+        return
+    free = tree.trailer_xy[~tree.collided]
+    hit = tree.trailer_xy[tree.collided]
+    ax.add_collection(LineCollection(free, colors="tab:blue", linewidths=0.4, alpha=0.35))
+    if len(hit):
+        ax.add_collection(LineCollection(hit, colors="tab:red", linewidths=0.4, alpha=0.25))
+
+
+def _draw_bodies(ax, plan: Plan, p: VehicleParams, every_s: float = 1.5) -> None:
+    step = max(1, int(round(every_s / max(plan.dt, 1e-9))))
+    idx = list(range(0, len(plan.t), step))
+    if idx[-1] != len(plan.t) - 1:
+        idx.append(len(plan.t) - 1)
+    for k, i in enumerate(idx):
+        alpha = 0.25 + 0.75 * k / max(1, len(idx) - 1)
+        for poly, color in ((car_polygon(plan.x[i], p), "tab:orange"), (trailer_polygon(plan.x[i], p), "tab:green")):
+            closed = np.vstack((poly, poly[:1]))
+            ax.plot(closed[:, 0], closed[:, 1], color=color, lw=0.9, alpha=alpha)
+
+
+def _draw_inputs(ax_steer, ax_hitch, plan: Plan, p: VehicleParams, runs) -> None:
+    lim = math.degrees(p.max_steer)
+    ax_steer.step(plan.t, np.degrees(plan.u[:, 1]), where="post", color="k", lw=1.2, label="delta_f (plan)")
+    for label, run in (runs or {}).items():
+        ax_steer.plot(run["t"], np.degrees(run["u"][:, 1]), lw=0.9, label=f"delta_f, {label}")
+    for s in (-1, 1):
+        ax_steer.axhline(s * lim, color="tab:red", ls="--", lw=0.8)
+    ax_steer.set_ylabel("front steer [deg]")
+    ax_steer.set_title(f"steering input against its limits (+/-{lim:.1f} deg)")
+    ax_steer.legend(loc="upper right", fontsize=8)
+    hitch = np.degrees(plan.x[:, 2] - plan.x[:, 3])
+    ax_hitch.plot(plan.t, hitch, color="k", lw=1.2, label="hitch (plan)")
+    ax_hitch.plot(plan.t, plan.u[:, 0], color="tab:blue", lw=0.8, label="v_r [m/s]")
+    for s in (-1, 1):
+        ax_hitch.axhline(s * math.degrees(p.max_hitch), color="tab:red", ls="--", lw=0.8)
+    ax_hitch.set_ylabel("hitch [deg] / v_r [m/s]")
+    ax_hitch.set_title("hitch angle against the jackknife guard, and speed")
+    ax_hitch.legend(loc="upper right", fontsize=8)
+    for ax in (ax_steer, ax_hitch):
+        ax.set_xlabel("t [s]")
+        ax.grid(alpha=0.3)
+
+
+def _draw_errors(ax, runs) -> None:
+    for label, run in runs.items():
+        ax.plot(run["t"], run["e_ct"], lw=1.0, label=label)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("trailer cross-track error [m]")
+    ax.set_title("tracking error over time")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+
+
+def write_summary_png(path: Path, title: str, world: World, grid: OccupancyGrid, inflated: OccupancyGrid,
+                      p: VehicleParams, plan: Plan | None, tree: ExploredTree, goal_xy_yaw, runs=None) -> None:
+    """Draw the summary figure; ``plan`` None draws the failed search's tree only.
+
+    ``runs`` optionally maps a label to a dict of driven ``t``, ``u[N, 2]``, ``trailer_xy[N, 2]`` and ``e_ct``.
+    """
+    rows = 3 if runs else 2
+    fig = plt.figure(figsize=(15, 4.2 * rows + 1), constrained_layout=True)
+    gs = fig.add_gridspec(rows, 2, height_ratios=(2.2,) + (1.0,) * (rows - 1))
+    ax_tree = fig.add_subplot(gs[0, 0])
+    ax_path = fig.add_subplot(gs[0, 1])
+    gx, gy, gyaw = goal_xy_yaw
+    for ax in (ax_tree, ax_path):
+        _draw_map(ax, world, grid, inflated)
+        ax.annotate("", xy=(gx + 1.2 * math.cos(gyaw), gy + 1.2 * math.sin(gyaw)), xytext=(gx, gy),
+                    arrowprops=dict(arrowstyle="->", color="magenta", lw=1.5))
+        ax.plot([gx], [gy], "o", color="magenta", ms=5, label="goal (trailer axle)")
+    _draw_tree(ax_tree, tree)
+    ax_tree.set_title(f"explored trailer primitives: {len(tree.collided)} ({int(tree.collided.sum())} rejected, red)")
+    if plan is not None:
+        tr = trailer_axle(plan.x, p)
+        ax_tree.plot(tr[:, 0], tr[:, 1], color="k", lw=1.6, label="chosen path")
+        _draw_bodies(ax_path, plan, p)
+        ax_path.plot(tr[:, 0], tr[:, 1], color="tab:green", lw=1.4, label="trailer axle (plan)")
+        ax_path.plot(plan.x[:, 0], plan.x[:, 1], color="tab:orange", lw=1.4, label="car rear axle (plan)")
+        for label, run in (runs or {}).items():
+            ax_path.plot(run["trailer_xy"][:, 0], run["trailer_xy"][:, 1], lw=1.2, ls="--", label=f"trailer, {label}")
+        ax_path.set_title("planned path with car (orange) and trailer (green) outlines")
+        _draw_inputs(fig.add_subplot(gs[1, 0]), fig.add_subplot(gs[1, 1]), plan, p, runs)
+        if runs:
+            _draw_errors(fig.add_subplot(gs[2, :]), runs)
+    else:
+        ax_path.set_title("no plan found")
+    ax_tree.legend(loc="upper left", fontsize=8)
+    ax_path.legend(loc="upper left", fontsize=8)
+    fig.suptitle(title)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
