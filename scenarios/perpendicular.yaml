@@ -12,4 +12,4 @@ map:
     - box: [6.0, 11.0, 36.0, 2.0, 0]     # far side of the aisle (kerb and wall)
 start: {x: 12.0, y: 4.0, yaw_deg: 0, hitch_deg: 0}
 goal: {x: 0.0, y: -5.6, yaw_deg: 90, tolerance: {position: 0.3, yaw_deg: 5}}
-planner: {algorithm: paper}
+

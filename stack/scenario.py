@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from stack.core.config import Goal, PlannerConfig, StartPose
+from stack.core.config import ControllerConfig, DisturbanceConfig, Goal, PlannerConfig, SimConfig, StartPose
 from stack.core.footprint import trailer_polygon
 from stack.core.geometry import box_polygon, is_convex
 from stack.core.grid import MAX_CELLS
@@ -84,6 +84,12 @@ class Scenario:
     """Goal pose of the trailer and its tolerance."""
     planner: PlannerConfig
     """Planner choice and tunables."""
+    controller: ControllerConfig
+    """NMPC tracker tunables."""
+    disturbances: DisturbanceConfig
+    """Injected disturbances."""
+    sim: SimConfig
+    """Plant settings."""
     source: str = "<memory>"
     """Where it was read from."""
 
@@ -98,8 +104,9 @@ class Scenario:
         return state_from_trailer(s.x, s.y, s.yaw, s.hitch, self.vehicle)
 
 
-SECTIONS: dict[str, type] = {"vehicle": VehicleParams, "start": StartPose, "goal": Goal, "planner": PlannerConfig}
-TOP_KEYS = ("version", "name", "vehicle", "map", "start", "goal", "planner")
+SECTIONS: dict[str, type] = {"vehicle": VehicleParams, "start": StartPose, "goal": Goal, "planner": PlannerConfig,
+                             "controller": ControllerConfig, "disturbances": DisturbanceConfig, "sim": SimConfig}
+TOP_KEYS = ("version", "name", "vehicle", "map", "start", "goal", "planner", "controller", "disturbances", "sim")
 
 
 class _NoAliasLoader(yaml.SafeLoader):
@@ -320,7 +327,7 @@ def to_dict(sc: Scenario) -> dict:
     out: dict[str, Any] = {"version": FORMAT_VERSION, "name": sc.name}
     out["vehicle"] = _dataclass_to_dict(sc.vehicle)
     out["map"] = {"bounds": list(sc.map.bounds), "resolution": sc.map.resolution, "obstacles": obstacles}
-    for k in ("start", "goal", "planner"):
+    for k in ("start", "goal", "planner", "controller", "disturbances", "sim"):
         out[k] = _dataclass_to_dict(getattr(sc, k))
     return out
 

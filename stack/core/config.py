@@ -52,11 +52,101 @@ class PaperPlannerConfig:
 
 @dataclass(frozen=True, slots=True)
 class PlannerConfig:
-    """Which planner runs and its budget."""
+    """Which planner runs, its budget, and the tunables of the default Hybrid A* (all in one place)."""
 
-    algorithm: str = param("paper", "planner to run", choices=("paper",))
+    algorithm: str = param("hybrid_astar", "planner to run: the complete Hybrid A* or the paper's",
+                           choices=("hybrid_astar", "paper"))
     sample_dt: float = param(0.1, "integration step and sampling period of plans [s]", lo=0.0, lo_open=True,
                              hi=1.0)
     max_expansions: int = param(20000, "node budget", lo=1, hi=10_000_000)
     time_budget: float = param(30.0, "wall-time budget [s]", lo=0.0, lo_open=True, hi=3600.0)
-    paper: PaperPlannerConfig = param(PaperPlannerConfig(), "the paper's algorithm")
+    xy_resolution: float = param(0.3, "closed-set cell of the trailer axle position [m]", lo=0.01, hi=5.0)
+    yaw_resolution: float = param(5.0, "closed-set cell of the trailer yaw", deg=True, lo=0.1, hi=90.0)
+    hitch_resolution: float = param(5.0, "closed-set cell of the hitch angle", deg=True, lo=0.1, hi=90.0)
+    primitives: int = param(7, "virtual-steer primitives per node (odd keeps the middle)", lo=3, hi=41)
+    step_length: float = param(1.0, "trailer travel per primitive [m]", lo=0.1, hi=10.0)
+    speed: float = param(1.0, "trailer speed magnitude along primitives [m/s]", lo=0.05, hi=5.0)
+    steer_change_penalty: float = param(0.5, "cost per radian of virtual-steer change between primitives [m/rad]",
+                                        lo=0.0, hi=1e4)
+    steer_penalty: float = param(0.2, "cost per radian of virtual steer per metre [1/rad]", lo=0.0, hi=1e4)
+    heuristic_weight: float = param(1.5, "inflation of the cost-to-go (1 keeps it admissible)", lo=1.0, hi=10.0)
+    heuristic_clearance: float = param(0.9, "fraction of the trailer half width the 2-D heuristic keeps clear",
+                                       lo=0.0, hi=1.0)
+    safety_margin: float = param(0.02, "clearance both bodies keep from obstacles during search [m]", lo=0.0,
+                                 hi=2.0)
+    recheck_substeps: int = param(5, "sub-steps per sample when the final path is re-checked", lo=1, hi=100)
+    shot_every: int = param(10, "try a goal connection every this many expansions", lo=1, hi=100000)
+    shot_radius: float = param(12.0, "and at every expansion within this distance of the goal [m]", lo=0.0,
+                               hi=1e4)
+    shot_steer_fraction: float = param(0.95, "goal connections turn at this fraction of the sharpest virtual "
+                                              "steer the car can follow through a curvature jump", lo=0.1, hi=1.0)
+    goal_position: float = param(0.1, "goal connections must end this close (and within the scenario's "
+                                      "tolerance) [m]", lo=0.001, hi=10.0)
+    goal_yaw: float = param(2.0, "and within this trailer heading error", deg=True, lo=0.01, hi=180.0)
+    allow_forward: bool = param(False, "add forward primitives (the car leads) for layouts that need them")
+    forward_penalty: float = param(2.0, "cost multiplier on forward travel", lo=1.0, hi=100.0)
+    gear_change_penalty: float = param(5.0, "cost of a change of gear [m]", lo=0.0, hi=1e4)
+    paper: PaperPlannerConfig = param(PaperPlannerConfig(), "the paper's algorithm (algorithm: paper)")
+
+
+@dataclass(frozen=True, slots=True)
+class ControllerConfig:
+    """The NMPC tracker (multiple shooting, IPOPT by default)."""
+
+    horizon: int = param(30, "N, prediction steps", lo=2, hi=200)
+    dt: float = param(0.1, "prediction step and control period [s]", lo=0.01, hi=1.0)
+    solver: str = param("ipopt", "NLP solver", choices=("ipopt",))
+    max_iter: int = param(60, "solver iteration cap per step", lo=1, hi=10000)
+    w_trailer_pos: float = param(20.0, "weight on trailer axle position error [1/m^2]", lo=0.0, hi=1e6)
+    w_trailer_yaw: float = param(10.0, "weight on trailer yaw error [1/rad^2]", lo=0.0, hi=1e6)
+    w_car_pos: float = param(2.0, "weight on car rear-axle position error [1/m^2]", lo=0.0, hi=1e6)
+    w_car_yaw: float = param(2.0, "weight on car yaw error [1/rad^2]", lo=0.0, hi=1e6)
+    w_speed: float = param(1.0, "weight on speed deviation from the planned speed [s^2/m^2]", lo=0.0, hi=1e6)
+    w_steer: float = param(0.5, "weight on steer deviation from the planned steer [1/rad^2]", lo=0.0, hi=1e6)
+    w_steer_rate: float = param(0.5, "weight on steering rate [s^2/rad^2]", lo=0.0, hi=1e6)
+    w_terminal: float = param(10.0, "terminal cost as a multiple of the stage state weights", lo=0.0, hi=1e6)
+    clearance_margin: float = param(0.05, "soft minimum body clearance from the distance field [m]",
+                                    lo=0.0, hi=2.0)
+    w_clearance: float = param(1000.0, "penalty on clearance-slack violation [1/m]", lo=0.0, hi=1e9)
+    estimate_bias: bool = param(False, "estimate a constant steering bias for offset-free tracking")
+
+
+@dataclass(frozen=True, slots=True)
+class Push:
+    """A one-off kick to the true state at a given time."""
+
+    time: float = param(-1.0, "when [s]; negative: no push", lo=-1.0, hi=1e5)
+    dx: float = param(0.0, "rig displacement along x [m]", lo=-5.0, hi=5.0)
+    dy: float = param(0.0, "rig displacement along y [m]", lo=-5.0, hi=5.0)
+    dyaw: float = param(0.0, "trailer yaw kick (the car keeps its yaw, the hitch angle changes)", deg=True,
+                        lo=-45.0, hi=45.0)
+
+
+@dataclass(frozen=True, slots=True)
+class DisturbanceConfig:
+    """Everything reality does that the plan did not know; one seeded generator drives all of it."""
+
+    steer_bias: float = param(1.5, "constant front-steer bias", deg=True, lo=-20.0, hi=20.0)
+    steer_noise: float = param(0.2, "white noise on the delivered steer angle, std", deg=True, lo=0.0, hi=20.0)
+    speed_scale_error: float = param(0.05, "delivered speed = commanded * (1 + this)", lo=-0.9, hi=0.9)
+    trailer_yaw_rate_noise: float = param(0.3, "lateral-slip disturbance on the trailer yaw rate, std [deg/s]",
+                                          deg=True, lo=0.0, hi=90.0)
+    process_noise_position: float = param(0.002, "random walk on the rig position, std per tick [m]", lo=0.0,
+                                          hi=1.0)
+    process_noise_yaw: float = param(0.05, "random walk on both yaw angles, std per tick", deg=True, lo=0.0,
+                                     hi=10.0)
+    initial_offset: float = param(0.2, "start displaced sideways from the planned start [m]", lo=-5.0, hi=5.0)
+    initial_yaw_offset: float = param(3.0, "start rotated from the planned start (both bodies)", deg=True,
+                                      lo=-45.0, hi=45.0)
+    measurement_noise_position: float = param(0.01, "measurement noise on positions, std [m]", lo=0.0, hi=1.0)
+    measurement_noise_yaw: float = param(0.2, "measurement noise on yaw angles, std", deg=True, lo=0.0, hi=10.0)
+    push: Push = param(Push(), "a one-off push")
+
+
+@dataclass(frozen=True, slots=True)
+class SimConfig:
+    """The kinematic plant."""
+
+    substeps: int = param(10, "RK4 sub-steps per control period", lo=1, hi=1000)
+    settle_time: float = param(8.0, "time allowed after the plan ends to reach the goal [s]", lo=0.0, hi=600.0)
+    time_limit: float = param(300.0, "hard limit on a run's simulated time [s]", lo=1.0, hi=1e5)

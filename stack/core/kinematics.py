@@ -46,7 +46,11 @@ def trailer_speed(psi1, psi2, v_r, delta_f, p: VehicleParams, m: Any = NUMPY_MAT
 
 def derivative(x: np.ndarray, u: np.ndarray, p: VehicleParams) -> np.ndarray:
     """Vectorised state derivative: ``x[..., 4]``, ``u[..., 2]`` -> ``xdot[..., 4]``."""
-    return np.stack(rates(x[..., 2], x[..., 3], u[..., 0], u[..., 1], p), axis=-1)
+    r = rates(x[..., 2], x[..., 3], u[..., 0], u[..., 1], p)
+    out = np.empty(np.broadcast_shapes(x.shape, u.shape[:-1] + (4,)))
+    for i in range(4):
+        out[..., i] = r[i]
+    return out
 
 
 def rk4_step(x: np.ndarray, u: np.ndarray, dt: float, p: VehicleParams) -> np.ndarray:

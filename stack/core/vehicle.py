@@ -29,6 +29,9 @@ class VehicleParams:
     max_virtual_steer: float = param(math.degrees(0.5), "|delta_T| limit, the paper's delta_T,ub2 (0.5 rad)",
                                      lo=0.0, lo_open=True, hi=80.0, deg=True)
     max_hitch: float = param(60.0, "jackknife guard on |psi1 - psi2|", lo=0.0, lo_open=True, hi=170.0, deg=True)
+    max_steer_rate: float = param(35.0, "|d delta_f / dt| actuator limit [deg/s]", lo=0.0, lo_open=True, hi=1000.0,
+                                  deg=True)
+    max_speed: float = param(1.5, "|v_r| actuator limit [m/s]", lo=0.0, lo_open=True, hi=20.0)
 
     @property
     def car_length(self) -> float:

@@ -1,0 +1,156 @@
+"""What flows through the closed loop each tick, and the interfaces of controllers and sinks."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+
+@dataclass(frozen=True, slots=True)
+class Diagnostics:
+    """What a controller reports besides its command."""
+
+    solve_ms: float = 0.0
+    """Wall time of the step's optimisation [ms] (0 for controllers that do not optimise)."""
+    iterations: int = 0
+    """Solver iterations."""
+    status: str = "ok"
+    """Solver status text ('ok' when converged)."""
+    failed: bool = False
+    """True when the solve failed and a fallback command was applied."""
+    predicted: np.ndarray | None = None
+    """``[N + 1, 4]`` predicted states over the horizon, when there is one."""
+    reference: np.ndarray | None = None
+    """``[N + 1, 4]`` the reference window the controller tracked, when there is one."""
+    bias_estimate: float = 0.0
+    """Estimated steering bias [rad] (offset-free tracking), 0 when not estimated."""
+
+
+@dataclass(frozen=True, slots=True)
+class ControlOutput:
+    """A controller's command for one control period."""
+
+    u: np.ndarray
+    """``[2]`` commanded (v_r, delta_f)."""
+    diagnostics: Diagnostics = field(default_factory=Diagnostics)
+    """Solver and estimator diagnostics."""
+
+
+class Controller(Protocol):
+    """Anything that maps a measured state to a command."""
+
+    def step(self, t: float, measured: np.ndarray) -> ControlOutput:
+        """The command to apply from ``t`` for one control period, given the measured state ``[4]``."""
+        ...
+
+
+@dataclass(frozen=True, slots=True)
+class StepRecord:
+    """One control tick of one run."""
+
+    run: str
+    """'open_loop' or 'closed_loop'."""
+    k: int
+    """Tick index from 0."""
+    t: float
+    """Simulation time at the start of the tick [s]."""
+    x: np.ndarray
+    """``[4]`` true state at ``t``."""
+    x_measured: np.ndarray
+    """``[4]`` what the controller saw."""
+    u_command: np.ndarray
+    """``[2]`` the controller's command."""
+    u_applied: np.ndarray
+    """``[2]`` what the actuators delivered (limits, bias, scale error and noise included), at ``t``."""
+    x_reference: np.ndarray
+    """``[4]`` the time-indexed reference state at ``t``."""
+    e_ct: float
+    """Signed trailer cross-track error to the planned path [m]."""
+    e_yaw: float
+    """Trailer yaw error to the planned path [rad]."""
+    clearance: float
+    """Exact footprint clearance of both bodies [m]."""
+    diagnostics: Diagnostics
+    """The controller's diagnostics for this tick."""
+
+
+@dataclass(frozen=True, slots=True)
+class RunResult:
+    """A finished run in struct-of-arrays form."""
+
+    run: str
+    """'open_loop' or 'closed_loop'."""
+    t: np.ndarray
+    """``[N]`` tick times [s]."""
+    x: np.ndarray
+    """``[N, 4]`` true states."""
+    x_measured: np.ndarray
+    """``[N, 4]`` measured states."""
+    u_command: np.ndarray
+    """``[N, 2]`` commands."""
+    u_applied: np.ndarray
+    """``[N, 2]`` applied inputs."""
+    e_ct: np.ndarray
+    """``[N]`` cross-track error [m]."""
+    e_yaw: np.ndarray
+    """``[N]`` yaw error [rad]."""
+    clearance: np.ndarray
+    """``[N]`` footprint clearance [m]."""
+    solve_ms: np.ndarray
+    """``[N]`` solve time per tick [ms]."""
+    iterations: np.ndarray
+    """``[N]`` solver iterations per tick."""
+    failed: np.ndarray
+    """``[N]`` solver failure per tick."""
+    outcome: str
+    """'goal', 'collision', 'jackknife', 'left_map', 'time_limit', 'interrupted' or 'gave_up'."""
+
+
+class Sink(Protocol):
+    """Receives everything a run produces, as it happens; the only code that writes run files."""
+
+    def begin(self, context: "RunContext") -> None:
+        """Called once before the first run with the static scene."""
+        ...
+
+    def step(self, record: StepRecord) -> None:
+        """Called every tick of every run."""
+        ...
+
+    def end_run(self, result: RunResult, metrics: dict) -> None:
+        """Called when one run finishes (also when it was cut short)."""
+        ...
+
+    def close(self, metrics: dict) -> None:
+        """Called once at the end, also after a failure or an interrupt; must leave valid files."""
+        ...
+
+
+@dataclass(frozen=True, slots=True)
+class RunContext:
+    """The static scene every sink gets once: scenario, map, plan and explored tree."""
+
+    scenario_name: str
+    """Scenario name."""
+    seed: int
+    """Disturbance seed."""
+    resolved_yaml: str
+    """The resolved scenario file text."""
+    world: object
+    """stack.core.world.World."""
+    vehicle: object
+    """stack.core.vehicle.VehicleParams."""
+    grid: object
+    """stack.core.grid.OccupancyGrid (binary map)."""
+    inflated: object
+    """stack.core.grid.OccupancyGrid (inflated by the larger half width)."""
+    plan: object
+    """stack.core.plan.Plan or None."""
+    explored: object
+    """stack.core.plan.ExploredTree."""
+    goal: object
+    """stack.core.config.Goal."""
+    runs: tuple[str, ...]
+    """Labels of the runs that will follow, in order."""

@@ -1,0 +1,88 @@
+"""A time-indexed reference built from a plan, sampled for controllers and compared against in metrics."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from stack.core.angles import wrap_angle
+from stack.core.kinematics import trailer_axle
+from stack.core.vehicle import VehicleParams
+
+
+@dataclass(frozen=True, slots=True)
+class Reference:
+    """Planned states and inputs against time; beyond the last sample the final state holds at rest."""
+
+    t: np.ndarray
+    """``[N]`` sample times [s], uniformly spaced from 0."""
+    x: np.ndarray
+    """``[N, 4]`` planned car states (x_r, y_r, psi1, psi2), yaw angles unwrapped."""
+    u: np.ndarray
+    """``[N, 2]`` planned inputs (v_r, delta_f), held from t[k] to t[k+1]."""
+    trailer_xy: np.ndarray
+    """``[N, 2]`` planned trailer axle positions."""
+
+    @staticmethod
+    def from_samples(t: np.ndarray, x: np.ndarray, u: np.ndarray, p: VehicleParams) -> "Reference":
+        """Build from a plan's arrays; unwraps the yaw angles so interpolation is continuous."""
+        x = np.array(x, dtype=float)
+        x[:, 2:] = np.unwrap(x[:, 2:], axis=0)
+        arrays = (np.asarray(t, dtype=float), x, np.asarray(u, dtype=float), trailer_axle(x, p))
+        for a in arrays:
+            a.setflags(write=False)
+        return Reference(*arrays)
+
+    @property
+    def duration(self) -> float:
+        """Time of the last sample [s]."""
+        return float(self.t[-1])
+
+    @property
+    def dt(self) -> float:
+        """Sampling period [s]."""
+        return float(self.t[1] - self.t[0]) if len(self.t) > 1 else 1.0
+
+    def state_at(self, times: np.ndarray) -> np.ndarray:
+        """Linearly interpolated states ``[..., 4]`` at ``times``, clamped to the ends."""
+        times = np.clip(np.asarray(times, dtype=float), self.t[0], self.t[-1])
+        return np.stack([np.interp(times, self.t, self.x[:, i]) for i in range(4)], axis=-1)
+
+    def input_at(self, times: np.ndarray) -> np.ndarray:
+        """Planned inputs ``[..., 2]`` at ``times`` (zero-order hold; zero speed after the end)."""
+        times = np.asarray(times, dtype=float)
+        k = np.clip(np.floor((times - self.t[0]) / self.dt + 1e-9).astype(int), 0, len(self.t) - 1)
+        u = self.u[k].copy()
+        u[..., 0] = np.where(times >= self.t[-1], 0.0, u[..., 0])
+        return u
+
+    def window(self, t0: float, n: int, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """States ``[n + 1, 4]`` and inputs ``[n, 2]`` at ``t0 + k dt``: the reference over a horizon."""
+        times = t0 + dt * np.arange(n + 1)
+        return self.state_at(times), self.input_at(times[:-1])
+
+
+def tracking_errors(ref: Reference, x: np.ndarray, p: VehicleParams) -> tuple[np.ndarray, np.ndarray]:
+    """Signed trailer cross-track error [m] (left of the planned path positive) and trailer yaw error [rad].
+
+    Errors are to the nearest point of the planned trailer path (a polyline), not to the time-indexed
+    sample, so a run that lags behind the plan but stays on the path has no cross-track error.
+    """
+    x = np.atleast_2d(x)
+    pts = trailer_axle(x, p)
+    if len(ref.t) < 2:
+        off = pts - ref.trailer_xy[0]
+        return np.hypot(off[:, 0], off[:, 1]), wrap_angle(x[:, 3] - ref.x[0, 3])
+    a, b = ref.trailer_xy[:-1], ref.trailer_xy[1:]
+    d = b - a
+    rel = pts[:, None, :] - a[None]  # [M, S, 2]
+    s = np.clip(np.sum(rel * d[None], axis=-1) / np.maximum(np.sum(d * d, axis=1), 1e-12), 0.0, 1.0)
+    off_all = rel - s[..., None] * d[None]
+    j = np.argmin(np.sum(off_all**2, axis=-1), axis=1)
+    m = np.arange(len(pts))
+    s_j, off = s[m, j], off_all[m, j]
+    psi_ref = ref.x[j, 3] + s_j * (ref.x[j + 1, 3] - ref.x[j, 3])
+    # The side comes from the planned heading, which stays defined where the plan rests (d = 0).
+    side = np.sign(np.cos(psi_ref) * off[:, 1] - np.sin(psi_ref) * off[:, 0])
+    return side * np.hypot(off[:, 0], off[:, 1]), wrap_angle(x[:, 3] - psi_ref)

@@ -1,0 +1,88 @@
+"""Cost-to-go estimates for the trailer: an obstacle-aware 2-D distance and a pose lower bound.
+
+The 2-D part is Dijkstra from the goal over the grid cells where the trailer axle can be (clearance of
+at least a fraction of the trailer half width), 8-connected, at the map's resolution, computed once per
+goal. It knows walls and gaps that a Euclidean distance does not; the pose bound knows the trailer's
+minimum turning radius, which the grid does not: the length of the shortest reverse Dubins curve of
+the trailer when only reverse gear is allowed, else the distance and the heading change at that radius.
+The search uses the maximum of the two.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import sparse
+from scipy.sparse.csgraph import dijkstra
+
+from stack.core.angles import wrap_angle
+from stack.core.grid import DistanceField
+from stack.planning.dubins import dubins_length
+
+_NEIGHBOURS = ((0, 1, 1.0), (1, 0, 1.0), (1, 1, np.sqrt(2.0)), (1, -1, np.sqrt(2.0)))
+
+
+@dataclass(frozen=True, slots=True)
+class Heuristic:
+    """Cost-to-go of trailer poses towards one goal."""
+
+    origin: tuple[float, float]
+    """Lower-left corner of the grid [m]."""
+    resolution: float
+    """Cell size [m]."""
+    cost2d: np.ndarray
+    """``[ny, nx]`` obstacle-aware distance to the goal [m], inf where unreachable."""
+    goal: tuple[float, float, float]
+    """Goal trailer pose (x, y, yaw)."""
+    min_radius: float
+    """Smallest trailer turning radius [m], for the heading bound."""
+    reverse_only: bool
+    """Whether the trailer only ever reverses, which makes the reverse Dubins length a lower bound."""
+
+    def __call__(self, xy: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+        """Estimated remaining trailer travel [m] for poses ``xy[..., 2]``, ``yaw[...]``."""
+        ix = np.floor((xy[..., 0] - self.origin[0]) / self.resolution).astype(np.int64)
+        iy = np.floor((xy[..., 1] - self.origin[1]) / self.resolution).astype(np.int64)
+        ny, nx = self.cost2d.shape
+        inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
+        h2d = np.full(ix.shape, np.inf)
+        h2d[inside] = self.cost2d[iy[inside], ix[inside]]
+        euclid = np.hypot(xy[..., 0] - self.goal[0], xy[..., 1] - self.goal[1])
+        if self.reverse_only:
+            gx, gy, gyaw = self.goal
+            pose = dubins_length(xy[..., 0], xy[..., 1], yaw + np.pi, (gx, gy, gyaw + np.pi), self.min_radius)
+        else:
+            pose = np.maximum(euclid, self.min_radius * np.abs(wrap_angle(yaw - self.goal[2])))
+        return np.maximum(h2d, pose)
+
+
+def grid_dijkstra(passable: np.ndarray, goal_cell: tuple[int, int], resolution: float) -> np.ndarray:
+    """Shortest 8-connected path length [m] from every passable cell to ``goal_cell`` (iy, ix)."""
+    ny, nx = passable.shape
+    idx = np.arange(ny * nx).reshape(ny, nx)
+    src, dst, w = [], [], []
+    for dy, dx, c in _NEIGHBOURS:
+        a = idx[0:ny - dy, max(0, -dx):nx - max(0, dx)]
+        b = idx[dy:ny, max(0, dx):nx - max(0, -dx)]
+        ok = passable.ravel()[a.ravel()] & passable.ravel()[b.ravel()]
+        src.append(a.ravel()[ok])
+        dst.append(b.ravel()[ok])
+        w.append(np.full(int(ok.sum()), c * resolution))
+    graph = sparse.csr_matrix((np.concatenate(w), (np.concatenate(src), np.concatenate(dst))), shape=(ny * nx,) * 2)
+    dist = dijkstra(graph, directed=False, indices=goal_cell[0] * nx + goal_cell[1])
+    return dist.reshape(ny, nx)
+
+
+def build_heuristic(field: DistanceField, goal_xy_yaw: tuple[float, float, float], clearance: float,
+                    min_radius: float, reverse_only: bool) -> Heuristic:
+    """Dijkstra over cells with at least ``clearance`` to obstacles, seeded at the goal's cell."""
+    passable = field.distance >= clearance
+    gx, gy, _ = goal_xy_yaw
+    ix = int(np.clip(np.floor((gx - field.origin[0]) / field.resolution), 0, passable.shape[1] - 1))
+    iy = int(np.clip(np.floor((gy - field.origin[1]) / field.resolution), 0, passable.shape[0] - 1))
+    passable = passable.copy()
+    passable[iy, ix] = True  # the goal itself was checked exactly; the grid must not disown it
+    cost = grid_dijkstra(passable, (iy, ix), field.resolution)
+    cost.setflags(write=False)
+    return Heuristic(field.origin, field.resolution, cost, goal_xy_yaw, min_radius, reverse_only)

@@ -1,0 +1,102 @@
+"""Goal connection: a reverse Dubins curve of the trailer, driven through virtual steering, checked for real.
+
+Every Dubins word from the node's trailer pose to the goal is simulated at once through the kinematic
+model: at each sample the virtual steer that matches the curve's mean curvature over that sample is
+mapped to ``(v_r, delta_f)`` by eqs. (9)-(10); a word is accepted when the front steer stays within its
+limit, the safety checks pass at every sample and the trailer ends within the goal tolerance.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from stack.core.config import Goal
+from stack.core.goal import goal_errors
+from stack.core.inverse import rear_speed_for_trailer_speed, steer_for_virtual
+from stack.core.kinematics import rk4_step, trailer_axle
+from stack.core.vehicle import VehicleParams
+from stack.planning.dubins import dubins_paths
+from stack.planning.safety import SafetyChecker
+
+
+def _mean_curvature(path, s0: np.ndarray, s1: np.ndarray) -> np.ndarray:
+    """Heading change over ``[s0, s1]`` divided by its length, per sample."""
+    bounds = np.cumsum((0.0,) + path.lengths)
+    sign = np.array([{"L": 1.0, "S": 0.0, "R": -1.0}[k] for k in path.kinds]) / path.radius
+    turned = np.zeros_like(s0)
+    for i in range(3):
+        turned += sign[i] * np.clip(np.minimum(s1, bounds[i + 1]) - np.maximum(s0, bounds[i]), 0.0, None)
+    return turned / np.maximum(s1 - s0, 1e-12)
+
+
+def steady_hitch(delta_t: float, p: VehicleParams) -> float:
+    """The hitch angle a reverse turn at constant virtual steer settles to (where d(hitch)/ds = 0)."""
+    return delta_t + math.asin(min(1.0, math.sin(delta_t) * p.hitch_offset / p.trailer_wheelbase))
+
+
+def shot_radii(p: VehicleParams, fraction: float) -> tuple[float, ...]:
+    """Turning radii for goal connections whose curvature jumps the car can follow.
+
+    The car realises virtual steers only within a band around the current hitch angle (eq. 15 at the
+    steering limits). A Dubins curve jumps between a turn and a straight, so the hitch a turn settles to
+    must still admit zero virtual steer; the largest such turn gives the tightest safe radius. A second,
+    tighter radius uses the whole band at zero hitch, which suits curves that start straight.
+    """
+    band = math.atan(p.hitch_offset / p.wheelbase * math.tan(p.max_steer))
+    lo, hi = 0.0, min(band, p.max_virtual_steer)
+    for _ in range(50):  # bisection on the monotone steady hitch
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if steady_hitch(mid, p) <= band else (lo, mid)
+    steers = (fraction * lo, fraction * min(band, p.max_virtual_steer))
+    return tuple(p.trailer_wheelbase / math.tan(s) for s in steers)
+
+
+def goal_shot(x0: np.ndarray, goal: Goal, radii: tuple[float, ...], speed: float, dt: float,
+              safety: SafetyChecker, p: VehicleParams, words: int = 2):
+    """Try to reach the goal in reverse from ``x0``; returns ``(x[S+1, 4], u[S, 2])`` or None.
+
+    Per radius only the ``words`` shortest Dubins words no longer than the distance plus half a turn are
+    tried: long loops are never what a driver wants, and the search finds better ones itself.
+    """
+    t = trailer_axle(x0, p)
+    start = (float(t[0]), float(t[1]), float(x0[3]) + math.pi)
+    end = (goal.x, goal.y, goal.yaw + math.pi)
+    dist = math.hypot(end[0] - start[0], end[1] - start[1])
+    paths = []
+    for r in radii:
+        paths += [q for q in dubins_paths(start, end, r) if q.length <= dist + math.pi * r][:words]
+    paths.sort(key=lambda q: q.length)
+    if not paths:
+        return None
+    n = np.array([max(1, math.ceil(q.length / (speed * dt))) for q in paths])
+    steps = int(n.max())
+    # Per word: the sample count rounds up, so each drives slightly slower to end exactly on its length.
+    v_t = np.array([q.length for q in paths]) / (n * dt)
+    delta_t = np.zeros((len(paths), steps))
+    for i, q in enumerate(paths):
+        s0 = np.arange(n[i]) * v_t[i] * dt
+        delta_t[i, : n[i]] = np.arctan(-_mean_curvature(q, s0, s0 + v_t[i] * dt) * p.trailer_wheelbase)
+    xs = np.empty((len(paths), steps + 1, 4))
+    us = np.zeros((len(paths), steps, 2))
+    x = np.broadcast_to(x0, (len(paths), 4)).copy()
+    xs[:, 0] = x
+    feasible = np.ones(len(paths), dtype=bool)
+    for k in range(steps):
+        moving = k < n
+        hitch = x[:, 2] - x[:, 3]
+        u = np.stack((np.where(moving, rear_speed_for_trailer_speed(-v_t, hitch, delta_t[:, k]), 0.0),
+                      steer_for_virtual(hitch, delta_t[:, k], p)), axis=-1)
+        feasible &= ~moving | (np.abs(u[:, 1]) <= p.max_steer)
+        u[:, 1] = np.clip(u[:, 1], -p.max_steer, p.max_steer)
+        x = rk4_step(x, u, dt, p)
+        us[:, k] = u
+        xs[:, k + 1] = x
+    pos, yaw = goal_errors(xs[np.arange(len(paths)), n], goal, p)
+    feasible &= (pos <= goal.tolerance.position) & (yaw <= goal.tolerance.yaw)
+    for i in np.nonzero(feasible)[0]:  # shortest first
+        traj = xs[i, : n[i] + 1]
+        if safety.safe(traj[None])[0]:
+            return traj, us[i, : n[i]]
+    return None
