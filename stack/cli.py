@@ -1,33 +1,46 @@
-"""``stack-run SCENARIO``: plan (and later track) one scenario and write its run folder.
+"""``stack-run SCENARIO``: plan one scenario, replay and track it, and write its run folder.
 
-The only place that knows about folders, printing and exit codes.
+The only place that knows about folders, printing and exit codes. Exit codes: 0 completed, 2 invalid
+input, 3 no plan found, 4 a closed-loop run ended in collision or jackknife (with --strict), 130
+interrupted (Ctrl-C or SIGTERM).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import datetime as _dt
-import math
+import signal
 import sys
+import time
 import traceback
 from pathlib import Path
 
-from stack.core.grid import inflate, rasterise
-from stack.core.plan import PlanningFailed
-from stack.core.world import FootprintChecker
-from stack.metrics import failed_plan_metrics, plan_metrics
-from stack.planning import plan as run_planner
-from stack.scenario import ScenarioError, dump, load
+from stack.core.kinematics import trailer_axle
+from stack.pipeline import Outcome, run_scenario
+from stack.scenario import Scenario, ScenarioError, dump, load
+from stack.sinks.csv_sink import CsvSink
 from stack.sinks.files import PLAN_COLUMNS, plan_table, write_csv, write_json, write_text
 from stack.sinks.summary_plot import write_summary_png
 
 EXIT_OK, EXIT_INPUT, EXIT_NO_PLAN, EXIT_UNSAFE, EXIT_INTERRUPTED = 0, 2, 3, 4, 130
 
 
+class _ArgumentError(Exception):
+    """A bad command line, reported like a bad scenario (exit 2)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # argparse would exit itself; we want our exit code and one line
+        raise _ArgumentError(f"{self.prog}: {message} (see --help)")
+
+
 def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="stack-run", description=__doc__.splitlines()[0])
+    ap = _Parser(prog="stack-run", description=__doc__.split("\n\n")[0])
     ap.add_argument("scenario", help="scenario YAML file (format v1, see docs/scenarios.md)")
-    ap.add_argument("--out", metavar="DIR", help="run folder (default logs/<name>/<timestamp>/); must not exist")
+    ap.add_argument("--out", metavar="DIR", help="run folder (default logs/<name>/<timestamp>/); must be new or empty")
+    ap.add_argument("--seed", type=int, default=0, help="disturbance seed (default 0)")
+    ap.add_argument("--strict", action="store_true", help="exit 4 when the closed loop collides or jackknifes")
     ap.add_argument("--debug", action="store_true", help="show tracebacks")
     return ap
 
@@ -42,57 +55,109 @@ def new_run_folder(base: Path, name: str, now: _dt.datetime) -> Path:
             return folder
         except FileExistsError:
             continue
-    raise RuntimeError(f"could not create a fresh run folder under {base / name}")
+    raise ScenarioError(str(base / name), "", "could not create a fresh run folder")
 
 
-def _make_folder(args, name: str) -> Path:
-    if args.out:
-        folder = Path(args.out)
+def _make_folder(out: str | None, name: str) -> Path:
+    if out:
+        folder = Path(out)
         if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
-            raise ScenarioError("--out", "", f"{folder} exists and is not an empty folder; choose a new one")
+            raise _ArgumentError(f"--out {folder}: exists and is not an empty folder; choose a new one")
         folder.mkdir(parents=True, exist_ok=True)
         return folder
     return new_run_folder(Path("logs"), name, _dt.datetime.now())
 
 
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def _print_runs(metrics: dict) -> None:
+    runs = metrics.get("runs", {})
+    if not runs:
+        return
+    rows = [("outcome", "outcome", "{}"), ("cross-track RMS [m]", "rms_cross_track_m", "{:.3f}"),
+            ("cross-track max [m]", "max_cross_track_m", "{:.3f}"), ("yaw RMS [deg]", "rms_yaw_error_deg", "{:.2f}"),
+            ("final position error [m]", "final_position_error_m", "{:.3f}"),
+            ("final yaw error [deg]", "final_yaw_error_deg", "{:.2f}"), ("final hitch [deg]", "final_hitch_deg", "{:.1f}"),
+            ("min clearance [m]", "min_clearance_m", "{:.3f}"), ("collision", "collision", "{}"),
+            ("jackknife", "jackknife", "{}"), ("duration [s]", "duration_s", "{:.1f}")]
+    labels = list(runs)
+    print(f"{'':28s}" + "".join(f"{lab:>16s}" for lab in labels))
+    for title, key, fmt in rows:
+        print(f"{title:28s}" + "".join(f"{fmt.format(runs[lab].get(key, '-')):>16s}" for lab in labels))
+    cl = runs.get("closed_loop")
+    if cl and cl.get("solve_time_ms"):
+        st = cl["solve_time_ms"]
+        print(f"{'NMPC solve [ms] med/p95/max':28s}{'':>16s}{st['median']:.1f}/{st['p95']:.1f}/{st['max']:.1f}"
+              f"  failures {cl['solver_failures']}")
+
+
+def _write_outputs(folder: Path, sc: Scenario, out: Outcome) -> None:
+    from stack.core.grid import inflate, rasterise
+
+    grid = rasterise(sc.world)
+    inflated = inflate(grid, sc.vehicle.inflation_radius)
+    if out.plan is not None:
+        write_csv(folder / "plan.csv", PLAN_COLUMNS, plan_table(out.plan, sc.vehicle))
+    runs = {label: {"t": r.t, "u": r.u_applied, "trailer_xy": trailer_axle(r.x, sc.vehicle), "e_ct": r.e_ct}
+            for label, r in out.results.items() if len(r.t)}
+    tree = out.plan.explored if out.plan is not None else out.failure.explored
+    write_summary_png(folder / "summary.png", f"{sc.name}: {sc.planner.algorithm} planner", sc.world, grid,
+                      inflated, sc.vehicle, out.plan, tree, (sc.goal.x, sc.goal.y, sc.goal.yaw), runs)
+
+
 def run(args) -> int:
     """Everything after argument parsing; returns the exit code."""
+    started = time.perf_counter()
     sc = load(args.scenario)
-    folder = _make_folder(args, sc.name)
+    folder = _make_folder(args.out, sc.name)
     print(f"run folder: {folder}")
     write_text(folder / "scenario.resolved.yaml", dump(sc))
-    world, vehicle = sc.world, sc.vehicle
-    grid = rasterise(world)
-    inflated = inflate(grid, vehicle.inflation_radius)
-    checker = FootprintChecker.build(world, vehicle)
-    goal_pose = (sc.goal.x, sc.goal.y, sc.goal.yaw)
-    title = f"{sc.name}: {sc.planner.algorithm} planner"
+    sinks = [CsvSink(folder)]
+    out = None
     try:
-        plan = run_planner(world, vehicle, sc.start, sc.goal, sc.planner)
-    except PlanningFailed as e:
-        write_json(folder / "metrics.json", {"scenario": sc.name, "plan": failed_plan_metrics(e.stats)})
-        write_summary_png(folder / "summary.png", title, world, grid, inflated, vehicle, None, e.explored, goal_pose)
-        print(f"no plan: {e.reason} ({e.stats.expansions} expansions, {e.stats.planning_time_s:.2f} s)",
+        out = run_scenario(sc, args.seed, sinks, progress=lambda s: print(f"  {s} ...", flush=True))
+    except KeyboardInterrupt:
+        out = None
+    finally:
+        metrics = out.metrics if out is not None else {"scenario": sc.name, "seed": args.seed, "interrupted": True}
+        if out is not None and out.interrupted:
+            metrics["interrupted"] = True
+        for s in sinks:
+            with contextlib.suppress(Exception):
+                s.close(metrics)
+        write_json(folder / "metrics.json", metrics)
+    if out is None or out.interrupted:
+        print("interrupted; partial results kept", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    _write_outputs(folder, sc, out)
+    pm = metrics["plan"]
+    if not pm["found"]:
+        print(f"no plan: {pm['reason']} ({pm['expansions']} expansions, {pm['planning_time_s']:.2f} s)",
               file=sys.stderr)
         return EXIT_NO_PLAN
-    pm = plan_metrics(plan, sc.goal, vehicle, checker)
-    write_csv(folder / "plan.csv", PLAN_COLUMNS, plan_table(plan, vehicle))
-    write_json(folder / "metrics.json", {"scenario": sc.name, "plan": pm})
-    write_summary_png(folder / "summary.png", title, world, grid, inflated, vehicle, plan, plan.explored, goal_pose)
     print(f"plan: {pm['algorithm']}, {pm['planning_time_s']:.2f} s, {pm['expansions']} expansions, "
           f"{pm['length_m']:.1f} m, goal error {pm['goal_position_error_m']:.3f} m / "
           f"{pm['goal_yaw_error_deg']:.2f} deg, min clearance {pm['min_clearance_m']:.2f} m, "
           f"max |hitch| {pm['max_abs_hitch_deg']:.1f} deg")
+    _print_runs(metrics)
+    print(f"done in {time.perf_counter() - started:.1f} s: {folder}")
+    cl = metrics["runs"].get("closed_loop", {})
+    if args.strict and (cl.get("collision") or cl.get("jackknife")):
+        return EXIT_UNSAFE
     return EXIT_OK
 
 
 def main(argv: list[str] | None = None) -> int:
     """Console entry point."""
-    args = _parser().parse_args(argv)
+    debug = "--debug" in (argv if argv is not None else sys.argv[1:])
+    signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
+        args = _parser().parse_args(argv)
         return run(args)
-    except ScenarioError as e:
-        if args.debug:
+    except (ScenarioError, _ArgumentError) as e:
+        if debug:
             traceback.print_exc()
         print(f"error: {e}", file=sys.stderr)
         return EXIT_INPUT

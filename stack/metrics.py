@@ -10,6 +10,7 @@ from stack.core.config import Goal
 from stack.core.goal import goal_errors
 from stack.core.kinematics import trailer_axle
 from stack.core.plan import Plan, PlanStats
+from stack.core.records import RunResult
 from stack.core.vehicle import VehicleParams
 from stack.core.world import FootprintChecker
 
@@ -47,3 +48,54 @@ def failed_plan_metrics(stats: PlanStats) -> dict:
     return {"found": False, "algorithm": stats.algorithm, "reason": stats.reason,
             "planning_time_s": stats.planning_time_s, "expansions": stats.expansions,
             "primitives": stats.generated}
+
+
+def _stats_ms(v: np.ndarray) -> dict:
+    if len(v) == 0:
+        return {"median": 0.0, "p95": 0.0, "max": 0.0}
+    return {"median": float(np.median(v)), "p95": float(np.percentile(v, 95)), "max": float(np.max(v))}
+
+
+def run_metrics(t: np.ndarray, x: np.ndarray, u_applied: np.ndarray, e_ct: np.ndarray, e_yaw: np.ndarray,
+                clearance: np.ndarray, solve_ms: np.ndarray, iterations: np.ndarray, failed: np.ndarray,
+                outcome: str, goal: Goal, vehicle: VehicleParams) -> dict:
+    """Tracking metrics of one run from its per-tick arrays (the one definition; the MCAP exporter uses it too).
+
+    RMS and max are over all ticks; 'final' is the last tick's true state; control effort is the RMS
+    steering rate of the delivered wheel angle.
+    """
+    n = len(t)
+    if n == 0:
+        return {"ticks": 0, "outcome": outcome}
+    pos, yaw = goal_errors(x[-1], goal, vehicle)
+    hitch = x[:, 2] - x[:, 3]
+    steer_rate = np.diff(u_applied[:, 1]) / np.diff(t) if n > 1 else np.zeros(1)
+    reached = outcome == "goal" or (outcome == "time_limit" and pos <= goal.tolerance.position
+                                    and yaw <= goal.tolerance.yaw)
+    return {
+        "outcome": outcome,
+        "ticks": int(n),
+        "duration_s": float(t[-1]),
+        "rms_cross_track_m": float(np.sqrt(np.mean(e_ct**2))),
+        "max_cross_track_m": float(np.max(np.abs(e_ct))),
+        "rms_yaw_error_deg": math.degrees(float(np.sqrt(np.mean(e_yaw**2)))),
+        "max_yaw_error_deg": math.degrees(float(np.max(np.abs(e_yaw)))),
+        "final_position_error_m": float(pos),
+        "final_yaw_error_deg": math.degrees(float(yaw)),
+        "final_hitch_deg": math.degrees(float(hitch[-1])),
+        "max_abs_hitch_deg": math.degrees(float(np.max(np.abs(hitch)))),
+        "min_clearance_m": float(np.min(clearance)),
+        "collision": bool(outcome == "collision" or np.min(clearance) < 0.0),
+        "jackknife": bool(outcome == "jackknife" or np.max(np.abs(hitch)) > vehicle.max_hitch),
+        "reached_goal": bool(reached),
+        "control_effort_steer_rate_rms_deg_s": math.degrees(float(np.sqrt(np.mean(steer_rate**2)))),
+        "solve_time_ms": _stats_ms(solve_ms[solve_ms > 0]),
+        "iterations": _stats_ms(iterations[solve_ms > 0]),
+        "solver_failures": int(np.count_nonzero(failed)),
+    }
+
+
+def result_metrics(result: RunResult, goal: Goal, vehicle: VehicleParams) -> dict:
+    """:func:`run_metrics` of a finished run."""
+    return run_metrics(result.t, result.x, result.u_applied, result.e_ct, result.e_yaw, result.clearance,
+                       result.solve_ms, result.iterations, result.failed, result.outcome, goal, vehicle)

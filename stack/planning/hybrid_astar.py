@@ -119,6 +119,7 @@ def plan_hybrid_astar(world: World, vehicle: VehicleParams, start: StartPose, go
         if math.hypot(tr[0] - goal.x, tr[1] - goal.y) < cfg.shot_radius or expansions % cfg.shot_every == 1:
             shot = goal_shot(x, precise, radii, cfg.speed, dt, safety, p)
             if shot is not None:
+                log.add(shot[0][None], np.zeros(1, dtype=bool), p)
                 nodes.append(Node(shot[0][-1], idx, node.g, 0.0, -1, shot[0], shot[1]))
                 plan = finish(len(nodes) - 1)
                 if plan is not None:

@@ -1,0 +1,1 @@
+"""The simulated world: the kinematic plant and the disturbances it meets."""

@@ -95,11 +95,16 @@ def write_summary_png(path: Path, title: str, world: World, grid: OccupancyGrid,
 
     ``runs`` optionally maps a label to a dict of driven ``t``, ``u[N, 2]``, ``trailer_xy[N, 2]`` and ``e_ct``.
     """
-    rows = 3 if runs else 2
-    fig = plt.figure(figsize=(15, 4.2 * rows + 1), constrained_layout=True)
-    gs = fig.add_gridspec(rows, 2, height_ratios=(2.2,) + (1.0,) * (rows - 1))
-    ax_tree = fig.add_subplot(gs[0, 0])
-    ax_path = fig.add_subplot(gs[0, 1])
+    x0, y0, x1, y1 = world.bounds
+    wide = (x1 - x0) > 1.6 * (y1 - y0)
+    # Wide maps (a kerbside lane) read better with the two map panels stacked at full width.
+    map_h = 15.0 * (y1 - y0) / (x1 - x0) if wide else 6.5
+    heights = ([map_h, map_h] if wide else [map_h]) + [3.6] * (2 if runs else 1)
+    fig = plt.figure(figsize=(15, sum(heights) + 1.0), constrained_layout=True)
+    gs = fig.add_gridspec(len(heights), 2, height_ratios=heights)
+    ax_tree = fig.add_subplot(gs[0, :] if wide else gs[0, 0])
+    ax_path = fig.add_subplot(gs[1, :] if wide else gs[0, 1])
+    row = 2 if wide else 1
     gx, gy, gyaw = goal_xy_yaw
     for ax in (ax_tree, ax_path):
         _draw_map(ax, world, grid, inflated)
@@ -114,16 +119,17 @@ def write_summary_png(path: Path, title: str, world: World, grid: OccupancyGrid,
         _draw_bodies(ax_path, plan, p)
         ax_path.plot(tr[:, 0], tr[:, 1], color="tab:green", lw=1.4, label="trailer axle (plan)")
         ax_path.plot(plan.x[:, 0], plan.x[:, 1], color="tab:orange", lw=1.4, label="car rear axle (plan)")
-        for label, run in (runs or {}).items():
-            ax_path.plot(run["trailer_xy"][:, 0], run["trailer_xy"][:, 1], lw=1.2, ls="--", label=f"trailer, {label}")
-        ax_path.set_title("planned path with car (orange) and trailer (green) outlines")
-        _draw_inputs(fig.add_subplot(gs[1, 0]), fig.add_subplot(gs[1, 1]), plan, p, runs)
+        for (label, run), color in zip((runs or {}).items(), ("tab:blue", "tab:purple")):
+            ax_path.plot(run["trailer_xy"][:, 0], run["trailer_xy"][:, 1], lw=1.8, ls="--", color=color,
+                         zorder=5, label=f"trailer driven, {label}")
+        ax_path.set_title("planned path with car (orange) and trailer (green) outlines; driven trailer paths dashed")
+        _draw_inputs(fig.add_subplot(gs[row, 0]), fig.add_subplot(gs[row, 1]), plan, p, runs)
         if runs:
-            _draw_errors(fig.add_subplot(gs[2, :]), runs)
+            _draw_errors(fig.add_subplot(gs[row + 1, :]), runs)
     else:
         ax_path.set_title("no plan found")
-    ax_tree.legend(loc="upper left", fontsize=8)
-    ax_path.legend(loc="upper left", fontsize=8)
+    for ax in (ax_tree, ax_path):
+        ax.legend(loc="upper left", fontsize=8, ncols=3 if wide else 1)
     fig.suptitle(title)
     fig.savefig(path, dpi=100)
     plt.close(fig)

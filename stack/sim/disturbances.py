@@ -1,0 +1,72 @@
+"""One realisation of every disturbance, drawn up front from one seeded generator.
+
+Both runs of a scenario (open-loop replay and feedback) index the same arrays by tick, so they meet
+exactly the same reality and their difference is the controller's doing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from stack.core.config import DisturbanceConfig
+from stack.core.kinematics import state_from_trailer, trailer_axle
+from stack.core.vehicle import VehicleParams
+
+
+@dataclass(frozen=True, slots=True)
+class Realisation:
+    """Per-tick disturbance samples for ``ticks`` control periods."""
+
+    steer_bias: float
+    """Constant offset of the delivered wheel angle [rad]."""
+    speed_scale: float
+    """Delivered speed = commanded * speed_scale."""
+    steer_noise: np.ndarray
+    """``[K]`` white noise on the delivered wheel angle [rad]."""
+    yaw_rate_noise: np.ndarray
+    """``[K]`` additive trailer yaw rate, held over each tick [rad/s]."""
+    process_noise: np.ndarray
+    """``[K, 4]`` random-walk increments added to the true state after each tick."""
+    measurement_noise: np.ndarray
+    """``[K, 4]`` noise added to the true state to form the measurement."""
+    push_tick: int
+    """Tick at whose start the push is applied; -1 for none."""
+    push: np.ndarray
+    """``(dx, dy, dpsi2)`` of the push."""
+    initial_offset: float
+    """Sideways displacement of the start [m]."""
+    initial_yaw_offset: float
+    """Rotation of both bodies at the start [rad]."""
+
+    @property
+    def ticks(self) -> int:
+        """Number of ticks drawn."""
+        return len(self.steer_noise)
+
+    def initial_state(self, planned_start: np.ndarray, p: VehicleParams) -> np.ndarray:
+        """The true start: the planned one moved sideways (left of the trailer) and rotated."""
+        t = trailer_axle(planned_start, p)
+        psi2 = planned_start[3]
+        hitch = planned_start[2] - planned_start[3]
+        x_t = t[0] - np.sin(psi2) * self.initial_offset
+        y_t = t[1] + np.cos(psi2) * self.initial_offset
+        return state_from_trailer(x_t, y_t, psi2 + self.initial_yaw_offset, hitch, p)
+
+
+def realise(cfg: DisturbanceConfig, ticks: int, control_period: float, rng: np.random.Generator) -> Realisation:
+    """Draw every random disturbance for ``ticks`` ticks (always in the same order, so seeds are stable)."""
+    steer_noise = rng.normal(0.0, cfg.steer_noise, ticks) if cfg.steer_noise > 0 else np.zeros(ticks)
+    yaw_rate = rng.normal(0.0, cfg.trailer_yaw_rate_noise, ticks) if cfg.trailer_yaw_rate_noise > 0 else np.zeros(ticks)
+    std_process = np.array([cfg.process_noise_position] * 2 + [cfg.process_noise_yaw] * 2)
+    std_measure = np.array([cfg.measurement_noise_position] * 2 + [cfg.measurement_noise_yaw] * 2)
+    process = rng.normal(0.0, 1.0, (ticks, 4)) * std_process
+    measure = rng.normal(0.0, 1.0, (ticks, 4)) * std_measure
+    push_tick = int(round(cfg.push.time / control_period)) if cfg.push.time >= 0 else -1
+    arrays = (steer_noise, yaw_rate, process, measure)
+    for a in arrays:
+        a.setflags(write=False)
+    return Realisation(cfg.steer_bias, 1.0 + cfg.speed_scale_error, *arrays, push_tick,
+                       np.array([cfg.push.dx, cfg.push.dy, cfg.push.dyaw]), cfg.initial_offset,
+                       cfg.initial_yaw_offset)
