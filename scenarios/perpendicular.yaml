@@ -2,14 +2,14 @@
 # empty and both neighbours occupied; the rig starts in the aisle and reverses the trailer into the bay.
 name: perpendicular
 map:
-  bounds: [-12.0, -8.0, 24.0, 12.0]
+  bounds: [-12.0, -8.0, 30.0, 12.0]
   resolution: 0.1
   obstacles:
     - box: [-4.0, -5.0, 5.0, 2.2, 90]    # parked car, left neighbour bay
     - box: [4.0, -5.0, 5.0, 2.2, 90]     # parked car, right neighbour bay
     - box: [-8.0, -5.0, 5.0, 2.2, 90]    # further bays along the row
     - box: [8.0, -5.0, 5.0, 2.2, 90]
-    - box: [6.0, 11.0, 36.0, 2.0, 0]     # far side of the aisle (kerb and wall)
+    - box: [9.0, 11.0, 42.0, 2.0, 0]     # far side of the aisle (kerb and wall)
 start: {x: 12.0, y: 4.0, yaw_deg: 0, hitch_deg: 0}
 goal: {x: 0.0, y: -5.6, yaw_deg: 90, tolerance: {position: 0.3, yaw_deg: 5}}
 

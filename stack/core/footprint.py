@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from stack.core.geometry import rectangles, separation
@@ -49,3 +51,67 @@ def centreline_points(x: np.ndarray, p: VehicleParams, spacing: float) -> np.nda
 def key_points(x: np.ndarray, p: VehicleParams) -> dict[str, np.ndarray]:
     """Rear axle, hitch and trailer axle positions ``[..., 2]`` for drawing and metrics."""
     return {"rear_axle": x[..., :2], "hitch": hitch_point(x, p), "trailer_axle": trailer_axle(x, p)}
+
+
+def fold_angle(p: VehicleParams, step: float = np.radians(0.25)) -> float:
+    """The smallest |hitch| [rad] at which the trailer body touches the car body (geometry only).
+
+    Self-overlap depends on the hitch angle alone, so this one number replaces a polygon test per sample.
+    Found by scanning both signs at ``step`` and bisecting the first contact; pi when they never touch.
+    """
+    angles = np.arange(0.0, np.pi, step)
+    worst = np.pi
+    for sign in (1.0, -1.0):
+        x = np.zeros((len(angles), 4))
+        x[:, 2] = sign * angles
+        hit = self_overlap(x, p)
+        if not hit.any():
+            continue
+        i = int(np.argmax(hit))
+        lo, hi = angles[max(i - 1, 0)], angles[i]
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            probe = np.array([0.0, 0.0, sign * mid, 0.0])
+            lo, hi = (lo, mid) if self_overlap(probe, p) else (mid, hi)
+        worst = min(worst, hi)
+    return float(worst)
+
+
+@dataclass(frozen=True, slots=True)
+class DiscCover:
+    """Discs that together cover both body rectangles, placed in body frames."""
+
+    car_offsets: np.ndarray
+    """``[Nc]`` disc centres along the car axis from the rear axle [m]."""
+    car_radius: float
+    """Radius of every car disc [m]."""
+    trailer_offsets: np.ndarray
+    """``[Nt]`` disc centres along the trailer axis from the trailer axle [m]."""
+    trailer_radius: float
+    """Radius of every trailer disc [m]."""
+
+    def centres(self, x: np.ndarray, p: VehicleParams) -> np.ndarray:
+        """Disc centres ``[..., Nc + Nt, 2]`` for states ``x[..., 4]`` (car discs first)."""
+        t = trailer_axle(x, p)
+        car = x[..., None, :2] + self.car_offsets[:, None] * np.stack(
+            (np.cos(x[..., 2]), np.sin(x[..., 2])), axis=-1)[..., None, :]
+        tr = t[..., None, :] + self.trailer_offsets[:, None] * np.stack(
+            (np.cos(x[..., 3]), np.sin(x[..., 3])), axis=-1)[..., None, :]
+        return np.concatenate((car, tr), axis=-2)
+
+    @property
+    def radii(self) -> np.ndarray:
+        """``[Nc + Nt]`` radii in the order of :meth:`centres`."""
+        return np.concatenate((np.full(len(self.car_offsets), self.car_radius),
+                               np.full(len(self.trailer_offsets), self.trailer_radius)))
+
+
+def disc_cover(p: VehicleParams, n_car: int = 4, n_trailer: int = 3) -> DiscCover:
+    """``n`` equal discs per body, centred on the body axis, covering its rectangle exactly at the corners."""
+    def along(behind: float, ahead: float, n: int, half_width: float) -> tuple[np.ndarray, float]:
+        seg = (behind + ahead) / n
+        return -behind + seg * (np.arange(n) + 0.5), float(np.hypot(half_width, 0.5 * seg))
+
+    car, rc = along(p.rear_overhang, p.wheelbase + p.front_overhang, n_car, 0.5 * p.width)
+    tr, rt = along(p.trailer_rear, p.trailer_front, n_trailer, 0.5 * p.trailer_width)
+    return DiscCover(car, rc, tr, rt)

@@ -104,3 +104,61 @@ class FootprintChecker:
                 sep[close] = signed_distance(flat[f[close], b[close]], g[m[close]])
             hit_flat[f[sep < margin]] = True
         return hit_flat.reshape(hit.shape)
+
+
+@dataclass(frozen=True, slots=True)
+class ExactClearanceGrid:
+    """Exact distance from every grid-cell centre to the nearest obstacle or map edge (negative inside).
+
+    Unlike a distance transform of the rasterised map this is exact at the centres, and because a
+    distance is 1-Lipschitz, ``value(nearest centre) - res / sqrt(2)`` is a guaranteed lower bound of the
+    clearance anywhere in that cell: a conservative test that never needs the obstacle polygons.
+    """
+
+    origin: tuple[float, float]
+    """Lower-left corner [m]."""
+    resolution: float
+    """Cell size [m]."""
+    distance: np.ndarray
+    """``[ny, nx]`` exact signed distance at the cell centres [m]."""
+
+    def lower_bound(self, points: np.ndarray) -> np.ndarray:
+        """A guaranteed lower bound of the clearance at ``points[..., 2]`` (-inf off the map)."""
+        ix = np.floor((points[..., 0] - self.origin[0]) / self.resolution).astype(np.int64)
+        iy = np.floor((points[..., 1] - self.origin[1]) / self.resolution).astype(np.int64)
+        ny, nx = self.distance.shape
+        inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
+        out = np.full(ix.shape, -np.inf)
+        out[inside] = self.distance[iy[inside], ix[inside]] - self.resolution / np.sqrt(2.0)
+        return out
+
+
+def exact_clearance_grid(world: World, cap: float, resolution: float | None = None) -> ExactClearanceGrid:
+    """Exact signed distance to the world's polygons and bounds at every cell centre, capped at ``cap``.
+
+    Values above ``cap`` are stored as ``cap``: callers only ask "is it at least this much", and the cap
+    confines each obstacle's work to its bounding box grown by ``cap``.
+    """
+    from stack.core.geometry import points_in_convex  # local to keep the module's import list short
+
+    res = resolution or world.resolution
+    x0, y0, x1, y1 = world.bounds
+    xs = x0 + (np.arange(int(np.ceil((x1 - x0) / res - 1e-9))) + 0.5) * res
+    ys = y0 + (np.arange(int(np.ceil((y1 - y0) / res - 1e-9))) + 0.5) * res
+    d = np.minimum(np.minimum.outer(np.minimum(ys - y0, y1 - ys), np.minimum(xs - x0, x1 - xs)), cap)
+    for poly in world.obstacles:
+        lo, hi = poly.min(axis=0) - cap, poly.max(axis=0) + cap
+        cols = np.nonzero((xs >= lo[0]) & (xs <= hi[0]))[0]
+        rows = np.nonzero((ys >= lo[1]) & (ys <= hi[1]))[0]
+        if cols.size == 0 or rows.size == 0:
+            continue
+        px, py = np.meshgrid(xs[cols], ys[rows])
+        pts = np.stack((px, py), axis=-1)
+        a, seg = poly, np.roll(poly, -1, axis=0) - poly
+        rel = pts[..., None, :] - a
+        t = np.clip(np.sum(rel * seg, axis=-1) / np.sum(seg * seg, axis=-1), 0.0, 1.0)
+        dist = np.linalg.norm(rel - t[..., None] * seg, axis=-1).min(axis=-1)
+        block = (slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1))
+        d[block] = np.minimum(d[block], np.where(points_in_convex(pts, poly), -dist, dist))
+    d.setflags(write=False)
+    return ExactClearanceGrid((x0, y0), res, d)

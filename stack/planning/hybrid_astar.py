@@ -75,7 +75,7 @@ def plan_hybrid_astar(world: World, vehicle: VehicleParams, start: StartPose, go
         raise PlanningFailed(PlanStats("hybrid_astar", reason, expansions, log.count, clock() - t0), log.tree())
 
     footprint = FootprintChecker.build(world, p)
-    safety = SafetyChecker(footprint, cfg.safety_margin)
+    safety = SafetyChecker.build(footprint, cfg.safety_margin)
     x0 = state_from_trailer(start.x, start.y, start.yaw, start.hitch, p)
     if footprint.clearance(x0) < 0.0 or self_overlap(x0, p) or abs(start.hitch) > p.max_hitch:
         fail("start_in_collision")

@@ -14,7 +14,7 @@ import numpy as np
 from stack.core.kinematics import derivative
 from stack.core.vehicle import VehicleParams
 from stack.core.world import FootprintChecker, bounds_clearance
-from stack.core.footprint import body_polygons
+from stack.core.footprint import body_polygons, self_overlap
 
 
 @dataclass(frozen=True, slots=True)
@@ -78,9 +78,9 @@ class Plant:
         return PlantState(x, steer_end)
 
     def event(self, state: PlantState) -> str | None:
-        """'left_map', 'collision' or 'jackknife' when the rig is in that condition, else None."""
+        """'jackknife' (hitch past its limit or the bodies folded onto each other), 'left_map' or 'collision'."""
         x = state.x
-        if abs(x[2] - x[3]) > self.params.max_hitch:
+        if abs(x[2] - x[3]) > self.params.max_hitch or bool(self_overlap(x, self.params)):
             return "jackknife"
         if float(bounds_clearance(body_polygons(x, self.params), self.checker.world.bounds).min()) < 0.0:
             return "left_map"

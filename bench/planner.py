@@ -1,0 +1,135 @@
+"""Planner benchmark: every scenario in scenarios/, a grid of start poses each, both algorithms side by side.
+
+    python bench/planner.py [--scenarios DIR] [--paper-budget S] [--out bench/results]
+
+Writes bench/results/planner.json and planner.md. Times are wall-clock on this machine, sequential (one
+plan at a time), so the two algorithms see the same load; medians are reported because machines are noisy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from stack.core.plan import PlanningFailed
+from stack.core.world import FootprintChecker
+from stack.metrics import plan_metrics
+from stack.planning import plan
+from stack.scenario import ScenarioError, load
+
+# Start grids: four aisle positions times three lateral offsets with headings, per shipped scenario.
+GRIDS = {
+    "perpendicular": [(x, y, yaw) for x in (8.0, 11.0, 14.0, 17.0) for y, yaw in ((3.5, 0.0), (5.0, 5.0), (6.5, -5.0))],
+    "parallel": [(x, y, yaw) for x in (12.0, 15.0, 18.0, 21.0) for y, yaw in ((4.2, 0.0), (5.0, 5.0), (5.8, -5.0))],
+}
+
+
+def default_grid(sc) -> list[tuple[float, float, float]]:
+    """Around the scenario's own start for scenarios without a grid of their own."""
+    s = sc.start
+    return [(s.x + dx, s.y + dy, math.degrees(s.yaw) + dyaw)
+            for dx in (-2.0, 0.0, 2.0, 4.0) for dy, dyaw in ((0.0, 0.0), (0.5, 5.0), (-0.5, -5.0))]
+
+
+def bench_one(sc, algorithm: str, budget: float) -> list[dict]:
+    checker = FootprintChecker.build(sc.world, sc.vehicle)
+    cfg = dataclasses.replace(sc.planner, algorithm=algorithm, time_budget=budget)
+    rows = []
+    for x, y, yaw in GRIDS.get(sc.name) or default_grid(sc):
+        start = dataclasses.replace(sc.start, x=x, y=y, yaw=math.radians(yaw), hitch=0.0)
+        row = {"scenario": sc.name, "algorithm": algorithm, "start": [x, y, yaw]}
+        try:
+            pl = plan(sc.world, sc.vehicle, start, sc.goal, cfg)
+            m = plan_metrics(pl, sc.goal, sc.vehicle, checker)
+            row.update(found=True, **{k: m[k] for k in ("planning_time_s", "expansions", "length_m", "gear_changes",
+                                                        "max_abs_hitch_deg", "min_clearance_m",
+                                                        "goal_position_error_m", "goal_yaw_error_deg")})
+            row["hitch_violation"] = m["max_abs_hitch_deg"] > math.degrees(sc.vehicle.max_hitch) + 1e-9
+            row["collision"] = m["min_clearance_m"] < 0.0
+        except PlanningFailed as e:
+            row.update(found=False, reason=e.reason, planning_time_s=e.stats.planning_time_s,
+                       expansions=e.stats.expansions)
+        rows.append(row)
+        print(f"  {algorithm:13s} {sc.name:14s} start {x:6.1f} {y:5.1f} {yaw:5.1f}: "
+              f"{'ok' if row['found'] else row['reason']:>10s} {row['planning_time_s']:6.2f} s", file=sys.stderr)
+    return rows
+
+
+def summarise(rows: list[dict]) -> dict:
+    ok = [r for r in rows if r["found"]]
+    times = np.array([r["planning_time_s"] for r in rows])
+
+    def med(key):
+        return float(np.median([r[key] for r in ok])) if ok else float("nan")
+
+    def mx(key):
+        return float(np.max([r[key] for r in ok])) if ok else float("nan")
+
+    return {
+        "success": f"{len(ok)}/{len(rows)}",
+        "time_median_s": float(np.median(times)), "time_max_s": float(np.max(times)),
+        "time_median_found_s": float(np.median([r["planning_time_s"] for r in ok])) if ok else float("nan"),
+        "expansions_median": float(np.median([r["expansions"] for r in rows])),
+        "length_median_m": med("length_m"), "gear_changes_max": mx("gear_changes"),
+        "max_abs_hitch_deg": mx("max_abs_hitch_deg"),
+        "min_clearance_m": float(np.min([r["min_clearance_m"] for r in ok])) if ok else float("nan"),
+        "final_position_error_max_m": mx("goal_position_error_m"), "final_yaw_error_max_deg": mx("goal_yaw_error_deg"),
+        "collisions": sum(r.get("collision", False) for r in ok),
+        "hitch_violations": sum(r.get("hitch_violation", False) for r in ok),
+    }
+
+
+def markdown(summary: dict, meta: dict) -> str:
+    cols = [("success", "{}"), ("time_median_s", "{:.3f}"), ("time_max_s", "{:.3f}"), ("expansions_median", "{:.0f}"),
+            ("length_median_m", "{:.1f}"), ("gear_changes_max", "{:.0f}"), ("max_abs_hitch_deg", "{:.1f}"),
+            ("min_clearance_m", "{:.3f}"), ("final_position_error_max_m", "{:.3f}"),
+            ("final_yaw_error_max_deg", "{:.2f}"), ("collisions", "{}"), ("hitch_violations", "{}")]
+    head = "| scenario | algorithm | " + " | ".join(c for c, _ in cols) + " |"
+    lines = [f"# Planner benchmark", "", f"{meta['when']}, {meta['machine']}, command `{meta['command']}`.", "",
+             "Times over all 12 starts (failures count with the time they took); clearance is the exact "
+             "footprint clearance of both bodies over the whole path; errors are of the trailer axle to the goal.",
+             "", head, "|" + "---|" * (len(cols) + 2)]
+    for key, s in summary.items():
+        scen, alg = key.split("/")
+        lines.append(f"| {scen} | {alg} | " + " | ".join(fmt.format(s[c]) for c, fmt in cols) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenarios", default="scenarios")
+    ap.add_argument("--paper-budget", type=float, default=10.0, help="time budget of the paper planner [s]")
+    ap.add_argument("--budget", type=float, default=30.0, help="time budget of the default planner [s]")
+    ap.add_argument("--out", default="bench/results")
+    args = ap.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows, summary = [], {}
+    for path in sorted(Path(args.scenarios).glob("*.yaml")):
+        try:
+            sc = load(path)
+        except ScenarioError as e:
+            print(f"skipping {e}", file=sys.stderr)
+            continue
+        for algorithm, budget in (("hybrid_astar", args.budget), ("paper", args.paper_budget)):
+            r = bench_one(sc, algorithm, budget)
+            rows += r
+            summary[f"{sc.name}/{algorithm}"] = summarise(r)
+    meta = {"when": time.strftime("%Y-%m-%d %H:%M"), "machine": f"{platform.machine()}, {platform.python_version()}",
+            "command": "make bench (python bench/planner.py)"}
+    (out / "planner.json").write_text(json.dumps({"meta": meta, "summary": summary, "runs": rows}, indent=2) + "\n")
+    (out / "planner.md").write_text(markdown(summary, meta))
+    print(markdown(summary, meta))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
