@@ -29,6 +29,8 @@ from stack.core.world import FootprintChecker, World
 
 FORMAT_VERSION = 1
 MAX_FILE_BYTES = 1_000_000
+MAP_RESOLUTION = (0.01, 1.0)
+"""Allowed occupancy-grid cell sizes [m]."""
 
 
 class ScenarioError(ValueError):
@@ -118,6 +120,15 @@ class _NoAliasLoader(yaml.SafeLoader):
             raise yaml.YAMLError(f"line {event.start_mark.line + 1}: YAML aliases (*{event.anchor}) are not allowed")
         return super().compose_node(parent, index)
 
+    def construct_mapping(self, node, deep=False):  # noqa: D401 - PyYAML hook
+        seen = set()
+        for key_node, _ in node.value:
+            key = key_node.value
+            if key in seen:
+                raise yaml.YAMLError(f"line {key_node.start_mark.line + 1}: duplicate key '{key}'")
+            seen.add(key)
+        return super().construct_mapping(node, deep)
+
 
 def _suggest(key: str, allowed) -> str:
     close = difflib.get_close_matches(key, list(allowed), n=1)
@@ -204,8 +215,8 @@ class _Reader:
         if bounds[2] <= bounds[0] or bounds[3] <= bounds[1]:
             self.fail("map.bounds", f"x_max must exceed x_min and y_max y_min, got {list(bounds)}")
         res = self.number(data.get("resolution", 0.1), "map.resolution")
-        if not 0.01 <= res <= 1.0:
-            self.fail("map.resolution", f"must be within [0.01, 1.0] m, got {res}")
+        if not MAP_RESOLUTION[0] <= res <= MAP_RESOLUTION[1]:
+            self.fail("map.resolution", f"must be within {list(MAP_RESOLUTION)} m, got {res}")
         cells = math.ceil((bounds[2] - bounds[0]) / res) * math.ceil((bounds[3] - bounds[1]) / res)
         if cells > MAX_CELLS:
             self.fail("map", f"{cells:.3g} grid cells at resolution {res} m exceed the limit of {MAX_CELLS:.3g}; "
@@ -275,7 +286,7 @@ def parse(data: Any, source: str = "<memory>", default_name: str = "scenario") -
     if data is None:
         r.fail("", "the file is empty; a scenario needs at least map, start and goal")
     data = r.mapping(data, "", TOP_KEYS)
-    if "version" in data and data["version"] != FORMAT_VERSION:
+    if "version" in data and (isinstance(data["version"], bool) or data["version"] != FORMAT_VERSION):
         r.fail("version", f"this stack reads scenario format {FORMAT_VERSION}, got {data['version']!r}")
     for required in ("map", "start", "goal"):
         if required not in data:
@@ -287,6 +298,15 @@ def parse(data: Any, source: str = "<memory>", default_name: str = "scenario") -
     sc = Scenario(name=name, map=r.map(data["map"]), source=source, **sections)
     _check_geometry(r, sc)
     return sc
+
+
+def _yaml_message(e: yaml.YAMLError) -> str:
+    """One line: what PyYAML found and where."""
+    mark = getattr(e, "problem_mark", None)
+    problem = getattr(e, "problem", None)
+    if mark is not None and problem:
+        return f"{problem} at line {mark.line + 1}, column {mark.column + 1}"
+    return str(e).splitlines()[0] if str(e) else type(e).__name__
 
 
 def load(path: str | Path) -> Scenario:
@@ -305,7 +325,7 @@ def load(path: str | Path) -> Scenario:
     except UnicodeDecodeError:
         raise ScenarioError(src, "", "is not UTF-8 text") from None
     except yaml.YAMLError as e:
-        raise ScenarioError(src, "", f"is not valid YAML: {str(e).splitlines()[0] if str(e) else e}") from None
+        raise ScenarioError(src, "", f"is not valid YAML: {_yaml_message(e)}") from None
     return parse(data, src, default_name=path.stem)
 
 
@@ -327,8 +347,9 @@ def to_dict(sc: Scenario) -> dict:
     out: dict[str, Any] = {"version": FORMAT_VERSION, "name": sc.name}
     out["vehicle"] = _dataclass_to_dict(sc.vehicle)
     out["map"] = {"bounds": list(sc.map.bounds), "resolution": sc.map.resolution, "obstacles": obstacles}
-    for k in ("start", "goal", "planner", "controller", "disturbances", "sim"):
-        out[k] = _dataclass_to_dict(getattr(sc, k))
+    for k in SECTIONS:
+        if k != "vehicle":
+            out[k] = _dataclass_to_dict(getattr(sc, k))
     return out
 
 

@@ -70,9 +70,11 @@ def rasterise(world: World) -> OccupancyGrid:
 
 def inflate(grid: OccupancyGrid, radius: float) -> OccupancyGrid:
     """The paper's inflated map: every cell within ``radius`` of an occupied cell (or the map edge) is occupied."""
-    r = int(np.floor(radius / grid.resolution))
+    # In cell units with a tolerance: 1.0 m / 0.1 m must keep the cells exactly at the radius.
+    r_cells = radius / grid.resolution
+    r = int(np.floor(r_cells + 1e-9))
     yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
-    disc = (xx**2 + yy**2) * grid.resolution**2 <= radius**2
+    disc = xx**2 + yy**2 <= r_cells**2 + 1e-9
     padded = np.pad(grid.occupied, r, constant_values=True)
     grown = ndimage.binary_dilation(padded, structure=disc)[r:-r or None, r:-r or None] if r > 0 else grid.occupied
     grown = np.asarray(grown)

@@ -27,9 +27,12 @@ def steer_for_virtual(hitch, delta_t, p: VehicleParams, m: Any = NUMPY_MATH):
 
 
 def virtual_for_steer(hitch, delta_f, p: VehicleParams):
-    """Eq. (15): the virtual steer angle produced by front steer ``delta_f`` at hitch angle ``hitch``."""
-    s, c, t = np.sin(hitch), np.cos(hitch), np.tan(delta_f)
-    return np.arctan((p.wheelbase * s - p.hitch_offset * c * t) / (p.wheelbase * c + p.hitch_offset * s * t))
+    """Eq. (15): the virtual steer angle produced by front steer ``delta_f`` at hitch angle ``hitch``.
+
+    Eq. (15) is ``tan(hitch - atan(L_H / L tan(delta_f)))`` inside its atan; written as the difference it
+    holds at every hitch angle, where the ratio form wraps once its denominator changes sign (~70 deg).
+    """
+    return hitch - np.arctan(p.hitch_offset / p.wheelbase * np.tan(delta_f))
 
 
 def virtual_steer_bounds(hitch, p: VehicleParams):

@@ -1,0 +1,4 @@
+# Bounds whose maximum is below the minimum.
+map: {bounds: [20, -10, -20, 10]}
+start: {x: 5.0, y: 0.0}
+goal: {x: -5.0, y: 0.0}

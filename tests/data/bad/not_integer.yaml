@@ -1,0 +1,5 @@
+# An integer setting given a fraction.
+planner: {max_expansions: 100.5}
+map: {bounds: [-20, -10, 20, 10]}
+start: {x: 5.0, y: 0.0}
+goal: {x: -5.0, y: 0.0}

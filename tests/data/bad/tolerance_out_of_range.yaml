@@ -1,0 +1,4 @@
+# A goal tolerance that is not positive.
+map: {bounds: [-20, -10, 20, 10]}
+start: {x: 5.0, y: 0.0}
+goal: {x: -5.0, y: 0.0, tolerance: {position: 0}}

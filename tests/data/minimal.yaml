@@ -1,0 +1,5 @@
+# The smallest valid scenario: only the required sections; everything else takes its default.
+map:
+  bounds: [-20, -10, 20, 10]
+start: {x: 5.0, y: 0.0}
+goal: {x: -5.0, y: 0.0}

@@ -1,0 +1,232 @@
+"""Scenario files (format v1): loading, defaults, the resolved round trip and every kind of bad file."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from pathlib import Path
+
+import jsonschema
+import numpy as np
+import pytest
+import yaml
+
+from stack.core.config import PlannerConfig, StartPose
+from stack.core.params import file_key
+from stack.core.vehicle import VehicleParams
+from stack.scenario import SECTIONS, TOP_KEYS, Scenario, ScenarioError, dump, load, parse, to_dict
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIOS = sorted((ROOT / "scenarios").glob("*.yaml"))
+DATA = Path(__file__).resolve().parent / "data"
+SCHEMA = json.loads((ROOT / "stack" / "schema" / "scenario.schema.json").read_text(encoding="utf-8"))
+
+# Every file in tests/data/bad/: the key path the error must name ("" for file-level errors), a fragment of the
+# message, and whether the JSON Schema can see the problem too (geometry and YAML-level ones it cannot).
+BAD = {
+    "unknown_key": ("vehicle.whee_base", "unknown key (did you mean 'wheelbase'?)", True),
+    "unknown_top_key": ("planer", "unknown key (did you mean 'planner'?)", True),
+    "unknown_nested_key": ("goal.tolerance.distance", "unknown key", True),
+    "wrong_type": ("vehicle.wheelbase", "expected a number, got 'long'", True),
+    "wrong_type_bool": ("start.yaw_deg", "expected a number, got True", True),
+    "wrong_type_section": ("vehicle", "expected a mapping", True),
+    "not_integer": ("planner.max_expansions", "expected an integer", True),
+    "nan": ("vehicle.width", "expected a finite number", False),
+    "inf": ("start.x", "expected a finite number", False),
+    "negative_length": ("vehicle.trailer_wheelbase", "must be > 0.0", True),
+    "zero_length": ("vehicle.wheelbase", "must be > 0.0", True),
+    "zero_box": ("map.obstacles[0].box", "length and width must be > 0", True),
+    "trailer_front_too_long": ("vehicle.trailer_front", "must be less than trailer_wheelbase", False),
+    "limit_out_of_range": ("vehicle.max_steer_deg", "must be <= 80.0", True),
+    "tolerance_out_of_range": ("goal.tolerance.position", "must be > 0.0", True),
+    "bad_choice": ("planner.algorithm", "expected one of", True),
+    "concave_polygon": ("map.obstacles[0].polygon", "must be convex", False),
+    "bad_bounds": ("map.bounds", "x_max must exceed x_min", False),
+    "start_outside_map": ("start", "lies outside map.bounds", False),
+    "goal_outside_map": ("goal", "lies outside map.bounds", False),
+    "start_in_collision": ("start", "footprint overlaps an obstacle", False),
+    "start_off_edge": ("start", "overlaps an obstacle or the map edge", False),
+    "goal_in_collision": ("goal", "footprint at the goal overlaps", False),
+    "start_hitch_beyond_limit": ("start.hitch_deg", "exceeds vehicle.max_hitch_deg", False),
+    "missing_goal": ("goal", "is required", True),
+    "wrong_version": ("version", "reads scenario format 1", True),
+    "version_bool": ("version", "reads scenario format 1", True),
+    "bad_name": ("name", "usable as a folder name", True),
+    "empty": ("", "the file is empty", False),
+    "not_yaml": ("", "is not valid YAML", False),
+    "not_a_mapping": ("", "expected a mapping", True),
+    "not_utf8": ("", "is not UTF-8", False),
+    "alias_bomb": ("", "YAML aliases (*a) are not allowed", False),
+    "map_too_large": ("map", "exceed the limit", False),
+}
+
+
+def _validator():
+    return jsonschema.Draft202012Validator(SCHEMA)
+
+
+def assert_same_scenario(a, b, path="scenario"):
+    """Field-by-field equality with floats compared to 1e-9 (degrees are written rounded to 1e-10)."""
+    if dataclasses.is_dataclass(a):
+        assert type(a) is type(b), path
+        for f in dataclasses.fields(a):
+            if f.name != "source":
+                assert_same_scenario(getattr(a, f.name), getattr(b, f.name), f"{path}.{f.name}")
+    elif isinstance(a, (tuple, list)):
+        assert len(a) == len(b), path
+        for i, (x, y) in enumerate(zip(a, b)):
+            assert_same_scenario(x, y, f"{path}[{i}]")
+    elif isinstance(a, float) and not isinstance(a, bool):
+        assert b == pytest.approx(a, rel=1e-9, abs=1e-9), path
+    else:
+        assert a == b, path
+
+
+# --- good files --------------------------------------------------------------------------------------------------
+
+def test_both_shipped_scenarios_are_there():
+    assert {p.stem for p in SCENARIOS} >= {"perpendicular", "parallel"}
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.stem)
+def test_shipped_scenarios_load(path):
+    sc = load(path)
+    assert isinstance(sc, Scenario)
+    assert sc.name == path.stem
+    assert sc.source == str(path)
+    assert len(sc.map.obstacles) >= 2
+    assert sc.world.bounds == sc.map.bounds
+
+
+def test_perpendicular_values_are_read_in_file_units():
+    sc = load(ROOT / "scenarios" / "perpendicular.yaml")
+    assert sc.goal.yaw == pytest.approx(math.pi / 2)  # yaw_deg: 90
+    assert sc.goal.tolerance.yaw == pytest.approx(math.radians(5.0))
+    assert sc.start == StartPose(x=12.0, y=4.0, yaw=0.0, hitch=0.0)
+    box = sc.map.obstacles[0]
+    assert box.kind == "box" and box.values == (-4.0, -5.0, 5.0, 2.2, 90.0)
+    # A 5 x 2.2 box turned by 90 deg: 2.2 wide along x, 5 long along y.
+    poly = box.polygon()
+    np.testing.assert_allclose(poly.max(axis=0) - poly.min(axis=0), [2.2, 5.0], atol=1e-12)
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.stem)
+def test_resolved_dump_reloads_to_an_equal_scenario(path, tmp_path):
+    sc = load(path)
+    text = dump(sc)
+    resolved = tmp_path / f"{sc.name}.resolved.yaml"
+    resolved.write_text(text, encoding="utf-8")
+    again = load(resolved)
+    assert_same_scenario(sc, again)
+    # And the dump is a fixed point: dumping the re-read scenario gives the same text.
+    assert dump(again) == text
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.stem)
+def test_resolved_dict_has_every_key(path):
+    d = to_dict(load(path))
+    assert list(d) == list(TOP_KEYS)
+    for section, cls in SECTIONS.items():
+        assert set(d[section]) == {file_key(f) for f in dataclasses.fields(cls)}, section
+    assert set(d["map"]) == {"bounds", "resolution", "obstacles"}
+
+
+def test_defaults_are_filled_in():
+    sc = load(DATA / "minimal.yaml")
+    assert sc.name == "minimal"  # from the file name
+    assert sc.vehicle == VehicleParams()
+    assert sc.planner == PlannerConfig()
+    for section, cls in SECTIONS.items():
+        if section not in ("start", "goal"):
+            assert getattr(sc, section) == cls(), section
+    assert sc.map.resolution == 0.1 and sc.map.obstacles == ()
+    assert sc.start == StartPose(x=5.0, y=0.0, yaw=0.0, hitch=0.0)
+    assert sc.goal.tolerance.position == 0.3 and sc.goal.tolerance.yaw == pytest.approx(math.radians(5.0))
+
+
+def test_defaults_match_the_issue():
+    # The defaults the format promises: the paper's Table V rig and a typical SUV + box trailer.
+    v = VehicleParams()
+    assert (v.wheelbase, v.hitch_offset, v.trailer_wheelbase) == (2.896, 1.159, 2.693)
+    assert (v.width, v.front_overhang, v.rear_overhang) == (1.9, 0.9, 1.0)
+    assert (v.trailer_width, v.trailer_front, v.trailer_rear) == (2.0, 2.0, 1.0)
+    assert v.max_steer == pytest.approx(0.75) and v.max_virtual_steer == pytest.approx(0.5)
+    assert v.max_hitch == pytest.approx(math.radians(60.0))
+
+
+def test_empty_sections_mean_defaults():
+    data = yaml.safe_load((DATA / "minimal.yaml").read_text())
+    data["vehicle"] = None
+    data["planner"] = {"paper": None}
+    sc = parse(data, "mem.yaml")
+    assert sc.vehicle == VehicleParams() and sc.planner == PlannerConfig()
+
+
+def test_integer_settings_accept_whole_floats():
+    data = yaml.safe_load((DATA / "minimal.yaml").read_text())
+    data["planner"] = {"max_expansions": 500.0}
+    sc = parse(data, "mem.yaml")
+    assert sc.planner.max_expansions == 500 and isinstance(sc.planner.max_expansions, int)
+
+
+def test_parse_names_its_source_in_errors():
+    with pytest.raises(ScenarioError) as err:
+        parse({"map": {"bounds": [0, 0, 1]}, "start": {}, "goal": {}}, "inline-source")
+    assert str(err.value).startswith("inline-source: map.bounds: ")
+
+
+def test_missing_file_and_directory():
+    with pytest.raises(ScenarioError, match="no such file"):
+        load(DATA / "does-not-exist.yaml")
+    with pytest.raises(ScenarioError, match="is a directory"):
+        load(DATA)
+
+
+# --- bad files ---------------------------------------------------------------------------------------------------
+
+def test_every_bad_file_has_an_expectation():
+    on_disk = {p.stem for p in (DATA / "bad").glob("*.yaml")}
+    assert on_disk == set(BAD)
+
+
+@pytest.mark.parametrize("stem", sorted(BAD))
+def test_bad_file_is_rejected_naming_file_and_key(stem):
+    key, fragment, _ = BAD[stem]
+    path = DATA / "bad" / f"{stem}.yaml"
+    with pytest.raises(ScenarioError) as err:
+        load(path)
+    e = err.value
+    msg = str(e)
+    assert e.source == str(path) and msg.startswith(f"{path}: ")
+    assert e.key == key
+    if key:
+        assert msg.startswith(f"{path}: {key}: ")
+    assert fragment in msg
+    assert "\n" not in msg  # one line, as the CLI prints it
+
+
+@pytest.mark.parametrize("stem", sorted(s for s, (_, _, schema_sees) in BAD.items() if schema_sees))
+def test_schema_rejects_the_structural_mistakes_too(stem):
+    data = yaml.safe_load((DATA / "bad" / f"{stem}.yaml").read_text(encoding="utf-8"))
+    assert list(_validator().iter_errors(data)), f"the schema accepts {stem}.yaml"
+
+
+def test_minimal_file_is_valid_for_reader_and_schema():
+    data = yaml.safe_load((DATA / "minimal.yaml").read_text(encoding="utf-8"))
+    _validator().validate(data)
+    load(DATA / "minimal.yaml")
+
+
+# --- the JSON Schema on the shipped scenarios --------------------------------------------------------------------
+
+def test_schema_is_a_valid_draft_2020_12_schema():
+    jsonschema.Draft202012Validator.check_schema(SCHEMA)
+    assert SCHEMA["$schema"] == "https://json-schema.org/draft/2020-12/schema"
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.stem)
+def test_schema_validates_resolved_and_written_scenarios(path):
+    v = _validator()
+    v.validate(to_dict(load(path)))
+    v.validate(yaml.safe_load(path.read_text(encoding="utf-8")))
