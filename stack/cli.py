@@ -20,6 +20,8 @@ from stack.core.kinematics import trailer_axle
 from stack.pipeline import Outcome, run_scenario
 from stack.scenario import Scenario, ScenarioError, dump, load
 from stack.sinks.csv_sink import CsvSink
+from stack.sinks.mcap_sink import McapSink
+from stack.sinks.rerun_sink import RerunSink, recording_id
 from stack.sinks.files import PLAN_COLUMNS, plan_table, write_csv, write_json, write_text
 from stack.sinks.summary_plot import write_summary_png
 
@@ -114,7 +116,9 @@ def run(args) -> int:
     folder = _make_folder(args.out, sc.name)
     print(f"run folder: {folder}")
     write_text(folder / "scenario.resolved.yaml", dump(sc))
-    sinks = [CsvSink(folder)]
+    sinks = [CsvSink(folder),
+             RerunSink(folder / "recording.rrd", recording_id(sc.name, args.seed, _dt.datetime.now())),
+             McapSink(folder / "recording.mcap")]
     out = None
     try:
         out = run_scenario(sc, args.seed, sinks, progress=lambda s: print(f"  {s} ...", flush=True))

@@ -27,12 +27,12 @@ def write_csv(path: Path, columns, rows: np.ndarray) -> None:
         np.savetxt(f, rows, delimiter=",", fmt="%.10g")
 
 
-def _clean(obj):
-    """JSON cannot hold NaN or inf: write them as null."""
+def json_ready(obj):
+    """Plain JSON types for numpy values; NaN and inf (which JSON cannot hold) become null."""
     if isinstance(obj, dict):
-        return {k: _clean(v) for k, v in obj.items()}
+        return {k: json_ready(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
+        return [json_ready(v) for v in obj]
     if isinstance(obj, (float, np.floating)):
         return float(obj) if math.isfinite(obj) else None
     if isinstance(obj, np.integer):
@@ -45,7 +45,7 @@ def _clean(obj):
 def write_json(path: Path, obj) -> None:
     """Pretty JSON, written to a temporary name and renamed so a reader never sees half a file."""
     tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(_clean(obj), indent=2) + "\n", encoding="utf-8")
+    tmp.write_text(json.dumps(json_ready(obj), indent=2) + "\n", encoding="utf-8")
     tmp.replace(path)
 
 

@@ -1,0 +1,229 @@
+"""NMPC tracker of a time-indexed reference: built once, then each step sets parameters, warm starts and solves.
+
+The plant's steering angle is not measured (the measured state is the 4-vector of the model), so the
+tracker carries the steer as a state of its own problem and assumes the last command it sent is the
+steer in force when the next period starts; before the first command it assumes ``initial_steer``
+(default: the plan's steer at the first step's time). With ``cfg.estimate_bias`` a
+:class:`ModelErrorObserver` estimates a constant steering bias (and the speed scale error) and the
+prediction model uses ``delta_effective = delta_cmd + bias``.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Callable
+
+import numpy as np
+
+from stack.control.discs import DiscCover, disc_centres_array, disc_cover, linearise_clearance
+from stack.control.observer import ModelErrorObserver, ObserverParams
+from stack.control.ocp import build_tracking_ocp, discrete_model
+from stack.control.solvers import make_backend
+from stack.core.config import ControllerConfig
+from stack.core.grid import DistanceField
+from stack.core.records import ControlOutput, Diagnostics
+from stack.core.reference import Reference
+from stack.core.vehicle import VehicleParams
+
+TWO_PI = 2.0 * np.pi
+
+
+def soft_min_np(values: np.ndarray, sharpness: float) -> np.ndarray:
+    """The OCP's soft-min (:func:`stack.control.ocp.soft_min`) over the last axis, in numpy."""
+    m = values.min(axis=-1)
+    return m - np.log(np.exp(-sharpness * (values - m[..., None])).sum(axis=-1)) / sharpness
+
+
+def align_yaws(x: np.ndarray, like: np.ndarray) -> np.ndarray:
+    """``x`` with its yaw angles moved by whole turns to the branch nearest to ``like``'s (references are unwrapped)."""
+    out = np.array(x, dtype=float)
+    out[2:4] += TWO_PI * np.round((like[2:4] - out[2:4]) / TWO_PI)
+    return out
+
+
+class NmpcTracker:
+    """Multiple-shooting NMPC on the core model, IPOPT by default; see the module docstring for the steer state."""
+
+    def __init__(self, reference: Reference, vehicle: VehicleParams, cfg: ControllerConfig = ControllerConfig(),
+                 distance_field: DistanceField | None = None, *, initial_steer: float | None = None,
+                 substeps: int = 2, cover: DiscCover | None = None, clearance_model: str = "linearised",
+                 clearance_sharpness: float = 40.0, clearance_tolerance: float = 0.1,
+                 observer: ObserverParams = ObserverParams(), clock: Callable[[], float] = time.perf_counter) -> None:
+        """Build the problem and the solver.
+
+        ``distance_field`` None drops the clearance constraints; ``cover`` defaults to 4 car and 3 trailer
+        discs; ``clearance_model`` 'linearised' (affine model of the field at the warm start, refreshed each
+        step) or 'interpolant' (the field inside the problem; slower, for comparison).
+        """
+        if clearance_model not in ("linearised", "interpolant"):
+            raise ValueError(f"unknown clearance_model {clearance_model!r}")
+        self._reference = reference
+        self._vehicle = vehicle
+        self._cfg = cfg
+        self._field = distance_field
+        self._clock = clock
+        self._cover = (cover or disc_cover(vehicle, 8, 6)) if distance_field is not None else None
+        self._ocp_sharpness = clearance_sharpness
+        self._clearance_tolerance = clearance_tolerance
+        self._ocp = build_tracking_ocp(
+            vehicle, cfg, self._cover, substeps=substeps, sharpness=clearance_sharpness,
+            interpolated_field=distance_field if clearance_model == "interpolant" else None)
+        self._backend = make_backend(cfg.solver, self._ocp, cfg.max_iter)
+        self._step_model = discrete_model(vehicle, cfg.dt, substeps)
+        self._observer = ModelErrorObserver(vehicle, observer, substeps) if cfg.estimate_bias else None
+        if initial_steer is None:
+            initial_steer = float(reference.input_at(reference.t[0])[1])
+        self._steer = float(np.clip(initial_steer, -vehicle.max_steer, vehicle.max_steer))
+        n_w, n_g = self._ocp.layout.n_w, self._ocp.layout.n_g
+        self._w: np.ndarray | None = None
+        self._lam_x = np.zeros(n_w)
+        self._lam_g = np.zeros(n_g)
+        self._t_prev: float | None = None
+        self._y_prev: np.ndarray | None = None
+        self._u_prev: np.ndarray | None = None
+        self._failures = 0
+        self._shift_maps: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+    @property
+    def failures(self) -> int:
+        """Solves that failed so far (each applied the shifted previous solution instead)."""
+        return self._failures
+
+    @property
+    def bias_estimate(self) -> float:
+        """The steering-bias estimate in use [rad] (0 without ``estimate_bias``)."""
+        return self._observer.bias if self._observer else 0.0
+
+    @property
+    def speed_gain_estimate(self) -> float:
+        """The delivered-per-commanded speed in use (1 without ``estimate_bias``)."""
+        return self._observer.speed_gain if self._observer else 1.0
+
+    def step(self, t: float, measured: np.ndarray) -> ControlOutput:
+        """Solve for the command to apply from ``t``; on failure apply the shifted previous solution."""
+        cfg, lay, pl = self._cfg, self._ocp.layout, self._ocp.params
+        x_ref, u_ref = self._reference.window(t, cfg.horizon, cfg.dt)
+        y = np.asarray(measured, dtype=float).reshape(4)
+        valid = bool(np.all(np.isfinite(y)))
+        if valid:
+            y = align_yaws(y, x_ref[0])
+            if self._observer and self._y_prev is not None and self._t_prev is not None:
+                self._observer.update(align_yaws(self._y_prev, y), self._u_prev, y, t - self._t_prev)
+        bias, gain = self.bias_estimate, self.speed_gain_estimate
+
+        if self._w is None:
+            w0 = self._guess_from_reference(x_ref, u_ref, bias)
+            lam_x0, lam_g0 = self._lam_x, self._lam_g
+        else:
+            w0, lam_x0, lam_g0 = self._shifted(t)
+        w0[lay.z[0]] = np.concatenate((y if valid else w0[lay.z[0, :4]], [self._steer]))
+
+        t0 = self._clock()
+        if valid:
+            affine, shift, relax = self._clearance_models(w0, x_ref) if pl.n_bodies else (None, None, None)
+            p = pl.pack(y, self._steer, bias, gain, x_ref, u_ref, affine, shift, relax)
+            res = self._backend.solve(w0, lam_x0, lam_g0, p)
+            ok = res.success and bool(np.all(np.isfinite(res.w)))
+            iterations, status = res.iterations, ("ok" if ok else res.status)
+        else:
+            ok, iterations, status = False, 0, "invalid_measurement"
+        solve_ms = 1e3 * (self._clock() - t0)
+
+        if ok:
+            self._w = res.w
+            self._lam_x = np.where(np.isfinite(res.lam_x), res.lam_x, 0.0)
+            self._lam_g = np.where(np.isfinite(res.lam_g), res.lam_g, 0.0)
+        else:
+            self._failures += 1
+            self._w, self._lam_x, self._lam_g = w0, lam_x0, lam_g0
+        u = self._command(self._w)
+
+        self._t_prev = t
+        self._y_prev = y if valid else None
+        self._u_prev = u
+        self._steer = float(u[1])
+        predicted = self._w[lay.z[:, :4]].copy()
+        diag = Diagnostics(solve_ms=solve_ms, iterations=int(iterations), status=status, failed=not ok,
+                           predicted=predicted, reference=np.array(x_ref), bias_estimate=bias)
+        return ControlOutput(u, diag)
+
+    def _command(self, w: np.ndarray) -> np.ndarray:
+        """(v, delta) of the first stage, clipped to the actuator limits; finite whatever ``w`` holds."""
+        lay, veh = self._ocp.layout, self._vehicle
+        v, delta = float(w[lay.u[0, 0]]), float(w[lay.z[1, 4]])
+        if not np.isfinite(v):
+            v = 0.0
+        if not np.isfinite(delta):
+            delta = self._steer
+        step = veh.max_steer_rate * self._cfg.dt
+        delta = float(np.clip(delta, self._steer - step, self._steer + step))
+        return np.array([np.clip(v, -veh.max_speed, veh.max_speed), np.clip(delta, -veh.max_steer, veh.max_steer)])
+
+    def _guess_from_reference(self, x_ref: np.ndarray, u_ref: np.ndarray, bias: float) -> np.ndarray:
+        """The plan over the window as a primal guess (the first solve's warm start)."""
+        lay, veh, dt = self._ocp.layout, self._vehicle, self._cfg.dt
+        w = np.zeros(lay.n_w)
+        steer = np.concatenate(([self._steer], np.clip(u_ref[:, 1] - bias, -veh.max_steer, veh.max_steer)))
+        w[lay.z] = np.column_stack((x_ref, steer))
+        rate = np.clip(np.diff(steer) / dt, -veh.max_steer_rate, veh.max_steer_rate)
+        w[lay.u] = np.column_stack((np.clip(u_ref[:, 0], -veh.max_speed, veh.max_speed), rate))
+        # Slacks stay 0: the relaxation makes the plan itself satisfy the clearance rows.
+        return w
+
+    def _body_gaps(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Disc centres ``[..., D, 2]`` and each disc's gap beyond radius and margin ``[..., D]`` for states ``x``."""
+        centres = disc_centres_array(x, self._cover, self._vehicle)
+        return centres, self._field.at(centres) - self._cover.radii - self._cfg.clearance_margin
+
+    def _clearance_models(self, w: np.ndarray, x_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per stage 1..N: affine disc models ``[N, D, 3]`` at the guess ``w``, soft-min shifts and relaxations ``[N, 2]``.
+
+        The relaxation is how far the plan's own soft-min gap (at the reference window) falls short of zero:
+        planners pass obstacles closer than a disc cover plus margin allows (their own check is the inflated
+        centre line), and without it the tracker would leave the plan in every tight spot to buy clearance
+        the plan never had. With it the bodies keep the margin where the plan does and, elsewhere, come no
+        closer than the plan.
+        """
+        n_car = len(self._cover.car_offsets)
+        k = self._ocp_sharpness
+        centres, gap = self._body_gaps(w[self._ocp.layout.z[1:, :4]])
+        models = linearise_clearance(self._field, centres)
+        shift = np.stack((gap[:, :n_car].min(axis=1), gap[:, n_car:].min(axis=1)), axis=1)
+        _, plan_gap = self._body_gaps(x_ref[1:])
+        relax = np.stack((soft_min_np(plan_gap[:, :n_car], k), soft_min_np(plan_gap[:, n_car:], k)), axis=1)
+        return models, shift, np.maximum(self._clearance_tolerance - relax, 0.0)
+
+    def _shift_map(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """Index maps moving every stage block ``k`` stages earlier (the tail repeats the last stage)."""
+        if k not in self._shift_maps:
+            lay = self._ocp.layout
+            n = self._cfg.horizon
+            mw, mg = np.arange(lay.n_w), np.arange(lay.n_g)
+            z_src = np.minimum(np.arange(n + 1) + k, n)
+            u_src = np.minimum(np.arange(n) + k, n - 1)
+            mw[lay.z] = lay.z[z_src]
+            mw[lay.u] = lay.u[u_src]
+            if lay.s.size:
+                mw[lay.s] = lay.s[u_src]
+            mg[lay.g_dyn] = lay.g_dyn[z_src]
+            mg[lay.g_path] = lay.g_path[u_src]
+            self._shift_maps[k] = (mw, mg)
+        return self._shift_maps[k]
+
+    def _shifted(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The previous primal-dual solution moved to time ``t``, the tail extended by the model."""
+        lay, n = self._ocp.layout, self._cfg.horizon
+        k = int(np.clip(round((t - self._t_prev) / self._cfg.dt), 0, n))
+        mw, mg = self._shift_map(k)
+        w, lam_x, lam_g = self._w[mw], self._lam_x[mw], self._lam_g[mg]
+        if k > 0:
+            # Hold the last input with zero steer rate and roll the model forward, so the tail is dynamically
+            # consistent instead of a standing copy of the last state.
+            bias, gain = self.bias_estimate, self.speed_gain_estimate
+            for j in range(n - k, n):
+                z, u = w[lay.z[j]], w[lay.u[j]]
+                u[1] = 0.0
+                w[lay.u[j]] = u
+                x_next = np.asarray(self._step_model(z[:4], u[0], z[4], bias, gain)).ravel()
+                w[lay.z[j + 1]] = np.concatenate((x_next, [z[4]]))
+        return w, lam_x, lam_g

@@ -1,0 +1,165 @@
+"""``stack-metrics PATH...``: tracking-error metrics recomputed from recording.mcap logs alone, as CSV or JSON.
+
+PATH is a ``.mcap`` file or a folder searched recursively (a run folder, or a folder of many runs). One row per
+run and controller. ``--check`` compares the recomputed numbers with the ``metrics.json`` beside each log (or,
+without one, with the metrics the log recorded) and fails when they disagree.
+
+A CLI: the only place here that prints and returns exit codes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import math
+import sys
+from pathlib import Path
+
+from stack.metrics import result_metrics
+from stack.sinks.files import json_ready
+from stack.sinks.mcap_read import LogFormatError, LoggedRun, LoggedSession, read_session
+
+EXIT_OK, EXIT_MISMATCH, EXIT_INPUT = 0, 1, 2
+
+ID_KEYS = ("path", "scenario", "seed", "run", "outcome", "ticks")
+"""The first columns of every row; the metrics follow in the order :func:`stack.metrics.run_metrics` gives them."""
+
+
+def logged_run_metrics(session: LoggedSession, run: LoggedRun) -> dict:
+    """The metrics of one logged run: the arrays extracted from the log go through the one definition that
+    also writes metrics.json (:func:`stack.metrics.result_metrics`), so the two cannot drift apart."""
+    return result_metrics(run.result, session.goal, session.vehicle)
+
+
+def session_rows(session: LoggedSession) -> list[dict]:
+    """One row per run: :data:`ID_KEYS`, then the metrics."""
+    rows = []
+    for run in session.runs:
+        row = {"path": str(session.path), "scenario": session.scenario_name, "seed": session.seed,
+               "run": run.result.run, "outcome": run.result.outcome, "ticks": len(run.result.t)}
+        row.update(logged_run_metrics(session, run))
+        rows.append(row)
+    return rows
+
+
+def find_logs(paths: list[str]) -> tuple[list[Path], list[str]]:
+    """The .mcap files named or found under folders (sorted), and the arguments that were neither."""
+    found, bad = [], []
+    for arg in paths:
+        p = Path(arg)
+        if p.is_dir():
+            found.extend(sorted(q for q in p.rglob("*.mcap") if q.is_file()))
+        elif p.is_file() and p.suffix == ".mcap":
+            found.append(p)
+        else:
+            bad.append(arg)
+    return list(dict.fromkeys(found)), bad
+
+
+def _flat(row: dict) -> dict:
+    """CSV cells: the nested solve-time statistics as solve_time_ms_median etc., NaN as empty."""
+    out = {}
+    for k, v in json_ready(row).items():
+        if isinstance(v, dict):
+            out.update({f"{k}_{sub}": ("" if x is None else x) for sub, x in v.items()})
+        else:
+            out[k] = "" if v is None else v
+    return out
+
+
+def to_csv(rows: list[dict]) -> str:
+    """Rows as CSV text with a header: the union of the rows' columns, in order of first appearance."""
+    flat = [_flat(r) for r in rows]
+    fields = list(dict.fromkeys([*ID_KEYS, *(k for r in flat for k in r)]))
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=fields, lineterminator="\n", restval="")
+    w.writeheader()
+    w.writerows(flat)
+    return buf.getvalue()
+
+
+def _same(a, b, rel: float = 1e-9, abs_: float = 1e-12) -> bool:
+    """Equal up to float round-off (JSON text and a recomputation may differ in the last bits)."""
+    if isinstance(a, dict) or isinstance(b, dict):
+        return isinstance(a, dict) and isinstance(b, dict) and a.keys() == b.keys() and all(
+            _same(a[k], b[k], rel, abs_) for k in a)
+    if isinstance(a, (bool, str)) or isinstance(b, (bool, str)) or a is None or b is None:
+        return a == b
+    return math.isclose(float(a), float(b), rel_tol=rel, abs_tol=abs_)
+
+
+def compare(row: dict, expected: dict) -> list[str]:
+    """Every metric of ``expected`` that the recomputed row lacks or disagrees with, as readable lines."""
+    got = json_ready(row)
+    return [f"{k}: log {got.get(k, '<missing>')!r} != recorded {v!r}" for k, v in expected.items()
+            if k not in got or not _same(got[k], v)]
+
+
+def expected_metrics(session: LoggedSession, run: LoggedRun) -> tuple[str, dict] | None:
+    """What to check a run against: metrics.json beside the log, else what the log recorded."""
+    mj = session.path.parent / "metrics.json"
+    if mj.is_file():
+        runs = json.loads(mj.read_text(encoding="utf-8")).get("runs", {})
+        if run.result.run in runs:
+            return str(mj), runs[run.result.run]
+    if session.metrics and run.result.run in session.metrics.get("runs", {}):
+        return f"{session.path} metadata 'metrics'", session.metrics["runs"][run.result.run]
+    if run.recorded_metrics is not None:
+        return f"{session.path} metadata 'run/{run.result.run}'", run.recorded_metrics
+    return None
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="stack-metrics", description=__doc__.splitlines()[0])
+    ap.add_argument("paths", nargs="+", metavar="PATH", help=".mcap files or folders searched recursively")
+    out = ap.add_mutually_exclusive_group()
+    out.add_argument("--csv", metavar="FILE", help="write CSV to FILE (default: CSV on stdout)")
+    out.add_argument("--json", action="store_true", help="write JSON (a list of rows) to stdout instead of CSV")
+    ap.add_argument("--check", action="store_true",
+                    help="fail (exit 1) when a run's numbers differ from its metrics.json or recorded metrics")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Console entry point."""
+    args = _parser().parse_args(argv)
+    logs, bad = find_logs(args.paths)
+    for arg in bad:
+        print(f"error: {arg}: not a .mcap file or a folder", file=sys.stderr)
+    if not logs and not bad:
+        print("error: no .mcap files found", file=sys.stderr)
+    rows, code = [], EXIT_INPUT if bad or not logs else EXIT_OK
+    for path in logs:
+        try:
+            session = read_session(path)
+        except (LogFormatError, OSError) as e:
+            print(f"error: {path}: {e}", file=sys.stderr)
+            code = EXIT_INPUT
+            continue
+        for run, row in zip(session.runs, session_rows(session)):
+            rows.append(row)
+            if args.check:
+                target = expected_metrics(session, run)
+                if target is None:
+                    print(f"check: {path} {run.result.run}: nothing recorded to compare with", file=sys.stderr)
+                    continue
+                diffs = compare(row, target[1])
+                for d in diffs:
+                    print(f"mismatch: {path} {run.result.run} vs {target[0]}: {d}", file=sys.stderr)
+                if diffs and code == EXIT_OK:
+                    code = EXIT_MISMATCH
+    if args.json:
+        text, dest = json.dumps(json_ready(rows), indent=2) + "\n", None
+    else:
+        text, dest = to_csv(rows), args.csv
+    if dest:
+        Path(dest).write_text(text, encoding="utf-8")
+    else:
+        sys.stdout.write(text)
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

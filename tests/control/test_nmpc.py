@@ -1,0 +1,107 @@
+"""Closed-loop behaviour of the NMPC tracker on scenario-free references (bounds measured, margins stated)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from stack.control import NmpcTracker
+from stack.control.demo import reverse_s_curve, straight_reverse
+from stack.core.config import ControllerConfig
+from stack.core.geometry import box_polygon
+from stack.core.grid import distance_field, rasterise
+from stack.core.vehicle import VehicleParams
+from stack.core.world import FootprintChecker, World
+
+P = VehicleParams()
+BIAS = math.radians(2.0)
+
+
+@pytest.fixture(scope="module")
+def straight():
+    return straight_reverse(P, duration=10.0)
+
+
+@pytest.fixture(scope="module")
+def s_curve():
+    return reverse_s_curve(P, duration=15.0)
+
+
+@pytest.mark.parametrize("solver", ["ipopt", "sqp", "rti"])
+def test_lateral_offset_on_a_straight_reverse_dies_out(straight, solver, run_loop, Disturbance):
+    ctrl = NmpcTracker(straight, P, ControllerConfig(solver=solver))
+    run = run_loop(ctrl, straight, P, Disturbance(offset=0.3, yaw_offset=math.radians(3.0)), duration=8.0)
+    e = np.abs(run.e_ct)
+    assert e[0] == pytest.approx(0.3, abs=1e-6)
+    # Measured (all three solvers): 0.021 m at 4 s and 0.0063 m over 6-8 s; bounds leave ~3x margin.
+    assert e[40] < 0.06
+    assert e[60:].max() < 0.02
+    assert not run.failed.any()
+    assert e.max() < 0.45, "the adverse heading may grow the error at first (measured 0.33 m), not run away"
+
+
+def test_a_steering_bias_without_estimation_stays_bounded(s_curve, run_loop, Disturbance):
+    ctrl = NmpcTracker(s_curve, P, ControllerConfig(solver="rti"))
+    run = run_loop(ctrl, s_curve, P, Disturbance(steer_bias=BIAS, speed_scale=0.05), duration=12.0, seed=1)
+    # Measured 0.03 m worst case after the first seconds; 0.08 m leaves a margin of more than 2x.
+    assert np.abs(run.e_ct[30:]).max() < 0.08
+    assert np.all(run.bias == 0.0)
+
+
+def test_bias_estimate_converges_and_removes_the_offset(s_curve, run_loop, Disturbance):
+    d = Disturbance(steer_bias=BIAS, speed_scale=0.05, position_noise=0.01, yaw_noise=math.radians(0.2))
+    runs = {}
+    for estimate in (False, True):
+        ctrl = NmpcTracker(s_curve, P, ControllerConfig(solver="rti", estimate_bias=estimate))
+        runs[estimate] = run_loop(ctrl, s_curve, P, d, duration=15.0, seed=3)
+    est = runs[True].bias
+    # Measured: mean 1.99 deg over the last 5 s for a 2 deg bias; 0.3 deg tolerance is ~5 noise stds.
+    assert abs(np.degrees(est[100:].mean()) - 2.0) < 0.3
+    assert abs(np.degrees(est[-1]) - 2.0) < 0.5
+    rms = {k: float(np.sqrt(np.mean(r.e_ct[40:] ** 2))) for k, r in runs.items()}
+    # Measured 0.008 m with the estimate against 0.018 m without.
+    assert rms[True] < 0.7 * rms[False]
+
+
+def test_iteration_cap_failures_fall_back_to_finite_commands(straight, run_loop, Disturbance):
+    ctrl = NmpcTracker(straight, P, ControllerConfig(solver="ipopt", max_iter=1))
+    run = run_loop(ctrl, straight, P, Disturbance(offset=0.2), duration=2.0)
+    assert run.failed.all() and ctrl.failures == len(run.failed)
+    assert np.all(np.isfinite(run.u))
+    # The fallback is the shifted plan, so the rig keeps reversing at the planned speed.
+    np.testing.assert_allclose(run.u[:, 0], -1.0, atol=1e-9)
+
+
+def test_a_nan_measurement_is_a_counted_failure_and_the_loop_carries_on(s_curve):
+    ctrl = NmpcTracker(s_curve, P, ControllerConfig(solver="ipopt"))
+    x0 = s_curve.x[0]
+    outs = [ctrl.step(0.0, x0), ctrl.step(0.1, s_curve.state_at(0.1))]
+    bad = ctrl.step(0.2, np.array([np.nan, x0[1], x0[2], x0[3]]))
+    assert bad.diagnostics.failed and bad.diagnostics.status == "invalid_measurement"
+    assert np.all(np.isfinite(bad.u)) and np.all(np.isfinite(bad.diagnostics.predicted))
+    # The fallback is the last good solution shifted by one period (its tail extended by the model).
+    np.testing.assert_allclose(bad.diagnostics.predicted[:-1], outs[1].diagnostics.predicted[1:], atol=1e-12)
+    assert bad.u[0] == pytest.approx(-1.0, abs=0.2)
+    good = ctrl.step(0.3, s_curve.state_at(0.3))
+    assert not good.diagnostics.failed and good.diagnostics.status == "ok"
+    assert ctrl.failures == 1
+    n = ctrl._cfg.horizon
+    assert good.diagnostics.predicted.shape == (n + 1, 4) and good.diagnostics.reference.shape == (n + 1, 4)
+
+
+def test_clearance_constraints_keep_the_trailer_off_a_wall_the_plan_grazes(straight, run_loop, Disturbance):
+    # The planned trailer side passes 0.1 m inside a wall face at y = -0.9 (trailer half width 1.0).
+    world = World.build((-20, -6, 8, 6), [box_polygon(-9.0, -1.9, 8.0, 2.0, 0.0)], 0.1)
+    field = distance_field(rasterise(world))
+    checker = FootprintChecker.build(world, P)
+    clearance = {}
+    for name, kw in (("none", {}), ("linearised", {"distance_field": field}),
+                     ("interpolant", {"distance_field": field, "clearance_model": "interpolant"})):
+        ctrl = NmpcTracker(straight, P, ControllerConfig(solver="ipopt"), **kw)
+        run = run_loop(ctrl, straight, P, Disturbance(), duration=10.0)
+        assert not run.failed.any()
+        clearance[name] = float(checker.clearance(run.x).min())
+    assert clearance["none"] < -0.05  # tracking the plan faithfully hits the wall (measured -0.10 m)
+    # With the soft constraints the bodies keep off it (measured: see the values in the message).
+    assert clearance["linearised"] > 0.02, clearance
+    assert clearance["interpolant"] > 0.02, clearance

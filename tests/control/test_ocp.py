@@ -1,0 +1,77 @@
+import numpy as np
+import pytest
+
+from stack.control.discs import disc_centres_array, disc_cover, linearise_clearance, trailer_axle_generic
+from stack.control.ocp import build_tracking_ocp, discrete_model
+from stack.core.config import ControllerConfig
+from stack.core.footprint import car_polygon, trailer_polygon
+from stack.core.geometry import box_polygon
+from stack.core.grid import distance_field, rasterise
+from stack.core.kinematics import rk4_step, trailer_axle
+from stack.core.vehicle import VehicleParams
+from stack.core.world import World
+
+
+@pytest.fixture
+def states():
+    rng = np.random.default_rng(4)
+    x = rng.uniform([-5, -5, -np.pi, -np.pi], [5, 5, np.pi, np.pi], size=(50, 4))
+    x[:, 3] = x[:, 2] - rng.uniform(-0.8, 0.8, 50)
+    return x
+
+
+def test_trailer_axle_matches_core(states):
+    p = VehicleParams()
+    xt, yt = trailer_axle_generic(states[:, 0], states[:, 1], states[:, 2], states[:, 3], p)
+    np.testing.assert_allclose(np.stack((xt, yt), axis=-1), trailer_axle(states, p), atol=1e-12)
+
+
+def test_prediction_model_is_the_core_model_integrated_the_same_way(states):
+    p = VehicleParams()
+    F = discrete_model(p, 0.1, 2)
+    u = np.array([-1.2, 0.3])
+    for x in states[:10]:
+        expected = rk4_step(rk4_step(x, u, 0.05, p), u, 0.05, p)
+        np.testing.assert_allclose(np.asarray(F(x, u[0], u[1], 0.0, 1.0)).ravel(), expected, atol=1e-12)
+    # Bias adds to the steer and the gain scales the speed.
+    expected = rk4_step(rk4_step(states[0], np.array([-1.1, 0.35]), 0.05, p), np.array([-1.1, 0.35]), 0.05, p)
+    np.testing.assert_allclose(np.asarray(F(states[0], -1.0, 0.3, 0.05, 1.1)).ravel(), expected, atol=1e-12)
+
+
+@pytest.mark.parametrize("n_car,n_trailer", [(1, 1), (4, 3), (6, 5)])
+def test_discs_cover_both_body_rectangles(states, n_car, n_trailer):
+    p = VehicleParams()
+    cover = disc_cover(p, n_car, n_trailer)
+    centres = disc_centres_array(states, cover, p)  # [S, D, 2]
+    s, t = np.meshgrid(np.linspace(0, 1, 15), np.linspace(0, 1, 15))
+    for polys, idx, r in ((car_polygon(states, p), slice(0, n_car), cover.car_radius),
+                          (trailer_polygon(states, p), slice(n_car, None), cover.trailer_radius)):
+        a, b, d = polys[:, 0], polys[:, 1], polys[:, 3]
+        pts = a[:, None, None] + s[..., None] * (b - a)[:, None, None] + t[..., None] * (d - a)[:, None, None]
+        dist = np.linalg.norm(pts.reshape(len(states), -1, 1, 2) - centres[:, None, idx], axis=-1).min(axis=-1)
+        assert dist.max() <= r + 1e-9
+    # And the radii are not wastefully large: the cover is tight at the slice corners.
+    assert cover.car_radius == pytest.approx(np.hypot(p.car_length / n_car / 2, p.width / 2))
+
+
+def test_affine_clearance_is_exact_along_a_straight_wall():
+    world = World.build((-10, -10, 10, 10), [box_polygon(0.0, -5.0, 12.0, 2.0, 0.0)], 0.1)
+    field = distance_field(rasterise(world))
+    pts = np.array([[-2.0, -2.0], [1.0, -1.5], [3.0, -3.0]])
+    model = linearise_clearance(field, pts)
+    np.testing.assert_allclose(model[:, :2], [[0.0, 1.0]] * 3, atol=1e-6)
+    moved = pts + np.array([0.3, 0.2])
+    approx = np.sum(model[:, :2] * moved, axis=-1) + model[:, 2]
+    np.testing.assert_allclose(approx, field.at(moved), atol=1e-6)
+
+
+def test_layout_indices_are_a_partition():
+    p = VehicleParams()
+    ocp = build_tracking_ocp(p, ControllerConfig(horizon=8), disc_cover(p))
+    lay = ocp.layout
+    w_idx = np.concatenate((lay.z.ravel(), lay.u.ravel(), lay.s.ravel()))
+    g_idx = np.concatenate((lay.g_dyn.ravel(), lay.g_path.ravel()))
+    assert sorted(w_idx) == list(range(lay.n_w)) == list(range(ocp.w.shape[0]))
+    assert sorted(g_idx) == list(range(lay.n_g)) == list(range(ocp.g.shape[0]))
+    assert ocp.p.shape[0] == ocp.params.size
+    assert lay.g_path.shape == (8, 3)
