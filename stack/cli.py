@@ -70,8 +70,25 @@ def _make_folder(out: str | None, name: str) -> Path:
     return new_run_folder(Path("logs"), name, _dt.datetime.now())
 
 
-def _raise_interrupt(signum, frame):
-    raise KeyboardInterrupt
+class _Interrupt:
+    """Ctrl-C and SIGTERM: a flag the tick loop polls, so every sink sees whole ticks only.
+
+    Until the loop has polled once (planning, set-up) there is no poller, so the signal raises
+    KeyboardInterrupt there instead.
+    """
+
+    def __init__(self):
+        self.requested = False
+        self.polled = False
+
+    def __call__(self) -> bool:
+        self.polled = True
+        return self.requested
+
+    def handle(self, signum, frame):
+        self.requested = True
+        if not self.polled:
+            raise KeyboardInterrupt
 
 
 def _print_runs(metrics: dict) -> None:
@@ -109,7 +126,7 @@ def _write_outputs(folder: Path, sc: Scenario, out: Outcome) -> None:
                       inflated, sc.vehicle, out.plan, tree, (sc.goal.x, sc.goal.y, sc.goal.yaw), runs)
 
 
-def run(args) -> int:
+def run(args, interrupt: "_Interrupt") -> int:
     """Everything after argument parsing; returns the exit code."""
     started = time.perf_counter()
     sc = load(args.scenario)
@@ -121,7 +138,8 @@ def run(args) -> int:
              McapSink(folder / "recording.mcap")]
     out = None
     try:
-        out = run_scenario(sc, args.seed, sinks, progress=lambda s: print(f"  {s} ...", flush=True))
+        out = run_scenario(sc, args.seed, sinks, progress=lambda s: print(f"  {s} ...", flush=True),
+                           stop=interrupt)
     except KeyboardInterrupt:
         out = None
     finally:
@@ -136,6 +154,9 @@ def run(args) -> int:
         print("interrupted; partial results kept", file=sys.stderr)
         return EXIT_INTERRUPTED
     _write_outputs(folder, sc, out)
+    if interrupt.requested:  # arrived after the last tick: everything is written, but say it was cut
+        print("interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
     pm = metrics["plan"]
     if not pm["found"]:
         print(f"no plan: {pm['reason']} ({pm['expansions']} expansions, {pm['planning_time_s']:.2f} s)",
@@ -156,10 +177,12 @@ def run(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     """Console entry point."""
     debug = "--debug" in (argv if argv is not None else sys.argv[1:])
-    signal.signal(signal.SIGTERM, _raise_interrupt)
+    interrupt = _Interrupt()
+    signal.signal(signal.SIGTERM, interrupt.handle)
+    signal.signal(signal.SIGINT, interrupt.handle)
     try:
         args = _parser().parse_args(argv)
-        return run(args)
+        return run(args, interrupt)
     except (ScenarioError, _ArgumentError) as e:
         if debug:
             traceback.print_exc()

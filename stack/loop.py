@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import Iterable
+from typing import Callable, Iterable
 
 import numpy as np
 
@@ -48,11 +48,12 @@ def _tick_input(real: Realisation, k: int) -> TickInput:
     return TickInput(real.steer_bias + real.steer_noise[k], real.speed_scale, rate)
 
 
-def run(label: str, setup: LoopSetup, controller: Controller, sinks: Iterable[Sink]) -> RunResult:
+def run(label: str, setup: LoopSetup, controller: Controller, sinks: Iterable[Sink],
+        stop: Callable[[], bool] = lambda: False) -> RunResult:
     """Drive one run to the goal, a failure or the time limit, streaming every tick to the sinks.
 
-    A ``KeyboardInterrupt`` ends the run with outcome 'interrupted' after the sinks got every finished tick;
-    the caller decides what to do next.
+    ``stop`` is asked before every tick; when it says so (or a ``KeyboardInterrupt`` arrives) the run ends
+    with outcome 'interrupted', every sink having seen every finished tick.
     """
     sinks = list(sinks)
     ref, plant, real = setup.reference, setup.plant, setup.realisation
@@ -65,6 +66,9 @@ def run(label: str, setup: LoopSetup, controller: Controller, sinks: Iterable[Si
     last_u = np.array([0.0, state.steer])
     try:
         for k in range(min(setup.max_ticks, real.ticks)):
+            if stop():
+                outcome = "interrupted"
+                break
             t = k * dt
             if k == real.push_tick:
                 x = state.x.copy()

@@ -45,8 +45,11 @@ class Outcome:
 
 
 def run_scenario(sc: Scenario, seed: int, sinks: Iterable[Sink], progress: Callable[[str], None] = lambda s: None,
-                 clock: Callable[[], float] = time.perf_counter) -> Outcome:
-    """Plan and run both controllers; sinks get everything. Sinks are NOT closed here (the caller does)."""
+                 clock: Callable[[], float] = time.perf_counter, stop: Callable[[], bool] = lambda: False) -> Outcome:
+    """Plan and run both controllers; sinks get everything. Sinks are NOT closed here (the caller does).
+
+    ``stop`` is polled every tick of the runs (see :func:`stack.loop.run`).
+    """
     sinks = list(sinks)
     world, vehicle = sc.world, sc.vehicle
     grid = rasterise(world)
@@ -80,7 +83,7 @@ def run_scenario(sc: Scenario, seed: int, sinks: Iterable[Sink], progress: Calla
             controller = OpenLoopReplay(reference)
         else:
             controller = NmpcTracker(reference, vehicle, sc.controller, distance_field(grid))
-        result = run(label, setup, controller, sinks)
+        result = run(label, setup, controller, sinks, stop)
         m = result_metrics(result, sc.goal, vehicle)
         results[label] = result
         metrics["runs"][label] = m
