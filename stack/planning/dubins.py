@@ -81,7 +81,7 @@ def dubins_paths(start: tuple[float, float, float], goal: tuple[float, float, fl
     """All Dubins words joining the poses, shortest first."""
     dx, dy = goal[0] - start[0], goal[1] - start[1]
     d = math.hypot(dx, dy) / radius
-    th = math.atan2(dy, dx) if d > 0 else 0.0
+    th = math.atan2(dy, dx) if d > 0 else start[2]  # coincident poses: measure from the start heading
     alpha, beta = _mod2pi(start[2] - th), _mod2pi(goal[2] - th)
     paths = [DubinsPath(w, (a * radius, b * radius, c * radius), radius) for w, a, b, c in _words(alpha, beta, d)]
     return sorted(paths, key=lambda q: q.length)
@@ -92,7 +92,7 @@ def dubins_length(x: np.ndarray, y: np.ndarray, th: np.ndarray, goal: tuple[floa
     """Length of the shortest Dubins path from each pose to ``goal``, vectorised (a lower bound for search)."""
     dx, dy = goal[0] - x, goal[1] - y
     d = np.hypot(dx, dy) / radius
-    phi = np.arctan2(dy, dx)
+    phi = np.where(d > 0, np.arctan2(dy, dx), th)
     a = np.mod(th - phi, 2 * np.pi)
     b = np.mod(goal[2] - phi, 2 * np.pi)
     sa, sb, ca, cb = np.sin(a), np.sin(b), np.cos(a), np.cos(b)

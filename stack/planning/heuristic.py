@@ -76,7 +76,12 @@ def grid_dijkstra(passable: np.ndarray, goal_cell: tuple[int, int], resolution: 
 
 def build_heuristic(field: DistanceField, goal_xy_yaw: tuple[float, float, float], clearance: float,
                     min_radius: float, reverse_only: bool) -> Heuristic:
-    """Dijkstra over cells with at least ``clearance`` to obstacles, seeded at the goal's cell."""
+    """Dijkstra over cells with at least ``clearance`` to obstacles, seeded at the goal's cell.
+
+    Eight-connected grid paths overestimate straight lines by up to 1/cos(22.5 deg), and the goal and the
+    query each sit up to half a cell diagonal from their cell centres; scaling and subtracting both makes
+    the 2-D cost a lower bound of the collision-free distance for the trailer axle.
+    """
     passable = field.distance >= clearance
     gx, gy, _ = goal_xy_yaw
     ix = int(np.clip(np.floor((gx - field.origin[0]) / field.resolution), 0, passable.shape[1] - 1))
@@ -84,5 +89,6 @@ def build_heuristic(field: DistanceField, goal_xy_yaw: tuple[float, float, float
     passable = passable.copy()
     passable[iy, ix] = True  # the goal itself was checked exactly; the grid must not disown it
     cost = grid_dijkstra(passable, (iy, ix), field.resolution)
+    cost = np.maximum(cost * np.cos(np.pi / 8.0) - np.sqrt(2.0) * field.resolution, 0.0)
     cost.setflags(write=False)
     return Heuristic(field.origin, field.resolution, cost, goal_xy_yaw, min_radius, reverse_only)

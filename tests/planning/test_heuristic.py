@@ -1,0 +1,189 @@
+"""Cost-to-go (stack.planning.heuristic): the obstacle-aware Dijkstra part and the reverse-Dubins pose bound."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from stack.core.config import StartPose
+from stack.core.geometry import box_polygon
+from stack.core.grid import distance_field, rasterise
+from stack.core.kinematics import trailer_axle
+from stack.core.vehicle import VehicleParams
+from stack.core.world import World
+from stack.planning.dubins import dubins_length
+from stack.planning.heuristic import Heuristic, build_heuristic, grid_dijkstra
+from stack.planning.hybrid_astar import plan_hybrid_astar
+from stack.scenario import load
+
+DATA = Path(__file__).resolve().parents[1] / "data" / "planning"
+SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
+P = VehicleParams()
+R_MIN = P.trailer_wheelbase / math.tan(P.max_virtual_steer)  # what the planner passes as min_radius
+CLEARANCE = 0.9  # [m], an axle clearance like the planner's (0.9 of the trailer half width)
+
+# A 20 x 20 m room with a 12 m wall in the middle; the goal sits on a cell centre left of the wall.
+WALL = box_polygon(10.0, 10.0, 0.6, 12.0, 0.0)  # x 9.7..10.3, y 4..16
+GOAL = (5.05, 10.05, 0.0)
+BEHIND = (15.05, 10.05)  # right of the wall, straight across from the goal
+
+
+@pytest.fixture(scope="module")
+def walled():
+    world = World.build((0.0, 0.0, 20.0, 20.0), [WALL], 0.1)
+    field = distance_field(rasterise(world))
+    return world, field, build_heuristic(field, GOAL, CLEARANCE, R_MIN, reverse_only=True)
+
+
+def _cell_centres(h: Heuristic):
+    ny, nx = h.cost2d.shape
+    xs = h.origin[0] + (np.arange(nx) + 0.5) * h.resolution
+    ys = h.origin[1] + (np.arange(ny) + 0.5) * h.resolution
+    return np.meshgrid(xs, ys)
+
+
+def test_grid_dijkstra_closed_form():
+    free = np.ones((3, 5), dtype=bool)
+    d = grid_dijkstra(free, (1, 2), 0.5)
+    assert d[1, 2] == 0.0
+    assert d[1, 0] == pytest.approx(1.0) and d[0, 2] == pytest.approx(0.5)
+    assert d[0, 0] == pytest.approx(0.5 * (1 + math.sqrt(2)))  # one diagonal and one straight move
+    blocked = free.copy()
+    blocked[:, 3] = False  # a full-height wall: the right column is cut off
+    d = grid_dijkstra(blocked, (1, 2), 0.5)
+    assert np.all(np.isinf(d[:, 3:])) and np.all(np.isfinite(d[:, :3]))
+
+
+def test_dijkstra_is_a_lower_bound_within_the_grid_error_of_euclid(walled):
+    _, _, h = walled
+    cx, cy = _cell_centres(h)
+    finite = np.isfinite(h.cost2d)
+    assert finite.mean() > 0.5  # most of the room is reachable
+    euclid = np.hypot(cx - GOAL[0], cy - GOAL[1])
+    res = h.resolution
+    shrink = math.cos(math.radians(22.5))
+    # Scaled octile distance minus a cell diagonal: never below Euclid by more than the grid error ...
+    assert np.all(h.cost2d[finite] >= np.maximum((euclid[finite] - res / math.sqrt(2)) * shrink
+                                                 - math.sqrt(2) * res, 0.0) - 1e-9)
+    # ... and never above it in the open part of the room, left of the wall, where the line is free.
+    open_left = finite & (cx < 8.5) & (cx > 1.0) & (cy > 1.0) & (cy < 19.0)
+    assert np.all(h.cost2d[open_left] <= euclid[open_left] + 1e-9)
+
+
+def test_dijkstra_is_inf_inside_walls_and_near_them(walled):
+    world, field, h = walled
+    cx, cy = _cell_centres(h)
+    inside = (cx > 9.7) & (cx < 10.3) & (cy > 4.0) & (cy < 16.0)
+    assert inside.sum() > 100 and np.all(np.isinf(h.cost2d[inside]))
+    too_close = field.distance < CLEARANCE
+    too_close[np.floor(GOAL[1] / 0.1).astype(int), np.floor(GOAL[0] / 0.1).astype(int)] = False  # the seeded goal
+    assert np.all(np.isinf(h.cost2d[too_close]))
+    # Through the call interface: inside the wall and off the map are infinite, the goal itself is 0.
+    pts = np.array([[10.0, 10.0], [10.1, 5.0], [-1.0, 3.0], [25.0, 10.0]])
+    assert np.all(np.isinf(h(pts, np.zeros(len(pts)))))
+    assert h(np.array([GOAL[:2]]), np.array([GOAL[2]]))[0] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_dijkstra_finds_the_way_around_a_wall(walled):
+    _, _, h = walled
+    ix, iy = int(BEHIND[0] / 0.1), int(BEHIND[1] / 0.1)
+    cost = h.cost2d[iy, ix]
+    euclid = math.hypot(BEHIND[0] - GOAL[0], BEHIND[1] - GOAL[1])
+    assert math.isfinite(cost)
+    # Any path crossing x = 10 with the clearance kept passes y >= 16 + 0.9 (or <= 4 - 0.9; symmetric),
+    # so it is at least as long as the two legs via (10, 16.9) (less 0.15 m of grid slack) ...
+    lower = 2.0 * math.hypot(10.0 - GOAL[0], 16.9 - 0.15 - GOAL[1])
+    # ... and the true detour (tangent to the rounded wall end, about 17.15 m) as an 8-connected staircase
+    # measured 18.70 m: 8.2 % octile excess plus the stairs round the corner. The upper bound 19.5 m keeps
+    # 0.8 m of margin and still rejects a 4-connected (Manhattan, 23.6 m) or otherwise wandering answer.
+    upper = 19.5
+    assert cost > euclid + 6.0
+    assert lower <= cost <= upper, (lower, cost, upper)
+
+
+def test_dijkstra_on_the_perpendicular_scenario():
+    sc = load(SCENARIOS / "perpendicular.yaml")
+    field = distance_field(rasterise(sc.world))
+    g = (sc.goal.x, sc.goal.y, sc.goal.yaw)
+    h = build_heuristic(field, g, sc.planner.heuristic_clearance * 0.5 * sc.vehicle.trailer_width, R_MIN, True)
+    start_xy = np.array([[sc.start.x, sc.start.y]])
+    assert math.isfinite(h.cost2d[int((sc.start.y + 8.0) / 0.1), int((sc.start.x + 12.0) / 0.1)])
+    assert np.isfinite(h(start_xy, np.array([sc.start.yaw]))[0])
+    # Inside the parked neighbour the trailer axle can never be.
+    assert np.isinf(h(np.array([[4.0, -5.0]]), np.array([math.pi / 2]))[0])
+
+
+def test_pose_bound_without_reverse_only_uses_distance_and_heading():
+    h = Heuristic((0.0, 0.0), 1.0, np.zeros((10, 10)), (5.0, 5.0, 0.0), 4.0, reverse_only=False)
+    xy = np.array([[5.0, 5.0], [8.0, 9.0]])
+    out = h(xy, np.array([math.pi / 2, 0.0]))
+    assert out[0] == pytest.approx(4.0 * math.pi / 2)  # on the goal, turned a quarter: r * |dyaw|
+    assert out[1] == pytest.approx(5.0)  # aligned, 3-4-5 away: the distance
+
+
+def test_reverse_pose_bound_is_the_reverse_dubins_length():
+    g = (2.0, -1.0, 0.7)
+    h = Heuristic((-50.0, -50.0), 1.0, np.zeros((100, 100)), g, R_MIN, reverse_only=True)
+    rng = np.random.default_rng(3)
+    xy = rng.uniform(-15, 15, (50, 2))
+    yaw = rng.uniform(-math.pi, math.pi, 50)
+    want = dubins_length(xy[:, 0], xy[:, 1], yaw + math.pi, (g[0], g[1], g[2] + math.pi), R_MIN)
+    np.testing.assert_allclose(h(xy, yaw), want, rtol=1e-12)
+    # Reversing a trailer that points away from the goal's travel needs more than the distance.
+    behind = h(np.array([[g[0] - 3 * math.cos(g[2]), g[1] - 3 * math.sin(g[2])]]), np.array([g[2]]))[0]
+    assert behind > 3.0 + math.pi * R_MIN  # it must loop round
+
+
+# --- The pose bound against planned reverse paths in open space ----------------------------------------
+
+OPEN_STARTS = [(10.0, 8.0, 0.0, 0.0), (-8.0, 10.0, 180.0, 0.0), (-6.0, -10.0, -90.0, 0.0), (0.0, 15.0, 120.0, -20.0)]
+# Measured over these four plans: the pose bound exceeded the remaining trailer travel by at most
+# 0.041 m (0.27 %): the executed trailer curvature reaches 1.063 / R_MIN because the virtual steer drifts
+# within each held sample, so the bound is tight but not exact. The assertion allows 0.5 % + 1 mm.
+POSE_BOUND_SLACK = 0.005
+
+
+@pytest.fixture(scope="module")
+def open_plans():
+    sc = load(DATA / "open_space.yaml")
+    cfg = dataclasses.replace(sc.planner, max_expansions=400)
+    out = []
+    for x, y, yaw, hitch in OPEN_STARTS:
+        start = StartPose(x, y, math.radians(yaw), math.radians(hitch))
+        out.append(plan_hybrid_astar(sc.world, sc.vehicle, start, sc.goal, cfg))
+    return sc, out
+
+
+def _remaining_trailer_travel(plan, p):
+    tr = trailer_axle(plan.x, p)
+    seg = np.hypot(*np.diff(tr, axis=0).T)
+    return tr, np.concatenate((np.cumsum(seg[::-1])[::-1], [0.0]))
+
+
+def test_reverse_dubins_bound_never_exceeds_a_feasible_reverse_path(open_plans):
+    sc, plans = open_plans
+    for plan in plans:
+        assert np.all(plan.gear[:-1] == -1)
+        tr, remaining = _remaining_trailer_travel(plan, sc.vehicle)
+        # The bound towards where the path really ends, so the path is an exact feasible reverse connection.
+        end = (float(tr[-1, 0]), float(tr[-1, 1]), float(plan.x[-1, 3]))
+        pose = Heuristic((-30.0, -30.0), 0.1, np.zeros((600, 600)), end, R_MIN, reverse_only=True)
+        h = pose(tr, plan.x[:, 3])
+        assert np.all(h <= remaining * (1.0 + POSE_BOUND_SLACK) + 1e-3), (h - remaining).max()
+        assert h[0] >= 0.7 * remaining[0]  # and it is a useful bound, not a trivially small one
+
+
+def test_combined_heuristic_is_admissible_in_open_space(open_plans):
+    sc, plans = open_plans
+    field = distance_field(rasterise(sc.world))
+    clearance = sc.planner.heuristic_clearance * 0.5 * sc.vehicle.trailer_width
+    for plan in plans:
+        tr, remaining = _remaining_trailer_travel(plan, sc.vehicle)
+        end = (float(tr[-1, 0]), float(tr[-1, 1]), float(plan.x[-1, 3]))
+        h = build_heuristic(field, end, clearance, R_MIN, reverse_only=True)(tr, plan.x[:, 3])
+        # Allow the pose-bound slack and one cell diagonal for the cell-centre evaluation.
+        assert np.all(h <= remaining * (1.0 + POSE_BOUND_SLACK) + math.sqrt(2) * 0.1), (h - remaining).max()

@@ -1,0 +1,265 @@
+"""The default planner (stack.planning.hybrid_astar) end to end: shipped scenarios, hard safety of every
+returned path, exact replay, narrow bays, typed failures, forward gear and determinism."""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from stack.core.config import Goal, StartPose
+from stack.core.footprint import self_overlap
+from stack.core.goal import goal_errors
+from stack.core.kinematics import rk4_step, state_from_trailer
+from stack.core.plan import PlanningFailed
+from stack.core.world import FootprintChecker
+from stack.planning import plan
+from stack.planning.hybrid_astar import plan_hybrid_astar
+from stack.planning.safety import SafetyChecker
+from stack.scenario import load, parse
+
+SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
+DATA = Path(__file__).resolve().parents[1] / "data" / "planning"
+SHIPPED = ("perpendicular", "parallel")
+POS_TOL, YAW_TOL = 0.10, math.radians(2.0)  # the issue's precision target for the final trailer pose
+
+
+def _plan(sc, **cfg):
+    return plan_hybrid_astar(sc.world, sc.vehicle, sc.start, sc.goal, dataclasses.replace(sc.planner, **cfg))
+
+
+@pytest.fixture(scope="module")
+def shipped():
+    """Each shipped scenario with its default-config plan (through the public dispatcher)."""
+    out = {}
+    for name in SHIPPED:
+        sc = load(SCENARIOS / f"{name}.yaml")
+        assert sc.planner.algorithm == "hybrid_astar"  # the default, not set by the file
+        out[name] = (sc, plan(sc.world, sc.vehicle, sc.start, sc.goal, sc.planner))
+    return out
+
+
+def _replay_error(p, vehicle) -> float:
+    """Largest state difference when plan.u is re-integrated from plan.x[0] at plan.dt."""
+    x = p.x[0].copy()
+    worst = 0.0
+    for k in range(len(p.t) - 1):
+        x = rk4_step(x, p.u[k], p.dt, vehicle)
+        worst = max(worst, float(np.abs(x - p.x[k + 1]).max()))
+    return worst
+
+
+def assert_plan_is_sound(sc, p, cfg=None):
+    """Everything a returned plan must satisfy, whatever the problem."""
+    cfg = cfg or sc.planner
+    v = sc.vehicle
+    assert p.stats.reason == "found" and p.stats.algorithm == "hybrid_astar"
+    n = len(p.t)
+    assert p.x.shape == (n, 4) and p.u.shape == (n, 2) and p.gear.shape == (n,)
+    np.testing.assert_allclose(p.x[0], state_from_trailer(sc.start.x, sc.start.y, sc.start.yaw, sc.start.hitch, v),
+                               atol=1e-12)
+    assert p.dt == pytest.approx(cfg.sample_dt)
+    np.testing.assert_allclose(p.t, np.arange(n) * p.dt, atol=1e-9)
+    assert p.u[-1, 0] == 0.0 and p.gear[-1] == 0
+    np.testing.assert_array_equal(p.gear[:-1], np.sign(p.u[:-1, 0]))  # gear marks each sample's direction
+    # Hard safety: exact clearance of both bodies, hitch limit and no folding at every sample ...
+    footprint = FootprintChecker.build(sc.world, v)
+    assert footprint.clearance(p.x).min() >= 0.0
+    assert np.all(np.abs(p.x[:, 2] - p.x[:, 3]) <= v.max_hitch)
+    assert not self_overlap(p.x, v).any()
+    # ... and between samples, at the planner's own re-check step and at a finer one.
+    safety = SafetyChecker.build(footprint, cfg.safety_margin)
+    assert safety.recheck(p.x, p.u, p.dt, cfg.recheck_substeps)
+    assert safety.recheck(p.x, p.u, p.dt, 20)
+    # Inputs within the actuator's steering and speed limits.
+    assert np.all(np.abs(p.u[:, 1]) <= v.max_steer + 1e-12)
+    assert np.all(np.abs(p.u[:, 0]) <= v.max_speed)  # measured at most 1.11 m/s against 1.5
+    # The plan is what the model does under its own inputs.
+    assert _replay_error(p, v) <= 1e-9
+    # The trailer ends on the goal, to the issue's precision.
+    pos, yaw = goal_errors(p.x[-1], sc.goal, v)
+    assert pos <= POS_TOL and yaw <= YAW_TOL
+
+
+# --- Shipped scenarios ------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_scenario_plans_soundly(shipped, name):
+    sc, p = shipped[name]
+    assert_plan_is_sound(sc, p)
+    assert p.stats.expansions >= 1 and p.stats.generated >= 1
+    assert len(p.explored.collided) == p.stats.generated
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_default_gear_is_reverse_only(shipped, name):
+    sc, p = shipped[name]
+    assert not sc.planner.allow_forward
+    assert np.all(p.gear[:-1] == -1) and np.all(p.u[:-1, 0] < 0.0)
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_returned_path_keeps_the_search_margin(shipped, name):
+    """Samples were accepted with the search margin, so they keep it (measured: 1.11 m and 0.35 m)."""
+    sc, p = shipped[name]
+    footprint = FootprintChecker.build(sc.world, sc.vehicle)
+    assert footprint.clearance(p.x).min() >= sc.planner.safety_margin
+
+
+def test_planning_is_deterministic(shipped):
+    for name in SHIPPED:
+        sc, first = shipped[name]
+        again = plan(sc.world, sc.vehicle, sc.start, sc.goal, sc.planner)
+        for field in ("t", "x", "u", "gear"):
+            np.testing.assert_array_equal(getattr(again, field), getattr(first, field), err_msg=field)
+        for field in ("trailer_xy", "rear_xy", "collided"):
+            np.testing.assert_array_equal(getattr(again.explored, field), getattr(first.explored, field))
+        assert (again.stats.expansions, again.stats.generated) == (first.stats.expansions, first.stats.generated)
+
+
+# --- Narrow bays ------------------------------------------------------------------------------------------
+
+def _perpendicular_with_bay(width: float):
+    """The shipped perpendicular scenario with both neighbouring cars moved inwards to leave ``width``."""
+    data = yaml.safe_load((SCENARIOS / "perpendicular.yaml").read_text())
+    left, right = data["map"]["obstacles"][0]["box"], data["map"]["obstacles"][1]["box"]
+    assert left[0] < 0 < right[0] and left[4] == right[4] == 90  # the two neighbours, across the row
+    half_car = 0.5 * right[3]  # the boxes are turned 90 deg, so their 'width' runs along x
+    left[0], right[0] = -(0.5 * width + half_car), 0.5 * width + half_car
+    sc = parse(data, "<narrowed perpendicular>", "narrow_bay")
+    gap = sc.world.obstacles[1][:, 0].min() - sc.world.obstacles[0][:, 0].max()
+    assert gap == pytest.approx(width, abs=1e-9)
+    return sc
+
+
+# Measured with the default config and max_expansions 3000: found at 5.8 (shipped), 4.8, 3.8, 3.0, 2.6,
+# 2.4, 2.3, 2.2 and 2.15 m (2.15 m: 1655 expansions), budget exhausted at 2.1 m and below (the trailer is
+# 2.0 m wide). The regression keeps 0.25 m of margin: every width down to 2.4 m must plan, within 3000
+# expansions (the widths down to 2.4 m took at most 1134).
+NARROW_BAYS = (4.8, 3.8, 3.0, 2.6, 2.4)
+
+
+@pytest.mark.parametrize("width", NARROW_BAYS)
+def test_narrow_bay_stays_reachable(width):
+    sc = _perpendicular_with_bay(width)
+    cfg = dataclasses.replace(sc.planner, max_expansions=3000)
+    p = plan_hybrid_astar(sc.world, sc.vehicle, sc.start, sc.goal, cfg)
+    assert_plan_is_sound(sc, p, cfg)
+
+
+# --- Typed failures ---------------------------------------------------------------------------------------
+
+def test_walled_off_goal_is_unreachable_before_any_expansion():
+    sc = load(DATA / "walled_off.yaml")
+    with pytest.raises(PlanningFailed) as e:
+        _plan(sc)
+    # The obstacle-aware 2-D cost-to-go is infinite at the start, so no search is needed (measured: 0).
+    assert e.value.reason == "unreachable"
+    assert e.value.stats.expansions <= 10
+
+
+def test_exhausted_search_is_unreachable():
+    """Reverse-only in a dead-end corridor with the goal ahead: the closed set runs out (measured: 41)."""
+    sc = load(DATA / "short_corridor.yaml")
+    with pytest.raises(PlanningFailed) as e:
+        _plan(sc, max_expansions=2000)
+    assert e.value.reason == "unreachable"
+    assert 0 < e.value.stats.expansions < 200
+
+
+def test_tiny_node_budget_fails_with_budget():
+    sc = load(SCENARIOS / "perpendicular.yaml")
+    with pytest.raises(PlanningFailed) as e:
+        _plan(sc, max_expansions=5)
+    assert e.value.reason == "budget" and e.value.stats.expansions == 5
+    assert len(e.value.explored.collided) == e.value.stats.generated > 0  # what was explored comes back
+
+
+def test_time_budget_fails_with_budget_on_an_injected_clock():
+    """Time only enters through ``clock``: a fake one that advances 1 s per reading, no real timing."""
+    sc = load(SCENARIOS / "perpendicular.yaml")
+    ticks = itertools.count()
+    cfg = dataclasses.replace(sc.planner, time_budget=5.0)
+    with pytest.raises(PlanningFailed) as e:
+        plan_hybrid_astar(sc.world, sc.vehicle, sc.start, sc.goal, cfg, clock=lambda: float(next(ticks)))
+    assert e.value.reason == "budget"
+    assert e.value.stats.expansions <= 5  # well below the node budget: the clock stopped it
+    assert e.value.stats.planning_time_s > 5.0
+
+
+@pytest.mark.parametrize("start", [
+    StartPose(4.0, -5.0, math.pi / 2, 0.0),  # on the parked right neighbour
+    StartPose(12.0, 4.0, 0.0, math.radians(65.0)),  # hitch beyond max_hitch (60 deg)
+    StartPose(12.0, 4.0, 0.0, math.radians(57.0)),  # within max_hitch but the bodies overlap (from 55.5 deg)
+    StartPose(29.0, 4.0, 0.0, 0.0),  # the car's nose past the map edge
+], ids=["on_car", "hitch_limit", "folded", "off_edge"])
+def test_start_in_collision(start):
+    sc = load(SCENARIOS / "perpendicular.yaml")
+    with pytest.raises(PlanningFailed) as e:
+        plan_hybrid_astar(sc.world, sc.vehicle, start, sc.goal, sc.planner)
+    assert e.value.reason == "start_in_collision" and e.value.stats.expansions == 0
+
+
+@pytest.mark.parametrize("goal", [
+    Goal(4.0, -5.6, math.pi / 2),  # in the parked right neighbour
+    Goal(2.0, -5.6, math.pi / 2),  # half in it
+    Goal(0.0, -7.5, math.pi / 2),  # trailer rear past the map edge
+], ids=["in_car", "half_in_car", "off_edge"])
+def test_goal_in_collision(goal):
+    sc = load(SCENARIOS / "perpendicular.yaml")
+    with pytest.raises(PlanningFailed) as e:
+        plan_hybrid_astar(sc.world, sc.vehicle, sc.start, goal, sc.planner)
+    assert e.value.reason == "goal_in_collision" and e.value.stats.expansions == 0
+
+
+# --- Forward gear -----------------------------------------------------------------------------------------
+
+def _gear_changes(p) -> int:
+    g = p.gear[:-1]
+    return int(np.count_nonzero(g[1:] != g[:-1]))
+
+
+def test_forward_gear_reaches_a_goal_ahead():
+    """The goal lies ahead in a dead end: reverse-only fails, allow_forward pulls up and reverses back."""
+    sc = load(DATA / "short_corridor.yaml")
+    with pytest.raises(PlanningFailed):
+        _plan(sc, max_expansions=2000)
+    cfg = dataclasses.replace(sc.planner, allow_forward=True, max_expansions=2000)  # measured: 425 expansions
+    p = plan_hybrid_astar(sc.world, sc.vehicle, sc.start, sc.goal, cfg)
+    assert_plan_is_sound(sc, p, cfg)
+    assert set(np.unique(p.gear[:-1])) == {-1, 1}
+    assert p.gear[0] == 1 and p.gear[-2] == -1  # out forward, back in reverse
+    assert _gear_changes(p) == 1
+    assert np.all(p.u[p.gear == 1, 0] > 0.0) and np.all(p.u[p.gear == -1, 0] < 0.0)
+
+
+def test_start_facing_away_from_the_bay_fails_reverse_only():
+    sc = load(SCENARIOS / "perpendicular.yaml")
+    away = dataclasses.replace(sc.start, yaw=math.pi)
+    with pytest.raises(PlanningFailed) as e:
+        plan_hybrid_astar(sc.world, sc.vehicle, away, sc.goal, dataclasses.replace(sc.planner, max_expansions=300))
+    assert e.value.reason in ("budget", "unreachable")
+
+
+@pytest.mark.xfail(strict=True, raises=PlanningFailed, reason=(
+    "BUG/limitation: allow_forward does not find the forward-then-reverse manoeuvre into the perpendicular "
+    "bay from the shipped start turned to yaw 180 deg: 'budget' after 2000 expansions here and after the "
+    "default 20000 (59 s). The explored tree shows the search trapped in front of the bay (trailer axle x "
+    "-3..5 m, y 2.5..5 m, facing the wrong way) where the 2-D cost-to-go is small: with forward allowed the "
+    "pose bound is only max(distance, r*|dyaw|) and the goal connection is reverse-only, so thousands of "
+    "(0.3 m, 5 deg, 5 deg hitch) cells fill there; forward_penalty 1 or heuristic_weight 4 did not help "
+    "within 3000. Fix: a Reeds-Shepp (forward+reverse) pose bound for the trailer and a forward-then-"
+    "reverse analytic expansion (pull forward along the aisle, then the reverse shot)."))
+def test_start_facing_away_from_the_bay_succeeds_with_forward_gear():
+    sc = load(SCENARIOS / "perpendicular.yaml")
+    away = dataclasses.replace(sc.start, yaw=math.pi)
+    cfg = dataclasses.replace(sc.planner, allow_forward=True, max_expansions=2000)
+    p = plan_hybrid_astar(sc.world, sc.vehicle, away, sc.goal, cfg)
+    sc_away = dataclasses.replace(sc, start=away)
+    assert_plan_is_sound(sc_away, p, cfg)
+    assert set(np.unique(p.gear[:-1])) == {-1, 1} and _gear_changes(p) >= 1
