@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: run test bench install clean
+.PHONY: run test bench fuzz install clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -23,6 +23,11 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python bench/planner.py
+	$(BIN)/python bench/nmpc.py
+
+# 1,000 mutated scenarios through the reader and through stack-run itself (long: outside `make test`).
+fuzz: $(STAMP)
+	FUZZ_EXAMPLES=1000 FUZZ_RUN=1 $(BIN)/python -m pytest -q tests/test_fuzz_scenarios.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info

@@ -31,6 +31,8 @@ FORMAT_VERSION = 1
 MAX_FILE_BYTES = 1_000_000
 MAP_RESOLUTION = (0.01, 1.0)
 """Allowed occupancy-grid cell sizes [m]."""
+MAX_COORDINATE = 1e5
+"""|coordinate| limit in the map [m]: beyond it float rounding would eat centimetre geometry."""
 
 
 class ScenarioError(ValueError):
@@ -166,6 +168,12 @@ class _Reader:
             self.fail(key, f"expected a finite number, got {value!r}")
         return int(value) if integer else float(value)
 
+    def coordinate(self, value: Any, key: str) -> float:
+        v = self.number(value, key)
+        if abs(v) > MAX_COORDINATE:
+            self.fail(key, f"|{v:g}| exceeds {MAX_COORDINATE:g} m; keep the map near the origin")
+        return v
+
     def ranged(self, v: float, key: str, meta: dict) -> None:
         lo, hi, lo_open = meta.get("lo"), meta.get("hi"), meta.get("lo_open")
         if lo is not None and (v < lo or (lo_open and v == lo)):
@@ -211,7 +219,7 @@ class _Reader:
         b = data["bounds"]
         if not isinstance(b, list) or len(b) != 4:
             self.fail("map.bounds", f"expected [x_min, y_min, x_max, y_max], got {b!r}")
-        bounds = tuple(self.number(v, f"map.bounds[{i}]") for i, v in enumerate(b))
+        bounds = tuple(self.coordinate(v, f"map.bounds[{i}]") for i, v in enumerate(b))
         if bounds[2] <= bounds[0] or bounds[3] <= bounds[1]:
             self.fail("map.bounds", f"x_max must exceed x_min and y_max y_min, got {list(bounds)}")
         res = self.number(data.get("resolution", 0.1), "map.resolution")
@@ -236,7 +244,7 @@ class _Reader:
             b = data["box"]
             if not isinstance(b, list) or len(b) != 5:
                 self.fail(f"{key}.box", f"expected [cx, cy, length, width, yaw_deg], got {b!r}")
-            vals = tuple(self.number(v, f"{key}.box[{i}]") for i, v in enumerate(b))
+            vals = tuple(self.coordinate(v, f"{key}.box[{i}]") for i, v in enumerate(b))
             if vals[2] <= 0 or vals[3] <= 0:
                 self.fail(f"{key}.box", f"length and width must be > 0, got {vals[2]} and {vals[3]}")
             return Obstacle("box", vals)
@@ -247,7 +255,8 @@ class _Reader:
         for i, v in enumerate(pts):
             if not isinstance(v, list) or len(v) != 2:
                 self.fail(f"{key}.polygon[{i}]", f"expected [x, y], got {v!r}")
-            verts.append((self.number(v[0], f"{key}.polygon[{i}][0]"), self.number(v[1], f"{key}.polygon[{i}][1]")))
+            verts.append((self.coordinate(v[0], f"{key}.polygon[{i}][0]"),
+                          self.coordinate(v[1], f"{key}.polygon[{i}][1]")))
         if not is_convex(np.array(verts)):
             self.fail(f"{key}.polygon", "must be convex with distinct vertices; split a concave shape into convex parts")
         return Obstacle("polygon", tuple(verts))
@@ -258,6 +267,8 @@ def _check_geometry(r: _Reader, sc: Scenario) -> None:
     if v.trailer_front >= v.trailer_wheelbase:
         r.fail("vehicle.trailer_front", f"must be less than trailer_wheelbase ({v.trailer_wheelbase} m) so the "
                                         f"trailer body clears the hitch, got {v.trailer_front}")
+    if v.trailer_length <= 0.0:
+        r.fail("vehicle.trailer_rear", "trailer_front + trailer_rear must be > 0: the trailer body needs a length")
     if v.rear_overhang >= v.hitch_offset:
         r.fail("vehicle.rear_overhang", f"must be less than hitch_offset ({v.hitch_offset} m): the hitch sits "
                                         f"behind the rear bumper, got {v.rear_overhang}")
