@@ -8,7 +8,6 @@ interrupted (Ctrl-C or SIGTERM).
 from __future__ import annotations
 
 import argparse
-import contextlib
 import datetime as _dt
 import signal
 import sys
@@ -16,14 +15,8 @@ import time
 import traceback
 from pathlib import Path
 
-from stack.core.kinematics import trailer_axle
-from stack.pipeline import Outcome, run_scenario
-from stack.scenario import Scenario, ScenarioError, dump, load
-from stack.sinks.csv_sink import CsvSink
-from stack.sinks.mcap_sink import McapSink
-from stack.sinks.rerun_sink import RerunSink, recording_id
-from stack.sinks.files import PLAN_COLUMNS, plan_table, write_csv, write_json, write_text
-from stack.sinks.summary_plot import write_summary_png
+from stack.run_folder import new_run_folder, run_into_folder
+from stack.scenario import ScenarioError, load
 
 EXIT_OK, EXIT_INPUT, EXIT_NO_PLAN, EXIT_UNSAFE, EXIT_INTERRUPTED = 0, 2, 3, 4, 130
 
@@ -45,19 +38,6 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--strict", action="store_true", help="exit 4 when the closed loop collides or jackknifes")
     ap.add_argument("--debug", action="store_true", help="show tracebacks")
     return ap
-
-
-def new_run_folder(base: Path, name: str, now: _dt.datetime) -> Path:
-    """``base/name/<timestamp>``, with a suffix when that folder exists, so no run overwrites another."""
-    stamp = now.strftime("%Y%m%d-%H%M%S")
-    for i in range(1000):
-        folder = base / name / (stamp if i == 0 else f"{stamp}-{i}")
-        try:
-            folder.mkdir(parents=True, exist_ok=False)
-            return folder
-        except FileExistsError:
-            continue
-    raise ScenarioError(str(base / name), "", "could not create a fresh run folder")
 
 
 def _make_folder(out: str | None, name: str) -> Path:
@@ -112,48 +92,17 @@ def _print_runs(metrics: dict) -> None:
               f"  failures {cl['solver_failures']}")
 
 
-def _write_outputs(folder: Path, sc: Scenario, out: Outcome) -> None:
-    from stack.core.grid import inflate, rasterise
-
-    grid = rasterise(sc.world)
-    inflated = inflate(grid, sc.vehicle.inflation_radius)
-    if out.plan is not None:
-        write_csv(folder / "plan.csv", PLAN_COLUMNS, plan_table(out.plan, sc.vehicle))
-    runs = {label: {"t": r.t, "u": r.u_applied, "trailer_xy": trailer_axle(r.x, sc.vehicle), "e_ct": r.e_ct}
-            for label, r in out.results.items() if len(r.t)}
-    tree = out.plan.explored if out.plan is not None else out.failure.explored
-    write_summary_png(folder / "summary.png", f"{sc.name}: {sc.planner.algorithm} planner", sc.world, grid,
-                      inflated, sc.vehicle, out.plan, tree, (sc.goal.x, sc.goal.y, sc.goal.yaw), runs)
-
-
 def run(args, interrupt: "_Interrupt") -> int:
     """Everything after argument parsing; returns the exit code."""
     started = time.perf_counter()
     sc = load(args.scenario)
     folder = _make_folder(args.out, sc.name)
     print(f"run folder: {folder}")
-    write_text(folder / "scenario.resolved.yaml", dump(sc))
-    sinks = [CsvSink(folder),
-             RerunSink(folder / "recording.rrd", recording_id(sc.name, args.seed, _dt.datetime.now())),
-             McapSink(folder / "recording.mcap")]
-    out = None
-    try:
-        out = run_scenario(sc, args.seed, sinks, progress=lambda s: print(f"  {s} ...", flush=True),
-                           stop=interrupt)
-    except KeyboardInterrupt:
-        out = None
-    finally:
-        metrics = out.metrics if out is not None else {"scenario": sc.name, "seed": args.seed, "interrupted": True}
-        if out is not None and out.interrupted:
-            metrics["interrupted"] = True
-        for s in sinks:
-            with contextlib.suppress(Exception):
-                s.close(metrics)
-        write_json(folder / "metrics.json", metrics)
+    out = run_into_folder(folder, sc, args.seed, progress=lambda s: print(f"  {s} ...", flush=True), stop=interrupt)
     if out is None or out.interrupted:
         print("interrupted; partial results kept", file=sys.stderr)
         return EXIT_INTERRUPTED
-    _write_outputs(folder, sc, out)
+    metrics = out.metrics
     if interrupt.requested:  # arrived after the last tick: everything is written, but say it was cut
         print("interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -13,10 +13,12 @@ from typing import Callable, Iterable
 import numpy as np
 
 from stack.control import NmpcTracker, OpenLoopReplay
-from stack.core.grid import distance_field, inflate, rasterise
+from stack.core.config import ControllerConfig
+from stack.core.grid import DistanceField, distance_field, inflate, rasterise
 from stack.core.plan import Plan, PlanningFailed
-from stack.core.records import RunContext, RunResult, Sink
+from stack.core.records import Controller, RunContext, RunResult, Sink
 from stack.core.reference import Reference
+from stack.core.vehicle import VehicleParams
 from stack.core.world import FootprintChecker
 from stack.loop import LoopSetup, run
 from stack.metrics import failed_plan_metrics, plan_metrics, result_metrics
@@ -26,6 +28,15 @@ from stack.sim.disturbances import realise
 from stack.sim.plant import Plant
 
 RUNS = ("open_loop", "closed_loop")
+
+TrackerFactory = Callable[[Reference, VehicleParams, ControllerConfig, DistanceField], Controller]
+"""Builds the closed-loop controller of a run: ``(reference, vehicle, controller config, distance field)``."""
+
+
+def default_tracker(reference: Reference, vehicle: VehicleParams, cfg: ControllerConfig,
+                    field: DistanceField) -> Controller:
+    """An :class:`NmpcTracker` that builds its own problem."""
+    return NmpcTracker(reference, vehicle, cfg, field)
 
 
 @dataclass(frozen=True, slots=True)
@@ -45,11 +56,14 @@ class Outcome:
 
 
 def run_scenario(sc: Scenario, seed: int, sinks: Iterable[Sink], progress: Callable[[str], None] = lambda s: None,
-                 clock: Callable[[], float] = time.perf_counter, stop: Callable[[], bool] = lambda: False) -> Outcome:
+                 clock: Callable[[], float] = time.perf_counter, stop: Callable[[], bool] = lambda: False,
+                 make_tracker: TrackerFactory | None = None) -> Outcome:
     """Plan and run both controllers; sinks get everything. Sinks are NOT closed here (the caller does).
 
-    ``stop`` is polled every tick of the runs (see :func:`stack.loop.run`).
+    ``stop`` is polled every tick of the runs (see :func:`stack.loop.run`); ``make_tracker`` builds the
+    closed-loop controller (default :func:`default_tracker`; a sweep worker passes one reusing its solvers).
     """
+    make_tracker = make_tracker or default_tracker
     sinks = list(sinks)
     world, vehicle = sc.world, sc.vehicle
     grid = rasterise(world)
@@ -82,7 +96,7 @@ def run_scenario(sc: Scenario, seed: int, sinks: Iterable[Sink], progress: Calla
         if label == "open_loop":
             controller = OpenLoopReplay(reference)
         else:
-            controller = NmpcTracker(reference, vehicle, sc.controller, distance_field(grid))
+            controller = make_tracker(reference, vehicle, sc.controller, distance_field(grid))
         result = run(label, setup, controller, sinks, stop)
         m = result_metrics(result, sc.goal, vehicle)
         results[label] = result

@@ -11,14 +11,16 @@ prediction model uses ``delta_effective = delta_cmd + bias``.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from typing import Callable
 
+import casadi as ca
 import numpy as np
 
 from stack.control.discs import DiscCover, disc_centres_array, disc_cover, linearise_clearance
 from stack.control.observer import ModelErrorObserver, ObserverParams
-from stack.control.ocp import build_tracking_ocp, discrete_model
-from stack.control.solvers import make_backend
+from stack.control.ocp import TrackingOcp, build_tracking_ocp, discrete_model
+from stack.control.solvers import Backend, make_backend
 from stack.core.config import ControllerConfig
 from stack.core.grid import DistanceField
 from stack.core.records import ControlOutput, Diagnostics
@@ -41,36 +43,83 @@ def align_yaws(x: np.ndarray, like: np.ndarray) -> np.ndarray:
     return out
 
 
+@dataclass(frozen=True, eq=False)
+class TrackerProblem:
+    """The built NMPC problem and its solver: depends on the vehicle and controller config, not on the run.
+
+    Building it (CasADi code generation for the problem, its derivatives and the solver) costs far more than
+    a run's first solve, so a caller running many scenarios with the same rig and config (a sweep worker)
+    builds it once with :func:`build_tracker_problem` and hands it to every :class:`NmpcTracker`. The map
+    enters each solve as parameters, except with the 'interpolant' clearance model (built into the problem).
+    """
+
+    vehicle: VehicleParams
+    cfg: ControllerConfig
+    cover: DiscCover | None
+    """Disc cover of the clearance rows; None when the problem has none."""
+    sharpness: float
+    """Soft-min sharpness of the clearance rows [1/m]."""
+    substeps: int
+    """RK4 steps per control period of the prediction model."""
+    ocp: TrackingOcp
+    backend: Backend
+    step_model: ca.Function
+    """One control period of the prediction model, ``(x, v, delta, bias, gain) -> x+``."""
+    constraints: ca.Function
+    """``(w, p) -> g``, for setting the slacks of a warm start."""
+
+
+def build_tracker_problem(vehicle: VehicleParams, cfg: ControllerConfig, *, clearance: bool = True,
+                          substeps: int = 2, cover: DiscCover | None = None, clearance_sharpness: float = 40.0,
+                          interpolated_field: DistanceField | None = None) -> TrackerProblem:
+    """Discretise the tracking problem and build its solver (``clearance`` False: no clearance rows).
+
+    ``cover`` defaults to 8 car and 6 trailer discs; ``interpolated_field`` puts that distance field inside
+    the problem as an interpolant instead of the per-step affine models.
+    """
+    cover = (cover or disc_cover(vehicle, 8, 6)) if clearance else None
+    ocp = build_tracking_ocp(vehicle, cfg, cover, substeps=substeps, sharpness=clearance_sharpness,
+                             interpolated_field=interpolated_field)
+    return TrackerProblem(vehicle, cfg, cover, clearance_sharpness, substeps, ocp,
+                          make_backend(cfg.solver, ocp, cfg.max_iter), discrete_model(vehicle, cfg.dt, substeps),
+                          ca.Function("g", [ocp.w, ocp.p], [ocp.g]))
+
+
 class NmpcTracker:
     """Multiple-shooting NMPC on the core model, IPOPT by default; see the module docstring for the steer state."""
 
     def __init__(self, reference: Reference, vehicle: VehicleParams, cfg: ControllerConfig = ControllerConfig(),
-                 distance_field: DistanceField | None = None, *, initial_steer: float | None = None,
-                 substeps: int = 2, cover: DiscCover | None = None, clearance_model: str = "linearised",
-                 clearance_sharpness: float = 40.0, clearance_tolerance: float = 0.1,
-                 observer: ObserverParams = ObserverParams(), clock: Callable[[], float] = time.perf_counter) -> None:
-        """Build the problem and the solver.
+                 distance_field: DistanceField | None = None, *, problem: TrackerProblem | None = None,
+                 initial_steer: float | None = None, clearance_model: str = "linearised",
+                 clearance_tolerance: float = 0.1, observer: ObserverParams = ObserverParams(),
+                 clock: Callable[[], float] = time.perf_counter) -> None:
+        """Build the problem and the solver, or take ``problem`` built for this vehicle and config.
 
-        ``distance_field`` None drops the clearance constraints; ``cover`` defaults to 4 car and 3 trailer
-        discs; ``clearance_model`` 'linearised' (affine model of the field at the warm start, refreshed each
-        step) or 'interpolant' (the field inside the problem; slower, for comparison).
+        ``distance_field`` None drops the clearance constraints; ``clearance_model`` 'linearised' (affine
+        model of the field at the warm start, refreshed each step) or 'interpolant' (the field inside the
+        problem; slower, for comparison, and never shared).
         """
         if clearance_model not in ("linearised", "interpolant"):
             raise ValueError(f"unknown clearance_model {clearance_model!r}")
+        if problem is None:
+            problem = build_tracker_problem(
+                vehicle, cfg, clearance=distance_field is not None,
+                interpolated_field=distance_field if clearance_model == "interpolant" else None)
+        elif problem.vehicle != vehicle or problem.cfg != cfg or (problem.cover is None) != (distance_field is None):
+            raise ValueError("the tracker problem was built for another vehicle, config or clearance setting")
         self._reference = reference
         self._vehicle = vehicle
         self._cfg = cfg
         self._field = distance_field
         self._clock = clock
-        self._cover = (cover or disc_cover(vehicle, 8, 6)) if distance_field is not None else None
-        self._ocp_sharpness = clearance_sharpness
+        self._cover = problem.cover
+        self._ocp_sharpness = problem.sharpness
         self._clearance_tolerance = clearance_tolerance
-        self._ocp = build_tracking_ocp(
-            vehicle, cfg, self._cover, substeps=substeps, sharpness=clearance_sharpness,
-            interpolated_field=distance_field if clearance_model == "interpolant" else None)
-        self._backend = make_backend(cfg.solver, self._ocp, cfg.max_iter)
-        self._step_model = discrete_model(vehicle, cfg.dt, substeps)
-        self._observer = ModelErrorObserver(vehicle, observer, substeps) if cfg.estimate_bias else None
+        self._ocp = problem.ocp
+        self._backend = problem.backend
+        self._step_model = problem.step_model
+        self._g = problem.constraints
+        self._observer = ModelErrorObserver(vehicle, observer, problem.substeps) if cfg.estimate_bias else None
         if initial_steer is None:
             initial_steer = float(reference.input_at(reference.t[0])[1])
         self._steer = float(np.clip(initial_steer, -vehicle.max_steer, vehicle.max_steer))
@@ -112,7 +161,7 @@ class NmpcTracker:
         bias, gain = self.bias_estimate, self.speed_gain_estimate
 
         if self._w is None:
-            w0 = self._guess_from_reference(x_ref, u_ref, bias)
+            w0 = self._guess_from_reference(y if valid else x_ref[0], u_ref, bias, gain)
             lam_x0, lam_g0 = self._lam_x, self._lam_g
         else:
             w0, lam_x0, lam_g0 = self._shifted(t)
@@ -122,6 +171,8 @@ class NmpcTracker:
         if valid:
             affine, shift, relax = self._clearance_models(w0, x_ref) if pl.n_bodies else (None, None, None)
             p = pl.pack(y, self._steer, bias, gain, x_ref, u_ref, affine, shift, relax)
+            if pl.n_bodies:
+                self._lift_slacks(w0, p)
             res = self._backend.solve(w0, lam_x0, lam_g0, p)
             ok = res.success and bool(np.all(np.isfinite(res.w)))
             iterations, status = res.iterations, ("ok" if ok else res.status)
@@ -159,16 +210,38 @@ class NmpcTracker:
         delta = float(np.clip(delta, self._steer - step, self._steer + step))
         return np.array([np.clip(v, -veh.max_speed, veh.max_speed), np.clip(delta, -veh.max_steer, veh.max_steer)])
 
-    def _guess_from_reference(self, x_ref: np.ndarray, u_ref: np.ndarray, bias: float) -> np.ndarray:
-        """The plan over the window as a primal guess (the first solve's warm start)."""
+    def _guess_from_reference(self, x_start: np.ndarray, u_ref: np.ndarray, bias: float, gain: float) -> np.ndarray:
+        """The first solve's warm start: the planned inputs over the window, rolled out from ``x_start``.
+
+        A rollout rather than the planned states themselves: with the start off the plan, the planned states
+        leave a gap at the first stage that IPOPT has to close while the clearance rows, satisfied at the
+        plan, turn violated on the way, and from slacks sitting at their bound that cost it its iteration cap
+        (measured). The rollout is consistent from the start, and the slacks are then set to match.
+        """
         lay, veh, dt = self._ocp.layout, self._vehicle, self._cfg.dt
         w = np.zeros(lay.n_w)
         steer = np.concatenate(([self._steer], np.clip(u_ref[:, 1] - bias, -veh.max_steer, veh.max_steer)))
-        w[lay.z] = np.column_stack((x_ref, steer))
         rate = np.clip(np.diff(steer) / dt, -veh.max_steer_rate, veh.max_steer_rate)
-        w[lay.u] = np.column_stack((np.clip(u_ref[:, 0], -veh.max_speed, veh.max_speed), rate))
-        # Slacks stay 0: the relaxation makes the plan itself satisfy the clearance rows.
+        steer = self._steer + dt * np.concatenate(([0.0], np.cumsum(rate)))
+        v = np.clip(u_ref[:, 0], -veh.max_speed, veh.max_speed)
+        w[lay.u] = np.column_stack((v, rate))
+        x = np.array(x_start, dtype=float)
+        w[lay.z[0]] = np.concatenate((x, [steer[0]]))
+        for k in range(self._cfg.horizon):
+            x = np.asarray(self._step_model(x, v[k], steer[k + 1], bias, gain)).ravel()
+            w[lay.z[k + 1]] = np.concatenate((x, [steer[k + 1]]))
         return w
+
+    def _lift_slacks(self, w: np.ndarray, p: np.ndarray) -> None:
+        """Raise each stage's slack in ``w`` to what its clearance rows need (in place).
+
+        An interior-point start with slacks at their bound where the rows are violated is the worst case for
+        IPOPT; starting them where the rows hold costs nothing when they are not needed.
+        """
+        lay = self._ocp.layout
+        w[lay.s] = 0.0
+        rows = np.asarray(self._g(w, p)).ravel()[lay.g_path[:, 1:]]
+        w[lay.s] = np.maximum(-rows, 0.0)
 
     def _body_gaps(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Disc centres ``[..., D, 2]`` and each disc's gap beyond radius and margin ``[..., D]`` for states ``x``."""

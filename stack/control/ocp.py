@@ -40,7 +40,7 @@ class OcpLayout:
     u: np.ndarray
     """``[N, 2]`` indices of the stage inputs in ``w``."""
     s: np.ndarray
-    """``[N]`` indices of the clearance slacks of stages 1..N in ``w`` (empty without a distance field)."""
+    """``[N, 2]`` indices of the clearance slacks (car, trailer) of stages 1..N in ``w`` (``[0, 2]`` without)."""
     g_dyn: np.ndarray
     """``[N + 1, 5]`` rows of ``g``: the initial condition (row 0) and the continuity of stages 1..N."""
     g_path: np.ndarray
@@ -210,8 +210,9 @@ def build_tracking_ocp(vehicle: VehicleParams, cfg: ControllerConfig, cover: Dis
     """Discretise the tracking problem once; every per-step quantity is a parameter.
 
     Without ``cover`` there are no clearance rows. With it, each stage gets one soft clearance row per body,
-    ``soft_min_j(clearance_j - r_j - margin) + relax + s_k >= 0`` with one slack per stage priced L1 by
-    ``w_clearance``; ``relax`` (a parameter, >= 0) lets the tracker ask no more clearance than the plan
+    ``soft_min_j(clearance_j - r_j - margin) + relax + s >= 0`` with a slack per stage and body priced L1
+    by ``w_clearance`` (a slack shared by both rows left the QP solver of the RTI backend degenerate when both
+    were active); ``relax`` (a parameter, >= 0) lets the tracker ask no more clearance than the plan
     itself has at that time (see :class:`NmpcTracker`). One row per body rather than per disc: alongside a straight wall all discs of a body
     touch at once, more active rows than the body has degrees of freedom, and that degeneracy cost IPOPT
     tens of iterations and the QP solver its factorisation (measured). The soft-min (``sharpness`` [1/m])
@@ -250,7 +251,7 @@ def build_tracking_ocp(vehicle: VehicleParams, cfg: ControllerConfig, cover: Dis
     g_parts, lbg, ubg = [], [], []
     z_idx = np.zeros((n + 1, NZ), dtype=int)
     u_idx = np.zeros((n, NU), dtype=int)
-    s_idx = np.zeros(n if use_clearance else 0, dtype=int)
+    s_idx = np.zeros((n if use_clearance else 0, 2), dtype=int)
     g_dyn = np.zeros((n + 1, NZ), dtype=int)
     g_path = np.zeros((n, 1 + pl.n_bodies), dtype=int)
     nw = ng = 0
@@ -308,9 +309,8 @@ def build_tracking_ocp(vehicle: VehicleParams, cfg: ControllerConfig, cover: Dis
         res += state_residuals(z, k + 1, w_term if k == n - 1 else 1.0)
         rows = [add_rows(z[2] - z[3], -vehicle.max_hitch, vehicle.max_hitch)]
         if use_clearance:
-            s, idx = add_var(f"s{k + 1}", 1, 0.0, inf, cfg.w_clearance)
-            s_idx[k] = idx[0]
-            res.append(w_slack_quad * s)
+            s, s_idx[k] = add_var(f"s{k + 1}", 2, 0.0, inf, cfg.w_clearance)
+            res += [w_slack_quad * s[0], w_slack_quad * s[1]]
             xs, ys = disc_centres(z[0], z[1], z[2], z[3], cover, vehicle, cm)
             if interp is not None:
                 d = [interp(ca.vertcat(xs[j], ys[j])) for j in range(n_discs)]

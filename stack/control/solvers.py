@@ -121,33 +121,76 @@ class GaussNewtonSqpBackend:
     With ``max_iter=1`` this is the real-time iteration: one QP per control period, linearised at the
     shifted previous solution. No line search: warm-started tracking problems sit inside the region where
     full Gauss-Newton steps contract, and a step budget is what makes the timing predictable.
+
+    ``qpsol='hpipm'`` (default) hands the QP to HPIPM's structure-exploiting interior point, which needs the
+    stage-wise form: rows ordered [gap0 lincon0 gap1 lincon1 ...] with gaps as ``A x + B u - x+``, and the
+    initial condition as equal bounds on the first state. The problem's own layout is already stage-wise
+    (``z_k``, then the slacks and inputs of stage k as HPIPM's "controls"), so only the rows are permuted.
+    ``'qrqp'`` (active set) is as fast in free space but measured failing or taking >100 ms per QP when many
+    clearance rows turn active at once.
     """
 
-    def __init__(self, ocp: TrackingOcp, max_iter: int, qpsol: str = "qrqp", step_tol: float = 1e-4,
+    def __init__(self, ocp: TrackingOcp, max_iter: int, qpsol: str = "hpipm", step_tol: float = 1e-4,
                  qp_options: dict | None = None) -> None:
         w, p = ocp.w, ocp.p
+        lay = ocp.layout
+        n = lay.u.shape[0]
+        self._structured = qpsol == "hpipm"
+        if self._structured:
+            rows, signs = [], []
+            for k in range(n):
+                rows += list(lay.g_dyn[k + 1])
+                signs += [-1.0] * lay.g_dyn.shape[1]
+                if k >= 1:
+                    rows += list(lay.g_path[k - 1])
+                    signs += [1.0] * lay.g_path.shape[1]
+            rows += list(lay.g_path[n - 1])
+            signs += [1.0] * lay.g_path.shape[1]
+            self._rows, self._signs = np.array(rows), np.array(signs)
+        else:
+            self._rows, self._signs = np.arange(lay.n_g), np.ones(lay.n_g)
+        self._init = lay.g_dyn[0]
+        self._z0 = lay.z[0]
         jr = ca.jacobian(ocp.residuals, w)
         hess = ca.mtimes(jr.T, jr)
         grad = ca.mtimes(jr.T, ocp.residuals) + ca.DM(ocp.linear_cost)
-        jg = ca.jacobian(ocp.g, w)
+        jg = ca.jacobian(ocp.g, w)[self._rows.tolist(), :]
+        jg = ca.mtimes(ca.diag(ca.DM(self._signs)), jg)
         self._qp_data = ca.Function("qp_data", [w, p], [hess, grad, jg, ocp.g])
-        opts = {"error_on_fail": False}
+        opts: dict = {"error_on_fail": False}
         if qpsol == "qrqp":
             opts.update({"print_iter": False, "print_header": False, "print_info": False})
         elif qpsol == "osqp":
             opts.update({"osqp": {"verbose": False, "eps_abs": 1e-7, "eps_rel": 1e-7, "polish": True},
                          "warm_start_primal": True, "warm_start_dual": True})
+        elif qpsol == "hpipm":
+            ns = lay.s.shape[1] if lay.s.size else 0
+            opts.update({"N": n, "nx": [lay.z.shape[1]] * (n + 1),
+                         "nu": [lay.u.shape[1]] + [lay.u.shape[1] + ns] * (n - 1) + [ns],
+                         "ng": [0] + [lay.g_path.shape[1]] * n,
+                         "hpipm": {"iter_max": 50, "res_g_max": 1e-8, "res_b_max": 1e-8, "res_d_max": 1e-8,
+                                   "res_m_max": 1e-8, "warm_start": 0, "mode": "balance"}})
         opts.update(qp_options or {})
         self._qp = ca.conic("tracker_qp", qpsol, {"h": hess.sparsity(), "a": jg.sparsity()}, opts)
         self._max_iter = max_iter
         self._step_tol = step_tol
         self._ocp = ocp
 
+    def _bounds(self, w: np.ndarray, g: np.ndarray) -> dict:
+        """QP bounds on the step: rows in QP order and sign, the initial condition as fixed bounds if structured."""
+        o, r, sg = self._ocp, self._rows, self._signs
+        lo, hi = o.lbg[r] - g[r], o.ubg[r] - g[r]
+        lba = np.where(sg > 0, lo, -hi)
+        uba = np.where(sg > 0, hi, -lo)
+        lbx, ubx = o.lbw - w, o.ubw - w
+        if self._structured:
+            lbx[self._z0] = ubx[self._z0] = -g[self._init]
+        return {"lba": lba, "uba": uba, "lbx": lbx, "ubx": ubx}
+
     def solve(self, w0, lam_x0, lam_g0, p) -> SolveResult:
         """Up to ``max_iter`` Gauss-Newton steps from ``w0``."""
-        o = self._ocp
         w = np.asarray(w0, dtype=float).copy()
-        lam_x, lam_g = np.asarray(lam_x0, dtype=float), np.asarray(lam_g0, dtype=float)
+        lam_x, lam_g = np.asarray(lam_x0, dtype=float).copy(), np.asarray(lam_g0, dtype=float).copy()
         status, success, it = "not_run", False, 0
         for it in range(1, self._max_iter + 1):
             h, q, a, g = self._qp_data(w, p)
@@ -155,8 +198,8 @@ class GaussNewtonSqpBackend:
             if not (np.all(np.isfinite(g)) and np.all(np.isfinite(np.asarray(q)))):
                 return SolveResult(w, lam_x, lam_g, it, "non-finite linearisation", False)
             try:
-                sol = self._qp(h=h, g=q, a=a, lba=o.lbg - g, uba=o.ubg - g, lbx=o.lbw - w, ubx=o.ubw - w,
-                               x0=np.zeros_like(w), lam_x0=lam_x, lam_a0=lam_g)
+                sol = self._qp(h=h, g=q, a=a, x0=np.zeros_like(w), lam_x0=lam_x,
+                               lam_a0=lam_g[self._rows] * self._signs, **self._bounds(w, g))
             except RuntimeError as exc:  # CasADi's argument checks raise instead of reporting
                 return SolveResult(w, lam_x, lam_g, it, f"exception: {exc}", False)
             stats = self._qp.stats()
@@ -166,18 +209,51 @@ class GaussNewtonSqpBackend:
             if not success or not np.all(np.isfinite(dw)):
                 return SolveResult(w, lam_x, lam_g, it, status, False)
             w = w + dw
-            lam_x, lam_g = np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_a"]).ravel()
+            lam_x = np.asarray(sol["lam_x"]).ravel()
+            lam_g = np.zeros_like(lam_g)
+            lam_g[self._rows] = np.asarray(sol["lam_a"]).ravel() * self._signs
+            if self._structured:
+                # The initial condition was a bound here but is a row of the NLP: move its multiplier over.
+                lam_g[self._init] = lam_x[self._z0]
+                lam_x[self._z0] = 0.0
             if np.max(np.abs(dw)) < self._step_tol:
                 break
         return SolveResult(w, lam_x, lam_g, it, status, success)
 
 
+class RescuedBackend:
+    """A fast backend whose failures are retried once by a robust one from the same guess.
+
+    The active-set QP of the Gauss-Newton backends is fast in the common case but can fail when the soft
+    clearance rows are active and cannot all be met (a disturbance pushing a body at an obstacle, measured);
+    falling back to the shifted previous solution there is open loop exactly when feedback matters most.
+    """
+
+    def __init__(self, primary: Backend, rescue: Backend) -> None:
+        self._primary = primary
+        self._rescue = rescue
+
+    def solve(self, w0, lam_x0, lam_g0, p) -> SolveResult:
+        """The primary's result, or the rescue's when the primary failed (status says so)."""
+        first = self._primary.solve(w0, lam_x0, lam_g0, p)
+        if first.success and np.all(np.isfinite(first.w)):
+            return first
+        second = self._rescue.solve(w0, lam_x0, lam_g0, p)
+        return SolveResult(second.w, second.lam_x, second.lam_g, first.iterations + second.iterations,
+                           f"rescued by ipopt ({first.status})" if second.success else second.status,
+                           second.success)
+
+
 def make_backend(name: str, ocp: TrackingOcp, max_iter: int) -> Backend:
-    """The backend for ``ControllerConfig.solver``: 'ipopt', 'sqp' (GN-SQP to convergence) or 'rti' (one step)."""
+    """The backend for ``ControllerConfig.solver``.
+
+    'ipopt': IPOPT. 'sqp': Gauss-Newton SQP to convergence (at most ``max_iter`` QPs). 'rti': the real-time
+    iteration, one QP per step. Both Gauss-Newton variants hand a failed QP to IPOPT (:class:`RescuedBackend`).
+    """
     if name == "ipopt":
         return IpoptBackend(ocp, max_iter)
     if name == "sqp":
-        return GaussNewtonSqpBackend(ocp, max_iter)
+        return RescuedBackend(GaussNewtonSqpBackend(ocp, max_iter), IpoptBackend(ocp, max_iter))
     if name == "rti":
-        return GaussNewtonSqpBackend(ocp, 1)
+        return RescuedBackend(GaussNewtonSqpBackend(ocp, 1), IpoptBackend(ocp, max_iter))
     raise ValueError(f"unknown solver {name!r}; expected one of {SOLVERS}")

@@ -89,17 +89,18 @@ def centreline_collides(inflated: OccupancyGrid, points: np.ndarray) -> np.ndarr
 
 @dataclass(frozen=True, slots=True)
 class DistanceField:
-    """Euclidean distance from each free cell centre to the nearest obstacle, for heuristics and soft constraints."""
+    """Signed Euclidean distance from each cell centre to the obstacle boundary, for heuristics and soft constraints."""
 
     origin: tuple[float, float]
     """Lower-left corner [m]."""
     resolution: float
     """Cell size [m]."""
     distance: np.ndarray
-    """``[ny, nx]`` distance to the nearest occupied cell centre minus half a cell [m], 0 inside obstacles."""
+    """``[ny, nx]`` free cells: distance to the nearest occupied cell centre minus half a cell [m]; occupied
+    cells: minus (distance to the nearest free cell centre minus half a cell), so -0.5 cell at the boundary."""
 
     def at(self, points: np.ndarray) -> np.ndarray:
-        """Bilinearly interpolated clearance at points ``[..., 2]``; 0 off the map."""
+        """Bilinearly interpolated signed clearance at points ``[..., 2]``; 0 off the map."""
         gx = (points[..., 0] - self.origin[0]) / self.resolution - 0.5
         gy = (points[..., 1] - self.origin[1]) / self.resolution - 0.5
         ny, nx = self.distance.shape
@@ -109,9 +110,14 @@ class DistanceField:
 
 
 def distance_field(grid: OccupancyGrid) -> DistanceField:
-    """Distance field of a grid, the map edge counting as an obstacle."""
+    """Signed distance field of a grid, the map edge counting as an obstacle.
+
+    Signed rather than clamped at 0 inside obstacles: a tracker whose body a disturbance has already pushed
+    into an obstacle needs a gradient that points out of it, and a flat 0 has none.
+    """
     padded = np.pad(grid.occupied, 1, constant_values=True)
-    d = ndimage.distance_transform_edt(~padded)[1:-1, 1:-1] * grid.resolution
-    d = np.maximum(d - 0.5 * grid.resolution, 0.0)
+    outside = ndimage.distance_transform_edt(~padded)[1:-1, 1:-1]
+    inside = ndimage.distance_transform_edt(padded)[1:-1, 1:-1]
+    d = np.where(grid.occupied, 0.5 - inside, outside - 0.5) * grid.resolution
     d.setflags(write=False)
     return DistanceField(grid.origin, grid.resolution, d)

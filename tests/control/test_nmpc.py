@@ -89,19 +89,24 @@ def test_a_nan_measurement_is_a_counted_failure_and_the_loop_carries_on(s_curve)
     assert good.diagnostics.predicted.shape == (n + 1, 4) and good.diagnostics.reference.shape == (n + 1, 4)
 
 
-def test_clearance_constraints_keep_the_trailer_off_a_wall_the_plan_grazes(straight, run_loop, Disturbance):
-    # The planned trailer side passes 0.1 m inside a wall face at y = -0.9 (trailer half width 1.0).
-    world = World.build((-20, -6, 8, 6), [box_polygon(-9.0, -1.9, 8.0, 2.0, 0.0)], 0.1)
+def test_clearance_constraints_halve_how_far_an_unmodelled_slip_pushes_the_trailer_into_a_wall(
+        straight, run_loop, Disturbance):
+    # A wall only the trailer passes (x in [-15, -8]), its face 0.15 m beside the planned trailer side; a
+    # constant 0.03 rad/s trailer yaw-rate disturbance (lateral slip) that the model does not know drifts the
+    # trailer towards it.
+    world = World.build((-20, -6, 8, 6), [box_polygon(-11.5, -2.15, 7.0, 2.0, 0.0)], 0.1)
     field = distance_field(rasterise(world))
     checker = FootprintChecker.build(world, P)
+    assert checker.clearance(straight.x).min() == pytest.approx(0.15, abs=1e-9)
     clearance = {}
     for name, kw in (("none", {}), ("linearised", {"distance_field": field}),
                      ("interpolant", {"distance_field": field, "clearance_model": "interpolant"})):
         ctrl = NmpcTracker(straight, P, ControllerConfig(solver="ipopt"), **kw)
-        run = run_loop(ctrl, straight, P, Disturbance(), duration=10.0)
+        run = run_loop(ctrl, straight, P, Disturbance(trailer_yaw_rate=0.03), duration=10.0)
         assert not run.failed.any()
         clearance[name] = float(checker.clearance(run.x).min())
-    assert clearance["none"] < -0.05  # tracking the plan faithfully hits the wall (measured -0.10 m)
-    # With the soft constraints the bodies keep off it (measured: see the values in the message).
-    assert clearance["linearised"] > 0.02, clearance
-    assert clearance["interpolant"] > 0.02, clearance
+    # Measured: -0.261 m without the clearance rows, -0.133 m (linearised) and -0.138 m (interpolant) with
+    # them. They halve the penetration but cannot prevent it: each solve believes the drift has stopped.
+    assert clearance["none"] < -0.2, clearance
+    assert clearance["linearised"] > clearance["none"] + 0.08, clearance
+    assert clearance["interpolant"] > clearance["none"] + 0.08, clearance

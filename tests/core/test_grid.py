@@ -135,9 +135,9 @@ def test_distance_field_of_a_single_cell():
     to_cell = np.hypot(rows - 10, cols - 12) * 0.1
     # The map edge counts too: the ring of cells beyond it sits half a cell outside.
     to_edge = np.minimum.reduce([cols + 1, 31 - cols, rows + 1, 21 - rows]) * 0.1
-    expected = np.maximum(np.minimum(to_cell, to_edge) - 0.05, 0.0)
+    expected = np.minimum(to_cell, to_edge) - 0.05
+    expected[10, 12] = -0.05  # inside: minus the distance to the nearest free cell centre, less half a cell
     np.testing.assert_allclose(df.distance, expected, atol=1e-12)
-    assert df.distance[10, 12] == 0.0
 
 
 def test_distance_field_approximates_the_exact_distance_to_the_obstacles():
@@ -157,6 +157,11 @@ def test_distance_field_approximates_the_exact_distance_to_the_obstacles():
     free = np.max(q, axis=1) > 0  # outside the box
     err = df.at(pts[free]) - exact[free]
     assert np.max(np.abs(err)) <= 0.05 * 1.5  # within a cell and a half
+    # Inside the box the field is minus the depth (the distance to the box outline).
+    inner = rng.uniform(-1.0, 1.0, (200, 2)) * [0.95, 0.45]
+    world_pts = np.stack((5.0 + c * inner[:, 0] - s * inner[:, 1], 4.0 + s * inner[:, 0] + c * inner[:, 1]), axis=-1)
+    depth = np.min(np.array([1.0, 0.5]) - np.abs(inner), axis=1)
+    assert np.max(np.abs(df.at(world_pts) + depth)) <= 0.05 * 1.5
     assert float(df.at(np.array([[-1.0, 3.0]]))[0]) == 0.0  # off the map
 
 

@@ -1,0 +1,203 @@
+"""Running sweep runs: the worker side (one run, as stack-run does it) and the driver loop over an executor.
+
+The worker function :func:`execute` is what an executor ships: a plain top-level function of a frozen
+:class:`Task`, returning a JSON-ready record, so it pickles for a process pool and for Dask alike. The driver
+:func:`run_all` keeps a bounded number of runs in flight and hands every record to a callback the moment it
+arrives (the caller appends it to disk), so nothing is lost to an interrupt but the runs still in progress.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import contextlib
+import math
+import os
+import signal
+import socket
+import threading
+import time
+import traceback
+from collections import OrderedDict
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Iterable
+
+import numpy as np
+
+from stack.control import NmpcTracker, build_tracker_problem
+from stack.pipeline import Outcome, run_scenario
+from stack.run_folder import run_into_folder
+from stack.scenario import Scenario, parse
+from stack.sweep.expand import Run
+
+RUN_LABELS = ("open_loop", "closed_loop")
+
+
+@dataclass(frozen=True, slots=True)
+class Task:
+    """What a worker needs for one run."""
+
+    run: Run
+    """The run."""
+    source: str
+    """Where the run comes from (sweep file and run index), for messages."""
+    folder: str | None = None
+    """With full logs: the run folder to write (created by the worker; must not exist); None: metrics only."""
+
+
+def jsonable(obj: Any) -> Any:
+    """Plain JSON types; NaN and infinities as None (JSON has no spelling for them)."""
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    return obj
+
+
+# --- CasADi problems built once per worker --------------------------------------------------------------------
+#
+# The NMPC's CasADi problem depends only on the vehicle and the controller config (the map enters as parameters),
+# so a worker builds it once and reuses it for every run with the same pair.
+#
+# This is the one piece of process state in the sweep package, on purpose: "once per worker" needs a place that
+# outlives a task. It is per thread (a CasADi solver object is not to be shared between threads), bounded, and
+# holds only values built deterministically from hashable frozen configs, so it changes no result.
+_PROBLEMS = threading.local()
+PROBLEM_CACHE_SIZE = 8
+"""Distinct (vehicle, controller) pairs kept per worker thread (a controller.horizon sweep makes a few)."""
+
+
+def cached(key: Any, build: Callable[[], Any]) -> Any:
+    """``build()``'s value for ``key`` from this thread's cache (built on first use, least recently used dropped)."""
+    cache = getattr(_PROBLEMS, "cache", None)
+    if cache is None:
+        cache = _PROBLEMS.cache = OrderedDict()
+    if key in cache:
+        cache.move_to_end(key)
+        return cache[key]
+    value = build()
+    cache[key] = value
+    while len(cache) > PROBLEM_CACHE_SIZE:
+        cache.popitem(last=False)
+    return value
+
+
+def reusing_tracker(reference, vehicle, cfg, field) -> NmpcTracker:
+    """The pipeline's tracker, on this worker's cached problem for ``(vehicle, cfg)``."""
+    problem = cached((vehicle, cfg), lambda: build_tracker_problem(vehicle, cfg))
+    return NmpcTracker(reference, vehicle, cfg, field, problem=problem)
+
+
+def _run(sc: Scenario, seed: int, folder: Path | None) -> Outcome | None:
+    """Metrics only (no sinks) or, with a folder, the run folder stack-run writes."""
+    if folder is None:
+        return run_scenario(sc, seed, [], make_tracker=reusing_tracker)
+    folder.mkdir(parents=True, exist_ok=False)
+    return run_into_folder(folder, sc, seed, make_tracker=reusing_tracker)
+
+
+def success(metrics: dict, label: str) -> bool:
+    """A run of ``label`` succeeded: a plan, the goal reached, no collision and no jackknife."""
+    if not metrics.get("plan", {}).get("found"):
+        return False
+    m = metrics.get("runs", {}).get(label)
+    return bool(m) and bool(m.get("reached_goal")) and not m.get("collision") and not m.get("jackknife")
+
+
+def base_record(task: Task) -> dict:
+    """The fields every record has, whatever happened to the run."""
+    r = task.run
+    start = r.scenario_dict()["start"]
+    return {"index": r.index, "key": r.key, "seed": r.seed, "params": {p: v for p, v in r.params},
+            "start": {k: start[k] for k in ("x", "y", "yaw_deg", "hitch_deg")}}
+
+
+def error_record(task: Task, message: str, wall_s: float = 0.0) -> dict:
+    """A run that raised instead of producing metrics."""
+    return {**base_record(task), "status": "error", "error": message, "metrics": None, "wall_s": wall_s,
+            "worker": None, "folder": task.folder}
+
+
+def execute(task: Task) -> dict:
+    """One run, on the worker: parse the scenario, run it as stack-run would, return its record."""
+    started = time.perf_counter()
+    record = base_record(task)
+    record["worker"] = f"{socket.gethostname()}:{os.getpid()}"
+    record["folder"] = task.folder
+    try:
+        sc = parse(task.run.scenario_dict(), task.source, default_name="scenario")
+        out = _run(sc, task.run.seed, Path(task.folder) if task.folder else None)
+        if out is None or out.interrupted:
+            record.update(status="interrupted", error=None, metrics=None)
+        else:
+            record.update(status="ok", error=None, metrics=jsonable(out.metrics))
+    except Exception as e:  # noqa: BLE001 - one broken run must not end the sweep; its record says what broke
+        last = traceback.format_exception_only(type(e), e)[-1].strip()
+        record.update(status="error", error=last, metrics=None)
+    record["wall_s"] = time.perf_counter() - started
+    return record
+
+
+def ignore_sigint() -> None:
+    """Pool initializer: Ctrl-C is the driver's to handle (it cancels and drains), not each worker's."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def run_all(tasks: Iterable[Task], executor: cf.Executor, slots: int, on_record: Callable[[dict], None],
+            on_interrupt: Callable[[int], None] = lambda n: None, fn: Callable[[Task], dict] = execute) -> bool:
+    """Run ``tasks`` on ``executor``, at most ``2 * slots`` in flight; every record goes to ``on_record`` as it arrives.
+
+    Returns True when every task ran. On KeyboardInterrupt the queued tasks are cancelled, ``on_interrupt`` hears
+    how many are still running, those are waited for and recorded (a second interrupt abandons them), and the
+    function returns False. A failure of the executor itself (a dead process pool) propagates.
+    """
+    todo = iter(tasks)
+    window = max(2, 2 * slots)
+    inflight: dict[cf.Future, Task] = {}
+
+    def fill() -> None:
+        while len(inflight) < window:
+            t = next(todo, None)
+            if t is None:
+                return
+            inflight[executor.submit(fn, t)] = t
+
+    def collect(done) -> None:
+        for f in done:
+            task = inflight.pop(f)
+            if f.cancelled():
+                continue
+            exc = f.exception()
+            if exc is None:
+                record = f.result()
+                if record.get("status") != "interrupted":  # half a run is no result; --resume runs it again
+                    on_record(record)
+            elif isinstance(exc, cf.BrokenExecutor):
+                raise exc
+            else:
+                # The executor lost the task (a Dask worker died, a result did not unpickle): record it as an
+                # error so the sweep goes on and --resume retries it.
+                on_record(error_record(task, f"{type(exc).__name__}: {exc}"))
+
+    try:
+        fill()
+        while inflight:
+            done, _ = cf.wait(list(inflight), return_when=cf.FIRST_COMPLETED)
+            collect(done)
+            fill()
+        return True
+    except KeyboardInterrupt:
+        for f in list(inflight):
+            f.cancel()
+        running = [f for f in inflight if not f.cancelled()]
+        on_interrupt(len(running))
+        with contextlib.suppress(KeyboardInterrupt):
+            for f in cf.as_completed(running):
+                collect([f])
+        return False

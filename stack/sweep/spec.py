@@ -1,0 +1,325 @@
+"""Sweep files (format v1): a base scenario, the axes to vary and how they combine; read and checked here.
+
+A run parameter is named by its key path in the scenario file format (``start.x``, ``start.yaw_deg``,
+``controller.horizon``, ``disturbances.steer_bias_deg``, ``map.obstacles[0].box``) or is ``seed``, the
+disturbance seed ``stack-run --seed`` takes. Whether a path exists in the scenario is checked later, against the
+resolved base scenario (:mod:`stack.sweep.expand`); this module checks the file's own shape.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import re
+import zlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from stack.scenario import ScenarioError
+# The scenario module's YAML conventions (no aliases, duplicate keys rejected, one-line messages) apply to
+# sweep files too; reusing them keeps one YAML dialect in the project.
+from stack.scenario import _NoAliasLoader, _yaml_message
+
+FORMAT_VERSION = 1
+MAX_FILE_BYTES = 1_000_000
+MAX_RUNS = 1_000_000
+"""A sweep larger than this is almost surely a typo in a grid (and its expansion would exhaust memory)."""
+SEED = "seed"
+"""The run parameter that is the disturbance seed rather than a scenario key."""
+TOP_KEYS = ("version", "name", "scenario", "runs", "combine", "sample_seed", "overrides", "axes")
+COMBINE = ("product", "zip")
+SPEC_KINDS = ("linspace", "range", "uniform", "normal")
+RANDOM_DECIMALS = 6
+"""Random samples are rounded (to a micrometre or a micro-degree) so that tables and run keys read cleanly."""
+GRID_DECIMALS = 9
+"""linspace points are rounded so that 4.2 + 0.8 prints as 5.0, not 5.000000000000001."""
+
+_PATH = re.compile(r"^[A-Za-z_]\w*(\[\d+\])*(\.[A-Za-z_]\w*(\[\d+\])*)*$")
+
+
+class SweepError(ScenarioError):
+    """A sweep file that cannot be used; names the file, the key path and what was expected."""
+
+
+@dataclass(frozen=True, slots=True)
+class Axis:
+    """One axis: one parameter, or several varied together (a compound key ``"start.y, start.yaw_deg"``)."""
+
+    name: str
+    """The key as written in the file, for messages."""
+    paths: tuple[str, ...]
+    """Parameter paths this axis sets."""
+    values: tuple[tuple[Any, ...], ...]
+    """The axis points in order, each one value per path (frozen: lists as tuples)."""
+
+
+@dataclass(frozen=True, slots=True)
+class SweepSpec:
+    """A checked sweep file."""
+
+    name: str
+    """Sweep name (default: the file stem); names the output folder."""
+    source: str
+    """The sweep file as given, for messages."""
+    scenario: Path
+    """The base scenario file (the file's ``scenario`` resolved against the sweep file's folder)."""
+    combine: str
+    """'product' (every combination, the first axis varying slowest) or 'zip' (the i-th point of every axis)."""
+    axes: tuple[Axis, ...]
+    """The axes in file order."""
+    overrides: tuple[tuple[str, Any], ...]
+    """Fixed (path, value) settings applied to every run before the axes."""
+    runs: int | None
+    """The number of runs the file declares, checked against the expansion; None when not declared."""
+    sample_seed: int
+    """Seed of the random axes (each axis draws from its own stream, so adding an axis leaves the others alone)."""
+
+    @property
+    def n_runs(self) -> int:
+        """How many runs the axes make."""
+        if not self.axes:
+            return 1
+        if self.combine == "zip":
+            return len(self.axes[0].values)
+        return math.prod(len(a.values) for a in self.axes)
+
+
+def freeze(v: Any) -> Any:
+    """Lists and dicts as tuples (and sorted item tuples) so specs stay immutable values."""
+    if isinstance(v, list):
+        return tuple(freeze(x) for x in v)
+    if isinstance(v, dict):
+        return ("__dict__", tuple((k, freeze(x)) for k, x in v.items()))
+    return v
+
+
+def thaw(v: Any) -> Any:
+    """The inverse of :func:`freeze`: the plain YAML value the scenario reader expects."""
+    if isinstance(v, tuple):
+        if len(v) == 2 and v[0] == "__dict__":
+            return {k: thaw(x) for k, x in v[1]}
+        return [thaw(x) for x in v]
+    return v
+
+
+def _suggest(key: str, allowed) -> str:
+    close = difflib.get_close_matches(key, list(allowed), n=1)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+class _Reader:
+    def __init__(self, source: str):
+        self.source = source
+
+    def fail(self, key: str, message: str):
+        raise SweepError(self.source, key, message)
+
+    def number(self, v: Any, key: str, integer: bool = False) -> float | int:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            self.fail(key, f"expected {'an integer' if integer else 'a number'}, got {v!r}")
+        if not math.isfinite(v):
+            self.fail(key, f"expected a finite number, got {v!r}")
+        if integer:
+            if not float(v).is_integer():
+                self.fail(key, f"expected an integer, got {v!r}")
+            return int(v)
+        return v
+
+    def numbers(self, v: Any, key: str, n: int, integer: bool = False) -> list:
+        if not isinstance(v, list) or len(v) != n:
+            self.fail(key, f"expected a list of {n} {'integers' if integer else 'numbers'}, got {v!r}")
+        return [self.number(x, f"{key}[{i}]", integer) for i, x in enumerate(v)]
+
+    def path(self, p: str, key: str) -> str:
+        p = p.strip()
+        if p != SEED and not _PATH.match(p):
+            self.fail(key, f"'{p}' is not a key path; write scenario keys as in the file, joined by dots "
+                           "(start.x, controller.horizon, map.obstacles[0].box) or 'seed'")
+        return p
+
+
+def _random_points(r: _Reader, kind: str, params: Any, n: int, paths: tuple[str, ...], key: str,
+                   rng: np.random.Generator) -> tuple[tuple, ...]:
+    per_path = [params] if len(paths) == 1 else params
+    if len(paths) > 1 and (not isinstance(params, list) or len(params) != len(paths)):
+        r.fail(f"{key}.{kind}", f"expected one [a, b] pair per path ({len(paths)}), got {params!r}")
+    cols = []
+    for i, (p, pr) in enumerate(zip(paths, per_path)):
+        where = f"{key}.{kind}" if len(paths) == 1 else f"{key}.{kind}[{i}]"
+        a, b = r.numbers(pr, where, 2)
+        if p == SEED:
+            r.fail(key, "the seed cannot be random; give seeds as a list or a range")
+        if kind == "uniform":
+            if b < a:
+                r.fail(where, f"expected [low, high] with low <= high, got {pr!r}")
+            col = rng.uniform(a, b, n)
+        else:
+            if b < 0:
+                r.fail(where, f"expected [mean, std] with std >= 0, got {pr!r}")
+            col = rng.normal(a, b, n)
+        cols.append([round(float(v), RANDOM_DECIMALS) for v in col])
+    return tuple(zip(*cols))
+
+
+def _axis(r: _Reader, name: Any, value: Any, sample_seed: int) -> Axis:
+    if not isinstance(name, str):
+        r.fail("axes", f"axis keys must be strings, got {name!r}")
+    key = f"axes.{name}"
+    paths = tuple(r.path(p, key) for p in name.split(","))
+    if len(set(paths)) != len(paths):
+        r.fail(key, "names a path twice")
+    if isinstance(value, list):
+        if not value:
+            r.fail(key, "needs at least one value")
+        if len(paths) == 1:
+            points = tuple((freeze(v),) for v in value)
+        else:
+            points = []
+            for i, v in enumerate(value):
+                if not isinstance(v, list) or len(v) != len(paths):
+                    r.fail(f"{key}[{i}]", f"expected a list of {len(paths)} values (one per path), got {v!r}")
+                points.append(tuple(freeze(x) for x in v))
+            points = tuple(points)
+    elif isinstance(value, dict):
+        kinds = [k for k in value if k in SPEC_KINDS]
+        extra = [k for k in value if k not in SPEC_KINDS + ("samples",)]
+        if extra:
+            r.fail(f"{key}.{extra[0]}", f"unknown key{_suggest(str(extra[0]), SPEC_KINDS + ('samples',))}; "
+                                        f"allowed: {', '.join(SPEC_KINDS)}, samples")
+        if len(kinds) != 1:
+            r.fail(key, f"expected a list of values or exactly one of {', '.join(SPEC_KINDS)}")
+        kind = kinds[0]
+        if kind in ("linspace", "range"):
+            if len(paths) > 1:
+                r.fail(key, f"{kind} sets one path; give a compound axis its points as a list of lists")
+            if "samples" in value:
+                r.fail(f"{key}.samples", f"only random axes (uniform, normal) take samples; {kind} fixes its count")
+            if kind == "linspace":
+                a, b, n = r.numbers(value[kind], f"{key}.linspace", 3)
+                n = r.number(n, f"{key}.linspace[2]", integer=True)
+                if n < 1:
+                    r.fail(f"{key}.linspace[2]", f"the number of points must be >= 1, got {n}")
+                points = tuple((round(float(v), GRID_DECIMALS),) for v in np.linspace(a, b, n))
+            else:
+                raw = value[kind]
+                if not isinstance(raw, list) or len(raw) not in (2, 3):
+                    r.fail(f"{key}.range", f"expected [start, stop] or [start, stop, step] (integers, stop "
+                                           f"excluded), got {raw!r}")
+                args = r.numbers(raw, f"{key}.range", len(raw), integer=True)
+                if len(args) == 3 and args[2] == 0:
+                    r.fail(f"{key}.range[2]", "step must not be 0")
+                points = tuple((v,) for v in range(*args))
+                if not points:
+                    r.fail(f"{key}.range", f"range({', '.join(map(str, args))}) is empty")
+                if len(points) > MAX_RUNS:
+                    r.fail(f"{key}.range", f"gives {len(points)} values, more than the limit of {MAX_RUNS}")
+        else:
+            if "samples" not in value:
+                r.fail(f"{key}.samples", f"is required with {kind}: how many values to draw")
+            n = r.number(value["samples"], f"{key}.samples", integer=True)
+            if not 1 <= n <= MAX_RUNS:
+                r.fail(f"{key}.samples", f"must be within [1, {MAX_RUNS}], got {n}")
+            # One stream per axis, keyed by its name: adding or reordering axes leaves each axis' samples alone.
+            rng = np.random.default_rng([sample_seed, zlib.crc32(name.encode("utf-8"))])
+            points = _random_points(r, kind, value[kind], n, paths, key, rng)
+    else:
+        r.fail(key, f"expected a list of values or a mapping with one of {', '.join(SPEC_KINDS)}, got {value!r}")
+    for j, p in enumerate(paths):
+        if p == SEED:
+            for i, pt in enumerate(points):
+                s = pt[j]
+                if isinstance(s, bool) or not isinstance(s, int) or s < 0:
+                    r.fail(f"{key}[{i}]", f"seeds must be integers >= 0, got {s!r}")
+    return Axis(name, paths, points)
+
+
+def parse_sweep(data: Any, source: str, folder: Path, default_name: str = "sweep") -> SweepSpec:
+    """Check a parsed sweep document; ``folder`` is where a relative ``scenario`` path starts."""
+    r = _Reader(source)
+    if data is None:
+        r.fail("", "the file is empty; a sweep needs at least scenario and axes")
+    if not isinstance(data, dict):
+        r.fail("", f"expected a mapping of keys, got {type(data).__name__}")
+    for k in data:
+        if k not in TOP_KEYS:
+            r.fail(str(k), f"unknown key{_suggest(str(k), TOP_KEYS)}; allowed: {', '.join(TOP_KEYS)}")
+    if "version" in data and (isinstance(data["version"], bool) or data["version"] != FORMAT_VERSION):
+        r.fail("version", f"this stack reads sweep format {FORMAT_VERSION}, got {data['version']!r}")
+    name = data.get("name", default_name)
+    if not isinstance(name, str) or not name or any(c in name for c in "/\\\0") or name.startswith("."):
+        r.fail("name", f"expected a plain name usable as a folder name, got {name!r}")
+    if "scenario" not in data:
+        r.fail("scenario", "is required: the base scenario file, relative to this sweep file")
+    if not isinstance(data["scenario"], str) or not data["scenario"]:
+        r.fail("scenario", f"expected a file path, got {data['scenario']!r}")
+    scenario = (folder / data["scenario"]).resolve()
+    if not scenario.is_file():
+        r.fail("scenario", f"no such file: {data['scenario']} (looked for {scenario})")
+    combine = data.get("combine", "product")
+    if combine not in COMBINE:
+        r.fail("combine", f"expected one of {', '.join(COMBINE)}, got {combine!r}")
+    sample_seed = r.number(data.get("sample_seed", 0), "sample_seed", integer=True)
+    if sample_seed < 0:
+        r.fail("sample_seed", f"must be >= 0, got {sample_seed}")
+    raw_axes = data.get("axes") or {}
+    if not isinstance(raw_axes, dict):
+        r.fail("axes", "expected a mapping from key path to values, e.g. {start.x: [10, 12, 14], seed: {range: [0, 20]}}")
+    axes = tuple(_axis(r, k, v, sample_seed) for k, v in raw_axes.items())
+    raw_over = data.get("overrides") or {}
+    if not isinstance(raw_over, dict):
+        r.fail("overrides", "expected a mapping from key path to value, e.g. {sim.settle_time: 4}")
+    overrides = []
+    for k, v in raw_over.items():
+        if not isinstance(k, str):
+            r.fail("overrides", f"keys must be strings, got {k!r}")
+        p = r.path(k, f"overrides.{k}")
+        if p == SEED and (isinstance(v, bool) or not isinstance(v, int) or v < 0):
+            r.fail(f"overrides.{k}", f"the seed must be an integer >= 0, got {v!r}")
+        overrides.append((p, freeze(v)))
+    seen: dict[str, str] = {}
+    for where, paths in [(f"overrides.{p}", (p,)) for p, _ in overrides] + [(f"axes.{a.name}", a.paths) for a in axes]:
+        for p in paths:
+            if p in seen:
+                r.fail(where, f"sets '{p}', which {seen[p]} already sets")
+            seen[p] = where
+    spec = SweepSpec(name, source, scenario, combine, axes, tuple(overrides), None, sample_seed)
+    if combine == "zip" and axes:
+        n0 = len(axes[0].values)
+        for a in axes[1:]:
+            if len(a.values) != n0:
+                r.fail(f"axes.{a.name}", f"has {len(a.values)} values but axes.{axes[0].name} has {n0}; "
+                                         "with combine: zip every axis needs the same number")
+    n = spec.n_runs
+    if n > MAX_RUNS:
+        r.fail("axes", f"the axes make {n} runs, more than the limit of {MAX_RUNS}")
+    runs = None
+    if "runs" in data:
+        runs = r.number(data["runs"], "runs", integer=True)
+        if runs != n:
+            how = " x ".join(str(len(a.values)) for a in axes) if combine == "product" else f"zip of {n}"
+            r.fail("runs", f"the file declares {runs} runs but its axes make {n} ({how or 'no axes'}); "
+                           "fix the axes or the count")
+    return SweepSpec(name, source, scenario, combine, axes, tuple(overrides), runs, sample_seed)
+
+
+def load_sweep(path: str | Path) -> SweepSpec:
+    """Read and check a sweep file."""
+    path = Path(path)
+    src = str(path)
+    if not path.exists():
+        raise SweepError(src, "", "no such file")
+    if path.is_dir():
+        raise SweepError(src, "", "is a directory; give a sweep .yaml file")
+    if path.stat().st_size > MAX_FILE_BYTES:
+        raise SweepError(src, "", f"larger than {MAX_FILE_BYTES} bytes; not a sweep file")
+    try:
+        data = yaml.load(path.read_text(encoding="utf-8"), Loader=_NoAliasLoader)  # noqa: S506 - a SafeLoader
+    except UnicodeDecodeError:
+        raise SweepError(src, "", "is not UTF-8 text") from None
+    except yaml.YAMLError as e:
+        raise SweepError(src, "", f"is not valid YAML: {_yaml_message(e)}") from None
+    return parse_sweep(data, src, path.resolve().parent, default_name=path.stem)
