@@ -122,19 +122,23 @@ class GaussNewtonSqpBackend:
     shifted previous solution. No line search: warm-started tracking problems sit inside the region where
     full Gauss-Newton steps contract, and a step budget is what makes the timing predictable.
 
-    ``qpsol='hpipm'`` (default) hands the QP to HPIPM's structure-exploiting interior point, which needs the
+    ``qpsol='hpipm'`` hands the QP to HPIPM's structure-exploiting interior point, which needs the
     stage-wise form: rows ordered [gap0 lincon0 gap1 lincon1 ...] with gaps as ``A x + B u - x+``, and the
     initial condition as equal bounds on the first state. The problem's own layout is already stage-wise
     (``z_k``, then the slacks and inputs of stage k as HPIPM's "controls"), so only the rows are permuted.
-    ``'qrqp'`` (active set) is as fast in free space but measured failing or taking >100 ms per QP when many
-    clearance rows turn active at once.
+    CasADi's HPIPM interface takes no controls at the last stage, though, so a problem with clearance slacks
+    (which stage N has) cannot use it. ``'qrqp'`` (active set) is as fast in free space but measured failing
+    or taking >100 ms per QP when many clearance rows turn active at once (the IPOPT rescue catches the
+    failures). The default ``None`` picks HPIPM when the problem allows it, else qrqp.
     """
 
-    def __init__(self, ocp: TrackingOcp, max_iter: int, qpsol: str = "hpipm", step_tol: float = 1e-4,
+    def __init__(self, ocp: TrackingOcp, max_iter: int, qpsol: str | None = None, step_tol: float = 1e-4,
                  qp_options: dict | None = None) -> None:
         w, p = ocp.w, ocp.p
         lay = ocp.layout
         n = lay.u.shape[0]
+        if qpsol is None:
+            qpsol = "qrqp" if lay.s.size else "hpipm"
         self._structured = qpsol == "hpipm"
         if self._structured:
             rows, signs = [], []

@@ -75,3 +75,13 @@ def test_layout_indices_are_a_partition():
     assert sorted(g_idx) == list(range(lay.n_g)) == list(range(ocp.g.shape[0]))
     assert ocp.p.shape[0] == ocp.params.size
     assert lay.g_path.shape == (8, 3)
+
+
+def test_the_config_offers_exactly_the_solver_backends_there_are():
+    import dataclasses
+
+    from stack.control import SOLVERS
+    from stack.core.config import ControllerConfig
+
+    field = {f.name: f for f in dataclasses.fields(ControllerConfig)}["solver"]
+    assert tuple(field.metadata["choices"]) == tuple(SOLVERS)

@@ -147,7 +147,9 @@ NARROW_BAYS = (4.8, 3.8, 3.0, 2.6, 2.4)
 @pytest.mark.parametrize("width", NARROW_BAYS)
 def test_narrow_bay_stays_reachable(width):
     sc = _perpendicular_with_bay(width)
-    cfg = dataclasses.replace(sc.planner, max_expansions=3000)
+    # The node budget is the limit under test; the time budget is lifted so that a loaded machine (these
+    # take up to ~30 s here) cannot turn the result into a timing test.
+    cfg = dataclasses.replace(sc.planner, max_expansions=3000, time_budget=600.0)
     p = plan_hybrid_astar(sc.world, sc.vehicle, sc.start, sc.goal, cfg)
     assert_plan_is_sound(sc, p, cfg)
 

@@ -1,0 +1,120 @@
+"""NMPC benchmark: per-step solve time over the closed loop of every scenario, for each solver backend, side by side.
+
+    python bench/nmpc.py [--scenarios DIR] [--seeds 0 1 2] [--solvers ipopt sqp rti] [--out bench/results]
+
+Each (scenario, seed) is planned once and then driven by the NMPC tracker with every backend in turn, under
+the scenario's own disturbances with that seed, so the backends see the same reference, the same
+realisation and the same machine load. Solve times are pooled over all ticks of all seeds; tracking errors
+are the worst over the seeds. Writes bench/results/nmpc.json and nmpc.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from stack.control import SOLVERS
+from stack.pipeline import run_scenario
+from stack.scenario import ScenarioError, load
+
+DESCRIPTIONS = {
+    "ipopt": "IPOPT (MUMPS), warm-started primal-dual, to convergence",
+    "sqp": "Gauss-Newton SQP, HPIPM QPs, to convergence (IPOPT retries a failed QP)",
+    "rti": "real-time iteration: one Gauss-Newton QP (HPIPM) per period (IPOPT retries a failed QP)",
+}
+
+
+def bench_one(sc, seed: int, solver: str) -> dict:
+    """One closed loop of ``sc`` with ``solver``: its per-tick solve times and its tracking metrics."""
+    sc = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, solver=solver))
+    out = run_scenario(sc, seed, [])
+    if out.plan is None:
+        raise SystemExit(f"{sc.name}: no plan ({out.failure.reason}); the benchmark needs one")
+    run = out.results["closed_loop"]
+    m = out.metrics["runs"]["closed_loop"]
+    open_loop = out.metrics["runs"]["open_loop"]
+    return {"scenario": sc.name, "seed": seed, "solver": solver, "solve_ms": run.solve_ms.tolist(),
+            "iterations": run.iterations.tolist(), "failures": int(run.failed.sum()), "outcome": m["outcome"],
+            "rms_cross_track_m": m["rms_cross_track_m"], "max_cross_track_m": m["max_cross_track_m"],
+            "final_position_error_m": m["final_position_error_m"], "final_yaw_error_deg": m["final_yaw_error_deg"],
+            "open_loop_rms_cross_track_m": open_loop["rms_cross_track_m"]}
+
+
+def summarise(runs: list[dict]) -> dict:
+    """Pooled solve-time statistics and worst-case tracking over the seeds of one (scenario, solver)."""
+    ms = np.concatenate([r["solve_ms"] for r in runs])
+    its = np.concatenate([r["iterations"] for r in runs])
+    return {
+        "seeds": len(runs), "ticks": int(ms.size),
+        "solve_median_ms": float(np.median(ms)), "solve_p95_ms": float(np.percentile(ms, 95)),
+        "solve_max_ms": float(ms.max()), "iterations_median": float(np.median(its)),
+        "iterations_max": int(its.max()), "failures": sum(r["failures"] for r in runs),
+        "goal_reached": f"{sum(r['outcome'] == 'goal' for r in runs)}/{len(runs)}",
+        "rms_cross_track_max_m": max(r["rms_cross_track_m"] for r in runs),
+        "max_cross_track_max_m": max(r["max_cross_track_m"] for r in runs),
+        "final_position_error_max_m": max(r["final_position_error_m"] for r in runs),
+        "open_loop_rms_over_closed_min": min(r["open_loop_rms_cross_track_m"] / max(r["rms_cross_track_m"], 1e-12)
+                                             for r in runs),
+    }
+
+
+def markdown(summary: dict, meta: dict) -> str:
+    cols = [("ticks", "{}"), ("solve_median_ms", "{:.2f}"), ("solve_p95_ms", "{:.2f}"), ("solve_max_ms", "{:.1f}"),
+            ("iterations_median", "{:.0f}"), ("iterations_max", "{}"), ("failures", "{}"), ("goal_reached", "{}"),
+            ("rms_cross_track_max_m", "{:.3f}"), ("max_cross_track_max_m", "{:.3f}"),
+            ("final_position_error_max_m", "{:.3f}"), ("open_loop_rms_over_closed_min", "{:.1f}")]
+    lines = ["# NMPC benchmark", "", f"{meta['when']}, {meta['machine']}, command `{meta['command']}`, "
+             f"seeds {meta['seeds']}.", "",
+             "Solve times are wall-clock per control step, pooled over every tick of every seed (one process, "
+             "one solve at a time, the backends interleaved per seed so they share the machine's load). "
+             "Tracking columns are the worst over the seeds; the last column is the smallest ratio of "
+             "open-loop replay to closed-loop cross-track RMS.", "",
+             "Backends: " + "; ".join(f"`{k}` {v}" for k, v in DESCRIPTIONS.items()) + ".", "",
+             "| scenario | solver | " + " | ".join(c for c, _ in cols) + " |", "|" + "---|" * (len(cols) + 2)]
+    for key, s in summary.items():
+        scen, solver = key.split("/")
+        lines.append(f"| {scen} | {solver} | " + " | ".join(fmt.format(s[c]) for c, fmt in cols) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenarios", default="scenarios")
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    ap.add_argument("--solvers", nargs="+", default=list(SOLVERS), choices=SOLVERS)
+    ap.add_argument("--out", default="bench/results")
+    args = ap.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    runs: dict[str, list[dict]] = {}
+    for path in sorted(Path(args.scenarios).glob("*.yaml")):
+        try:
+            sc = load(path)
+        except ScenarioError as e:
+            print(f"skipping {e}", file=sys.stderr)
+            continue
+        for seed in args.seeds:
+            for solver in args.solvers:
+                r = bench_one(sc, seed, solver)
+                runs.setdefault(f"{sc.name}/{solver}", []).append(r)
+                print(f"  {sc.name:14s} seed {seed} {solver:5s}: median {np.median(r['solve_ms']):6.2f} ms, "
+                      f"{r['outcome']}, RMS {r['rms_cross_track_m']:.3f} m", file=sys.stderr)
+    summary = {k: summarise(v) for k, v in runs.items()}
+    meta = {"when": time.strftime("%Y-%m-%d %H:%M"), "machine": f"{platform.machine()}, {platform.python_version()}",
+            "command": "make bench (python bench/nmpc.py)", "seeds": args.seeds}
+    slim = [{k: v for k, v in r.items() if k not in ("solve_ms", "iterations")} for rs in runs.values() for r in rs]
+    (out / "nmpc.json").write_text(json.dumps({"meta": meta, "summary": summary, "runs": slim}, indent=2) + "\n")
+    (out / "nmpc.md").write_text(markdown(summary, meta))
+    print(markdown(summary, meta))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
