@@ -90,9 +90,10 @@ def linearise_clearance(field, points: np.ndarray) -> np.ndarray:
     the distance transform; ``a`` makes the model exact at the point itself.
     """
     h = field.resolution
-    ex, ey = np.array([h, 0.0]), np.array([0.0, h])
-    d0 = field.at(points)
-    gx = (field.at(points + ex) - field.at(points - ex)) / (2.0 * h)
-    gy = (field.at(points + ey) - field.at(points - ey)) / (2.0 * h)
+    offsets = np.array([[0.0, 0.0], [h, 0.0], [-h, 0.0], [0.0, h], [0.0, -h]])
+    # One interpolation call for the point and its four neighbours (the per-call overhead dominates here).
+    d0, xp, xm, yp, ym = field.at(points[None] + offsets.reshape((5,) + (1,) * (points.ndim - 1) + (2,)))
+    gx = (xp - xm) / (2.0 * h)
+    gy = (yp - ym) / (2.0 * h)
     a = d0 - gx * points[..., 0] - gy * points[..., 1]
     return np.stack((gx, gy, a), axis=-1)

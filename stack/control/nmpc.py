@@ -259,8 +259,10 @@ class NmpcTracker:
         """
         n_car = len(self._cover.car_offsets)
         k = self._ocp_sharpness
-        centres, gap = self._body_gaps(w[self._ocp.layout.z[1:, :4]])
+        centres = disc_centres_array(w[self._ocp.layout.z[1:, :4]], self._cover, self._vehicle)
         models = linearise_clearance(self._field, centres)
+        gap = models[..., 2] + np.einsum("...i,...i->...", models[..., :2], centres) \
+            - self._cover.radii - self._cfg.clearance_margin
         shift = np.stack((gap[:, :n_car].min(axis=1), gap[:, n_car:].min(axis=1)), axis=1)
         _, plan_gap = self._body_gaps(x_ref[1:])
         relax = np.stack((soft_min_np(plan_gap[:, :n_car], k), soft_min_np(plan_gap[:, n_car:], k)), axis=1)
