@@ -17,7 +17,7 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from stack.control.discs import DiscCover, disc_centres_array, disc_cover, linearise_clearance
+from stack.control.discs import DiscCover, disc_cover, linearise_clearance
 from stack.control.observer import ModelErrorObserver, ObserverParams
 from stack.control.ocp import TrackingOcp, build_tracking_ocp, discrete_model
 from stack.control.solvers import Backend, make_backend
@@ -245,7 +245,7 @@ class NmpcTracker:
 
     def _body_gaps(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Disc centres ``[..., D, 2]`` and each disc's gap beyond radius and margin ``[..., D]`` for states ``x``."""
-        centres = disc_centres_array(x, self._cover, self._vehicle)
+        centres = self._cover.centres(x, self._vehicle)
         return centres, self._field.at(centres) - self._cover.radii - self._cfg.clearance_margin
 
     def _clearance_models(self, w: np.ndarray, x_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -259,7 +259,7 @@ class NmpcTracker:
         """
         n_car = len(self._cover.car_offsets)
         k = self._ocp_sharpness
-        centres = disc_centres_array(w[self._ocp.layout.z[1:, :4]], self._cover, self._vehicle)
+        centres = self._cover.centres(w[self._ocp.layout.z[1:, :4]], self._vehicle)
         models = linearise_clearance(self._field, centres)
         gap = models[..., 2] + np.einsum("...i,...i->...", models[..., :2], centres) \
             - self._cover.radii - self._cfg.clearance_margin

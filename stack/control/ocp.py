@@ -19,10 +19,10 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from stack.control.discs import DiscCover, disc_centres, trailer_axle_generic
+from stack.control.discs import DiscCover, disc_centres
 from stack.core.config import ControllerConfig
 from stack.core.grid import DistanceField
-from stack.core.kinematics import casadi_math, symbolic_rhs
+from stack.core.kinematics import casadi_math, symbolic_rhs, trailer_axle_xy
 from stack.core.vehicle import VehicleParams
 
 NZ = 5
@@ -280,8 +280,8 @@ def build_tracking_ocp(vehicle: VehicleParams, cfg: ControllerConfig, cover: Dis
 
     def state_residuals(z, k, scale):
         xr = x_ref[:, k]
-        tx, ty = trailer_axle_generic(z[0], z[1], z[2], z[3], vehicle, cm)
-        rtx, rty = trailer_axle_generic(xr[0], xr[1], xr[2], xr[3], vehicle, cm)
+        tx, ty = trailer_axle_xy(z[0], z[1], z[2], z[3], vehicle, cm)
+        rtx, rty = trailer_axle_xy(xr[0], xr[1], xr[2], xr[3], vehicle, cm)
         return [scale * wq["w_trailer_pos"] * (tx - rtx), scale * wq["w_trailer_pos"] * (ty - rty),
                 scale * wq["w_trailer_yaw"] * (z[3] - xr[3]),
                 scale * wq["w_car_pos"] * (z[0] - xr[0]), scale * wq["w_car_pos"] * (z[1] - xr[1]),

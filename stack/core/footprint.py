@@ -100,6 +100,11 @@ class DiscCover:
         return np.concatenate((car, tr), axis=-2)
 
     @property
+    def count(self) -> int:
+        """Number of discs over both bodies."""
+        return len(self.car_offsets) + len(self.trailer_offsets)
+
+    @property
     def radii(self) -> np.ndarray:
         """``[Nc + Nt]`` radii in the order of :meth:`centres`."""
         return np.concatenate((np.full(len(self.car_offsets), self.car_radius),

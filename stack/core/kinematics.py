@@ -84,13 +84,15 @@ def hitch_point(x: np.ndarray, p: VehicleParams) -> np.ndarray:
     )
 
 
+def trailer_axle_xy(x_r, y_r, psi1, psi2, p: VehicleParams, m: Any = NUMPY_MATH):
+    """Trailer axle centre as the pair ``(x_t, y_t)`` over any math namespace (numpy arrays or CasADi symbols)."""
+    return (x_r - p.hitch_offset * m.cos(psi1) - p.trailer_wheelbase * m.cos(psi2),
+            y_r - p.hitch_offset * m.sin(psi1) - p.trailer_wheelbase * m.sin(psi2))
+
+
 def trailer_axle(x: np.ndarray, p: VehicleParams) -> np.ndarray:
     """Trailer axle centre ``(x_t, y_t)[..., 2]`` from the hitch geometry."""
-    h = hitch_point(x, p)
-    return np.stack(
-        (h[..., 0] - p.trailer_wheelbase * np.cos(x[..., 3]), h[..., 1] - p.trailer_wheelbase * np.sin(x[..., 3])),
-        axis=-1,
-    )
+    return np.stack(trailer_axle_xy(x[..., 0], x[..., 1], x[..., 2], x[..., 3], p), axis=-1)
 
 
 def state_from_trailer(x_t: float, y_t: float, psi2: float, hitch: float, p: VehicleParams) -> np.ndarray:

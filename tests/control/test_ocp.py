@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from stack.control.discs import disc_centres_array, disc_cover, linearise_clearance, trailer_axle_generic
+from stack.control.discs import disc_centres, disc_cover, linearise_clearance
 from stack.control.ocp import build_tracking_ocp, discrete_model
 from stack.core.config import ControllerConfig
 from stack.core.footprint import car_polygon, trailer_polygon
@@ -20,10 +20,14 @@ def states():
     return x
 
 
-def test_trailer_axle_matches_core(states):
+def test_generic_disc_centres_match_the_core_cover(states):
+    # The OCP places discs through disc_centres (any math namespace); the tracker's numpy side through
+    # DiscCover.centres. They must agree, or the affine models would be linearised at the wrong points.
     p = VehicleParams()
-    xt, yt = trailer_axle_generic(states[:, 0], states[:, 1], states[:, 2], states[:, 3], p)
-    np.testing.assert_allclose(np.stack((xt, yt), axis=-1), trailer_axle(states, p), atol=1e-12)
+    cover = disc_cover(p, 8, 6)
+    xs, ys = disc_centres(states[:, 0], states[:, 1], states[:, 2], states[:, 3], cover, p)
+    np.testing.assert_allclose(np.stack((np.stack(xs, -1), np.stack(ys, -1)), -1), cover.centres(states, p),
+                               atol=1e-12)
 
 
 def test_prediction_model_is_the_core_model_integrated_the_same_way(states):
@@ -42,7 +46,7 @@ def test_prediction_model_is_the_core_model_integrated_the_same_way(states):
 def test_discs_cover_both_body_rectangles(states, n_car, n_trailer):
     p = VehicleParams()
     cover = disc_cover(p, n_car, n_trailer)
-    centres = disc_centres_array(states, cover, p)  # [S, D, 2]
+    centres = cover.centres(states, p)  # [S, D, 2]
     s, t = np.meshgrid(np.linspace(0, 1, 15), np.linspace(0, 1, 15))
     for polys, idx, r in ((car_polygon(states, p), slice(0, n_car), cover.car_radius),
                           (trailer_polygon(states, p), slice(n_car, None), cover.trailer_radius)):
