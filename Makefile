@@ -24,6 +24,7 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python bench/planner.py
 	$(BIN)/python bench/nmpc.py
+	$(BIN)/python bench/sweep.py
 
 # 1,000 mutated scenarios through the reader and through stack-run itself (long: outside `make test`).
 fuzz: $(STAMP)

@@ -160,7 +160,8 @@ def run(args) -> int:
     if todo:
         failed = sum(not success(r["metrics"], "closed_loop") for k, r in records.by_key.items() if k in done)
         errors = 0
-        root = folder / "runs"
+        # Absolute: the workers write these folders, and a Dask worker's working directory need not be ours.
+        root = (folder / "runs").resolve()
         tasks = (Task(r, f"{spec.source} run {r.index}", _run_folder(root, r) if args.full_logs else None)
                  for r in todo)
         from tqdm import tqdm
@@ -184,7 +185,11 @@ def run(args) -> int:
             def on_interrupt(n: int) -> None:
                 bar.write(f"interrupted: waiting for the {n} runs in progress (Ctrl-C again to abandon them)")
 
-            complete = run_all(tasks, pool.executor, pool.slots, on_record, on_interrupt)
+            def on_abandon() -> None:
+                bar.write("interrupted again: abandoning the runs in progress (--resume runs them again)")
+                pool.abandon()
+
+            complete = run_all(tasks, pool.executor, pool.slots, on_record, on_interrupt, on_abandon=on_abandon)
     wall = time.perf_counter() - started
     meta = {"name": spec.name, "sweep": f"`{spec.source}`", "scenario": f"`{spec.scenario}` ({base.name})",
             "axes": _axes_text(spec), "when": time.strftime("%Y-%m-%d %H:%M"), "executor": description,

@@ -9,7 +9,6 @@ arrives (the caller appends it to disk), so nothing is lost to an interrupt but 
 from __future__ import annotations
 
 import concurrent.futures as cf
-import contextlib
 import math
 import os
 import signal
@@ -150,12 +149,14 @@ def ignore_sigint() -> None:
 
 
 def run_all(tasks: Iterable[Task], executor: cf.Executor, slots: int, on_record: Callable[[dict], None],
-            on_interrupt: Callable[[int], None] = lambda n: None, fn: Callable[[Task], dict] = execute) -> bool:
+            on_interrupt: Callable[[int], None] = lambda n: None, fn: Callable[[Task], dict] = execute,
+            on_abandon: Callable[[], None] = lambda: None) -> bool:
     """Run ``tasks`` on ``executor``, at most ``2 * slots`` in flight; every record goes to ``on_record`` as it arrives.
 
     Returns True when every task ran. On KeyboardInterrupt the queued tasks are cancelled, ``on_interrupt`` hears
-    how many are still running, those are waited for and recorded (a second interrupt abandons them), and the
-    function returns False. A failure of the executor itself (a dead process pool) propagates.
+    how many are still running, those are waited for and recorded, and the function returns False. A second
+    interrupt while waiting abandons them: ``on_abandon`` is called (to stop the executor's workers) and the
+    function returns False at once. A failure of the executor itself (a dead process pool) propagates.
     """
     todo = iter(tasks)
     window = max(2, 2 * slots)
@@ -193,11 +194,16 @@ def run_all(tasks: Iterable[Task], executor: cf.Executor, slots: int, on_record:
             fill()
         return True
     except KeyboardInterrupt:
-        for f in list(inflight):
+        # The oldest `slots` tasks are the ones the workers are on (executors start tasks in submission order);
+        # they are kept. Cancelling only what cancel() accepts would not do: a Dask future reports "pending"
+        # until its result arrives, so cancel() succeeds on a run in progress and would throw its work away.
+        for f in list(inflight)[slots:]:
             f.cancel()
         running = [f for f in inflight if not f.cancelled()]
         on_interrupt(len(running))
-        with contextlib.suppress(KeyboardInterrupt):
+        try:
             for f in cf.as_completed(running):
                 collect([f])
+        except KeyboardInterrupt:
+            on_abandon()
         return False

@@ -13,7 +13,7 @@ import contextlib
 import logging
 import multiprocessing
 from dataclasses import dataclass
-from typing import Iterator
+from typing import Callable, Iterator
 
 from stack.sweep.execute import ignore_sigint
 
@@ -28,6 +28,24 @@ class Pool:
     """Runs it works on at once (worker processes, or the cluster's worker threads)."""
     description: str
     """For the report, e.g. 'process pool, 2 workers'."""
+    abandon: Callable[[], None] = lambda: None
+    """Stop the runs in progress now, dropping their results (a second Ctrl-C); the executor is unusable after."""
+
+
+def _terminate_workers(ex: cf.ProcessPoolExecutor) -> None:
+    """Stop the pool's worker processes at once, whatever they are running.
+
+    Shutting the pool down is not enough: ``shutdown`` waits for the running tasks (and ``wait=False`` only
+    defers that wait to the interpreter's exit), and the workers ignore SIGINT. Python 3.14 has
+    ``terminate_workers`` for this; before it the pool's processes are only reachable through ``_processes``.
+    """
+    terminate = getattr(ex, "terminate_workers", None)
+    if terminate is not None:
+        terminate()
+        return
+    for p in list((getattr(ex, "_processes", None) or {}).values()):
+        with contextlib.suppress(Exception):  # already gone
+            p.terminate()
 
 
 @contextlib.contextmanager
@@ -40,7 +58,8 @@ def process_pool(workers: int) -> Iterator[Pool]:
     ctx = multiprocessing.get_context("spawn")
     ex = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=ignore_sigint)
     try:
-        yield Pool(ex, workers, f"process pool, {workers} worker{'s' if workers != 1 else ''}")
+        yield Pool(ex, workers, f"process pool, {workers} worker{'s' if workers != 1 else ''}",
+                   lambda: _terminate_workers(ex))
     finally:
         ex.shutdown(wait=True, cancel_futures=True)
 
@@ -53,7 +72,10 @@ def dask_scheduler(address: str, timeout_s: float = 20.0) -> Iterator[Pool]:
     client = Client(address, timeout=timeout_s)
     try:
         threads = sum(client.nthreads().values()) or 1
-        yield Pool(client.get_executor(pure=False), threads, f"Dask scheduler {address}, {threads} worker threads")
+        executor = client.get_executor(pure=False)
+        # shutdown(wait=False) cancels the executor's futures on the cluster, running ones included.
+        yield Pool(executor, threads, f"Dask scheduler {address}, {threads} worker threads",
+                   lambda: executor.shutdown(wait=False))
     finally:
         client.close()
 
@@ -72,8 +94,10 @@ def dask_local(workers: int) -> Iterator[Pool]:
     try:
         client = Client(cluster)
         try:
-            yield Pool(client.get_executor(pure=False), workers,
-                       f"Dask LocalCluster (127.0.0.1), {workers} worker{'s' if workers != 1 else ''}")
+            executor = client.get_executor(pure=False)
+            yield Pool(executor, workers,
+                       f"Dask LocalCluster (127.0.0.1), {workers} worker{'s' if workers != 1 else ''}",
+                       lambda: executor.shutdown(wait=False))
         finally:
             client.close()
     finally:

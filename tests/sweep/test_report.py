@@ -1,0 +1,80 @@
+"""What a sweep folder holds besides the records: report.md, its plots, and with --full-logs every run's folder."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+from mcap.reader import make_reader
+from PIL import Image
+
+from stack.sweep.cli import PLOTS
+from stack.sweep.report import Rate
+from stack.sweep.table import row
+
+DATA = Path(__file__).resolve().parent / "data"
+RERUN_CLI = str(Path(sys.executable).with_name("rerun"))
+
+
+def test_report_has_the_success_table_of_the_results_and_valid_plots(pool_sweep, read_rows):
+    folder, res = pool_sweep
+    rows = read_rows(folder)
+    n = len(rows)
+    report = (folder / "report.md").read_text(encoding="utf-8")
+    assert report.startswith("# Sweep small\n")
+    assert f"- runs recorded: {n} of {n}\n" in report
+    success = report[report.index("## Success"):report.index("## Tracking errors")]
+    counts = {"plan found": sum(bool(r["plan.found"]) for r in rows),
+              "open loop success": sum(bool(r["open_loop.success"]) for r in rows),
+              "closed loop success": sum(bool(r["closed_loop.success"]) for r in rows)}
+    for label, k in counts.items():
+        assert f"| {label} | {Rate(k, n).text()} |" in success
+        assert f"{label} {Rate(k, n).text()}" in res.out  # the command prints the same rates
+    # The outcome table counts every run once per controller.
+    outcome_rows = re.findall(r"^\| ([a-z ]+) \| (\d+) \| (\d+) \|$", success, re.M)
+    assert outcome_rows and [sum(int(o[i]) for o in outcome_rows) for i in (1, 2)] == [n, n]
+    assert ("success", str(counts["open loop success"]), str(counts["closed loop success"])) in outcome_rows
+    for caption, file in PLOTS.items():
+        assert f"![{caption}]({file})" in report
+        with Image.open(folder / file) as im:
+            assert im.format == "PNG" and im.width >= 400 and im.height >= 200
+            im.verify()
+
+
+def test_full_logs_write_every_run_folder_with_the_same_metrics(tmp_path, monkeypatch, pool_sweep, run_cli,
+                                                              read_rows, comparable):
+    (tmp_path / "straight.yaml").write_text((DATA / "straight.yaml").read_text(encoding="utf-8"), encoding="utf-8")
+    sweep = tmp_path / "tiny.yaml"
+    sweep.write_text("name: tiny\nscenario: straight.yaml\naxes: {seed: [0]}\n", encoding="utf-8")
+    monkeypatch.chdir(tmp_path)
+    res = run_cli([sweep, "--workers", "1", "--full-logs", "--out", "out"])  # a relative --out
+    assert res.rc == 0, res.err
+    out = tmp_path / "out"
+    (tiny,) = read_rows(out)
+    run_folders = sorted((out / "runs").iterdir())
+    assert [p.name for p in run_folders] == [f"0000-{tiny['key']}"]
+    run = run_folders[0]
+    # The folder the worker was told to write is absolute (a Dask worker's working directory need not be ours).
+    assert Path(tiny["folder"]).is_absolute() and Path(tiny["folder"]) == run.resolve()
+    assert {"metrics.json", "recording.mcap", "recording.rrd", "scenario.resolved.yaml", "plan.csv",
+            "closed_loop.csv"} <= {p.name for p in run.iterdir()}
+
+    metrics = json.loads((run / "metrics.json").read_text(encoding="utf-8"))
+    (record,) = [json.loads(line) for line in (out / "results.jsonl").read_text(encoding="utf-8").splitlines()]
+    assert metrics == record["metrics"]
+    # The same run as run 0 of the metrics-only small sweep (start x 5, seed 0): same key, same results.
+    pool0 = read_rows(pool_sweep[0])[0]
+    assert pool0["key"] == tiny["key"]
+    assert comparable([row({**record, "metrics": metrics})]) == comparable([pool0])
+
+    with open(run / "recording.mcap", "rb") as f:
+        reader = make_reader(f, validate_crcs=True)
+        summary = reader.get_summary()
+        assert sum(1 for _ in reader.iter_messages()) > 0
+    assert summary is not None and any(c.topic == "/closed_loop/state" for c in summary.channels.values())
+    verify = subprocess.run([RERUN_CLI, "rrd", "verify", str(run / "recording.rrd")], capture_output=True, text=True,
+                            timeout=120)
+    assert verify.returncode == 0, verify.stderr
