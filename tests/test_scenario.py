@@ -230,3 +230,15 @@ def test_schema_validates_resolved_and_written_scenarios(path):
     v = _validator()
     v.validate(to_dict(load(path)))
     v.validate(yaml.safe_load(path.read_text(encoding="utf-8")))
+
+
+def test_a_key_with_a_newline_is_named_on_one_line():
+    # Found by the fuzz test: an unknown key "\n0\n" split the message over three lines.
+    from stack.scenario import ScenarioError, load, parse, to_dict
+
+    doc = to_dict(load(ROOT / "scenarios" / "parallel.yaml"))
+    doc["controller"]["\n0\n"] = 1
+    with pytest.raises(ScenarioError) as e:
+        parse(doc, "odd.yaml", "odd")
+    text = str(e.value)
+    assert len(text.splitlines()) == 1 and "controller.\\n0\\n" in text, text
