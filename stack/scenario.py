@@ -146,11 +146,14 @@ def _suggest(key: str, allowed) -> str:
 class _Reader:
     """Walks the parsed YAML, checking as it goes, with the file name for messages."""
 
+    error: type[ScenarioError] = ScenarioError
+    """What :meth:`fail` raises (the sweep reader raises its own subclass)."""
+
     def __init__(self, source: str):
         self.source = source
 
     def fail(self, key: str, message: str):
-        raise ScenarioError(self.source, key, message)
+        raise self.error(self.source, key, message)
 
     def mapping(self, value: Any, key: str, allowed) -> dict:
         if value is None:

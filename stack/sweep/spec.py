@@ -8,7 +8,6 @@ resolved base scenario (:mod:`stack.sweep.expand`); this module checks the file'
 
 from __future__ import annotations
 
-import difflib
 import math
 import re
 import zlib
@@ -22,7 +21,7 @@ import yaml
 from stack.scenario import ScenarioError
 # The scenario module's YAML conventions (no aliases, duplicate keys rejected, one-line messages) apply to
 # sweep files too; reusing them keeps one YAML dialect in the project.
-from stack.scenario import _NoAliasLoader, _yaml_message
+from stack.scenario import _NoAliasLoader, _Reader as _ScenarioReader, _suggest, _yaml_message
 
 FORMAT_VERSION = 1
 MAX_FILE_BYTES = 1_000_000
@@ -106,28 +105,8 @@ def thaw(v: Any) -> Any:
     return v
 
 
-def _suggest(key: str, allowed) -> str:
-    close = difflib.get_close_matches(key, list(allowed), n=1)
-    return f" (did you mean '{close[0]}'?)" if close else ""
-
-
-class _Reader:
-    def __init__(self, source: str):
-        self.source = source
-
-    def fail(self, key: str, message: str):
-        raise SweepError(self.source, key, message)
-
-    def number(self, v: Any, key: str, integer: bool = False) -> float | int:
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            self.fail(key, f"expected {'an integer' if integer else 'a number'}, got {v!r}")
-        if not math.isfinite(v):
-            self.fail(key, f"expected a finite number, got {v!r}")
-        if integer:
-            if not float(v).is_integer():
-                self.fail(key, f"expected an integer, got {v!r}")
-            return int(v)
-        return v
+class _Reader(_ScenarioReader):
+    error = SweepError
 
     def numbers(self, v: Any, key: str, n: int, integer: bool = False) -> list:
         if not isinstance(v, list) or len(v) != n:
