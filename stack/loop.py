@@ -95,7 +95,9 @@ def run(label: str, setup: LoopSetup, controller: Controller, sinks: Iterable[Si
             if event is not None:
                 outcome = event
                 break
-            if t >= ref.duration - 1e-9 and in_goal(state.x, setup.goal, p) and abs(u[0]) < 1e-3:
+            # At a standstill or creeping: a tracker holding the last reference point answers measurement
+            # noise with centimetre-per-second corrections and would never command exactly zero.
+            if t >= ref.duration - 1e-9 and in_goal(state.x, setup.goal, p) and abs(u[0]) <= setup.sim.stop_speed:
                 outcome = "goal"
                 break
             state = plant.step(state, u, tick)

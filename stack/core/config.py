@@ -152,3 +152,5 @@ class SimConfig:
     substeps: int = param(10, "RK4 sub-steps per control period", lo=1, hi=1000)
     settle_time: float = param(8.0, "time allowed after the plan ends to reach the goal [s]", lo=0.0, hi=600.0)
     time_limit: float = param(300.0, "hard limit on a run's simulated time [s]", lo=1.0, hi=1e5)
+    stop_speed: float = param(0.1, "a run ends at the goal once, after the plan's end, the trailer is in the goal "
+                                   "region and the commanded speed is at most this [m/s]", lo=0.0, hi=2.0)

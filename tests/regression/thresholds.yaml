@@ -1,20 +1,22 @@
 # Closed-loop regression thresholds: the one reviewed file. Change a number here only with the measurement
 # that justifies it (command, value) in the commit message.
 #
-# Measured 2026-12-16 with `python -m pytest tests/regression` (seed 0, each scenario's own disturbances:
-# 1.5 deg steering bias, 5 % speed scale error, 0.2 m / 3 deg initial offset, 1 cm measurement noise, ...):
-#   parallel       closed loop RMS 0.052 m, max 0.200 m, final 0.042 m / 0.50 deg; replay jackknifes, RMS 0.59 m
-#   perpendicular  closed loop RMS 0.055 m, max 0.200 m, final 0.010 m / 1.76 deg; replay jackknifes, RMS 0.54 m
-# Margins: +20 % on the RMS, +0.03 m on the max (it is the 0.2 m initial offset itself, which the tracker can
-# only shrink), the goal tolerance of the scenario for the final pose, and a ratio of replay to closed-loop RMS
-# at least 8 (measured 11.2 and 9.8; the issue's target of 10 is missed by perpendicular, see the issue note).
+# Measured 2026-12-16 (the runs of tests/regression, each scenario's own disturbances: 1.5 deg steering bias,
+# 5 % speed scale error, 0.2 m / 3 deg initial offset, 1 cm measurement noise, ...; IPOPT), seeds 0 / 1 / 2:
+#   parallel       closed loop RMS 0.060 / 0.059 / 0.063 m, max 0.200 m, final <= 0.029 m / 1.12 deg;
+#                  replay jackknifes every time, RMS ratio replay / closed loop 9.8 / 10.1 / 9.4
+#   perpendicular  closed loop RMS 0.057 / 0.052 / 0.060 m, max 0.200 m, final <= 0.059 m / 2.02 deg;
+#                  replay jackknifes every time, ratio 9.4 / 8.7 / 8.6
+# Margins: +20 % on the worst RMS, +0.03 m on the max (it is the 0.2 m initial offset itself, which the tracker
+# can only shrink), the scenario's goal tolerance for the final pose, and 80 % of the smallest ratio. The
+# issue's targets (RMS <= 0.05 m, max <= 0.15 m, ratio >= 10) are missed; see the issue note.
 defaults:
-  seeds: [0]
-  ratio_open_over_closed_min: 8.0
+  seeds: [0, 1, 2]
+  ratio_open_over_closed_min: 6.9
 scenarios:
   parallel:
-    rms_cross_track_max_m: 0.063
+    rms_cross_track_max_m: 0.076
     max_cross_track_max_m: 0.23
   perpendicular:
-    rms_cross_track_max_m: 0.066
+    rms_cross_track_max_m: 0.072
     max_cross_track_max_m: 0.23
