@@ -1,0 +1,66 @@
+"""Disturbance realisations: one seeded draw, reproducible, each kind on its own, the start moved as configured."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from stack.core.config import DisturbanceConfig, Push
+from stack.core.kinematics import state_from_trailer, trailer_axle
+from stack.core.vehicle import VehicleParams
+from stack.sim.disturbances import realise
+
+P = VehicleParams()
+NONE = DisturbanceConfig(steer_bias=0.0, steer_noise=0.0, speed_scale_error=0.0, trailer_yaw_rate_noise=0.0,
+                         process_noise_position=0.0, process_noise_yaw=0.0, initial_offset=0.0,
+                         initial_yaw_offset=0.0, measurement_noise_position=0.0, measurement_noise_yaw=0.0)
+ARRAYS = ("steer_noise", "yaw_rate_noise", "process_noise", "measurement_noise")
+
+
+def test_the_same_seed_gives_the_same_realisation_and_another_seed_another():
+    cfg = DisturbanceConfig()
+    a, b, c = (realise(cfg, 200, 0.1, np.random.default_rng(s)) for s in (5, 5, 6))
+    for name in ARRAYS:
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+        assert not np.array_equal(getattr(a, name), getattr(c, name))
+
+
+def test_with_everything_off_nothing_happens():
+    r = realise(NONE, 50, 0.1, np.random.default_rng(0))
+    for name in ARRAYS:
+        assert not np.any(getattr(r, name))
+    assert r.steer_bias == 0.0 and r.speed_scale == 1.0 and r.push_tick == -1
+    x0 = state_from_trailer(3.0, 4.0, 0.5, 0.1, P)
+    np.testing.assert_allclose(r.initial_state(x0, P), x0, atol=1e-12)
+
+
+@pytest.mark.parametrize("name,key,std", [("steer_noise", "steer_noise", 0.01),
+                                          ("yaw_rate_noise", "trailer_yaw_rate_noise", 0.02),
+                                          ("measurement_noise", "measurement_noise_position", 0.03)])
+def test_each_noise_has_its_configured_spread(name, key, std):
+    r = realise(dataclasses.replace(NONE, **{key: std}), 20000, 0.1, np.random.default_rng(1))
+    values = np.asarray(getattr(r, name))
+    if values.ndim == 2:
+        values = values[:, :2]  # position columns
+    assert values.std() == pytest.approx(std, rel=0.03)  # 20,000 samples: the std's std is ~0.5 %
+    assert abs(values.mean()) < 4 * std / math.sqrt(values.size)
+
+
+def test_the_initial_offset_moves_the_trailer_sideways_and_turns_both_bodies():
+    r = realise(dataclasses.replace(NONE, initial_offset=0.2, initial_yaw_offset=math.radians(3.0)), 10, 0.1,
+                np.random.default_rng(0))
+    x0 = state_from_trailer(0.0, 0.0, 0.0, math.radians(5.0), P)  # trailer heading +x
+    x = r.initial_state(x0, P)
+    np.testing.assert_allclose(trailer_axle(x, P), [0.0, 0.2], atol=1e-12)  # left of the trailer is +y
+    assert x[3] == pytest.approx(math.radians(3.0))
+    assert x[2] - x[3] == pytest.approx(math.radians(5.0))  # the hitch angle is kept
+
+
+def test_the_push_lands_on_its_tick():
+    r = realise(dataclasses.replace(NONE, push=Push(time=2.0, dx=0.1, dy=-0.2, dyaw=math.radians(4.0))), 100, 0.1,
+                np.random.default_rng(0))
+    assert r.push_tick == 20
+    np.testing.assert_allclose(r.push, [0.1, -0.2, math.radians(4.0)])

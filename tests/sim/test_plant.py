@@ -1,0 +1,78 @@
+"""The plant: the core model integrated exactly, actuators limited as a real car's are, events detected."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from stack.core.geometry import box_polygon
+from stack.core.kinematics import rk4_step, state_from_trailer
+from stack.core.vehicle import VehicleParams
+from stack.core.world import FootprintChecker, World
+from stack.sim.plant import Plant, PlantState, TickInput
+
+P = VehicleParams()
+CALM = TickInput(steer_offset=0.0, speed_scale=1.0, rate=np.zeros(4))
+
+
+def plant(obstacles=(), bounds=(-30.0, -30.0, 30.0, 30.0), period=0.1, substeps=10) -> Plant:
+    world = World.build(bounds, list(obstacles), 0.1)
+    return Plant(P, period, substeps, FootprintChecker.build(world, P))
+
+
+def start(hitch_deg: float = 0.0) -> np.ndarray:
+    return state_from_trailer(0.0, 0.0, 0.0, math.radians(hitch_deg), P)
+
+
+def test_with_the_actuator_settled_it_integrates_the_core_model():
+    pl = plant()
+    x0, u = start(10.0), np.array([-1.0, 0.2])
+    s = PlantState(x0, 0.2)
+    for _ in range(5):
+        s = pl.step(s, u, CALM)
+    x = x0
+    for _ in range(50):
+        x = rk4_step(x, u, 0.01, P)
+    np.testing.assert_allclose(s.x, x, atol=1e-12)
+
+
+def test_the_steering_slews_at_its_rate_limit_and_stops_at_its_angle_limit():
+    pl = plant()
+    s = PlantState(start(), 0.0)
+    angles = []
+    for _ in range(40):
+        s = pl.step(s, np.array([0.0, 2.0]), CALM)  # asks for more than max_steer, at standstill
+        angles.append(s.steer)
+    steps = np.diff(np.concatenate(([0.0], angles)))
+    assert np.all(steps <= P.max_steer_rate * 0.1 + 1e-12)
+    assert steps[0] == pytest.approx(P.max_steer_rate * 0.1)
+    assert max(angles) == pytest.approx(P.max_steer)
+
+
+def test_speed_is_clipped_then_scaled_and_the_bias_reaches_the_wheels():
+    pl = plant()
+    tick = TickInput(steer_offset=math.radians(1.5), speed_scale=1.05, rate=np.zeros(4))
+    speed, steer_end, wheel = pl.delivered(PlantState(start(), 0.1), np.array([-9.0, 0.1]), tick)
+    assert speed == pytest.approx(-P.max_speed * 1.05)
+    assert steer_end == pytest.approx(0.1)
+    assert wheel == pytest.approx(0.1 + math.radians(1.5))
+
+
+def test_a_trailer_yaw_rate_disturbance_turns_the_trailer_only():
+    pl = plant()
+    x0 = start()
+    s = pl.step(PlantState(x0, 0.0), np.zeros(2), TickInput(0.0, 1.0, np.array([0.0, 0.0, 0.0, 0.05])))
+    np.testing.assert_allclose(s.x[:3], x0[:3], atol=1e-12)
+    assert s.x[3] == pytest.approx(x0[3] + 0.005)
+
+
+def test_events_jackknife_left_map_and_collision():
+    pl = plant(obstacles=[box_polygon(-6.0, 0.0, 2.0, 2.0, 0.0)])
+    assert pl.event(PlantState(start(), 0.0)) is None
+    assert pl.event(PlantState(start(61.0), 0.0)) == "jackknife"
+    near_edge = state_from_trailer(0.0, 29.5, 0.0, 0.0, P)
+    assert pl.event(PlantState(near_edge, 0.0)) == "left_map"
+    in_box = state_from_trailer(-5.5, 0.0, 0.0, 0.0, P)
+    assert pl.event(PlantState(in_box, 0.0)) == "collision"

@@ -1,0 +1,85 @@
+"""The tick loop: the plant under a controller, the realisation applied, the stop rules, and faults contained."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from stack.control import OpenLoopReplay
+from stack.control.demo import straight_reverse
+from stack.core.config import DisturbanceConfig, Goal, GoalTolerance, Push, SimConfig
+from stack.core.records import ControlOutput, Diagnostics
+from stack.core.vehicle import VehicleParams
+from stack.core.world import FootprintChecker, World
+from stack.loop import LoopSetup, run
+from stack.sim.disturbances import realise
+from stack.sim.plant import Plant
+from stack.sinks.memory import MemorySink
+
+P = VehicleParams()
+NONE = DisturbanceConfig(steer_bias=0.0, steer_noise=0.0, speed_scale_error=0.0, trailer_yaw_rate_noise=0.0,
+                         process_noise_position=0.0, process_noise_yaw=0.0, initial_offset=0.0,
+                         initial_yaw_offset=0.0, measurement_noise_position=0.0, measurement_noise_yaw=0.0)
+REF = straight_reverse(P, duration=5.0)  # trailer axle from (0, 0) to (-5, 0), heading +x
+GOAL = Goal(x=-5.0, y=0.0, yaw=0.0, tolerance=GoalTolerance(position=0.05, yaw=math.radians(1.0)))
+
+
+def setup(cfg: DisturbanceConfig = NONE, seed: int = 0, sim: SimConfig = SimConfig(settle_time=2.0)) -> LoopSetup:
+    world = World.build((-20.0, -10.0, 10.0, 10.0), [], 0.1)
+    plant = Plant(P, 0.1, 10, FootprintChecker.build(world, P))
+    return LoopSetup(REF, plant, realise(cfg, 100, 0.1, np.random.default_rng(seed)), GOAL, sim)
+
+
+def test_replaying_an_exact_plan_without_disturbances_ends_at_the_goal_when_the_plan_does():
+    res = run("open_loop", setup(), OpenLoopReplay(REF), [])
+    assert res.outcome == "goal"
+    assert res.t[-1] == REF.duration
+    assert np.abs(res.e_ct).max() < 1e-9
+
+
+def test_a_push_moves_the_rig_on_its_tick_and_the_replay_carries_the_offset():
+    cfg = dataclasses.replace(NONE, push=Push(time=2.0, dx=0.0, dy=0.3, dyaw=0.0))
+    res = run("open_loop", setup(cfg), OpenLoopReplay(REF), [])
+    assert abs(res.e_ct[19]) < 1e-9 and abs(res.e_ct[20] - 0.3) < 1e-9
+    assert res.outcome == "time_limit"  # 0.3 m off, outside the 0.05 m goal tolerance
+
+
+def test_sinks_see_every_tick_and_the_measurement_carries_its_noise():
+    cfg = dataclasses.replace(NONE, measurement_noise_position=0.01)
+    sink = MemorySink()
+    res = run("open_loop", setup(cfg, seed=3), OpenLoopReplay(REF), [sink])
+    assert len(sink.records) == len(res.t)
+    noise = res.x_measured - res.x
+    assert 0.005 < noise[:, :2].std() < 0.015 and np.all(noise[:, 2:] == 0.0)
+
+
+class _Broken:
+    """A controller that returns NaN from the third tick on."""
+
+    def __init__(self):
+        self.k = 0
+
+    def step(self, t, measured):
+        self.k += 1
+        u = np.array([-1.0, 0.0]) if self.k < 3 else np.array([np.nan, np.nan])
+        return ControlOutput(u, Diagnostics())
+
+
+def test_a_non_finite_command_never_reaches_the_plant():
+    res = run("closed_loop", setup(), _Broken(), [])
+    assert np.all(np.isfinite(res.x)) and np.all(np.isfinite(res.u_applied))
+    assert res.failed[2:].all() and not res.failed[:2].any()
+    assert np.all(res.u_applied[2:, 0] == 0.0)
+
+
+def test_stop_ends_the_run_between_ticks():
+    calls = []
+
+    def stop():
+        calls.append(1)
+        return len(calls) > 7
+
+    res = run("open_loop", setup(), OpenLoopReplay(REF), [], stop)
+    assert res.outcome == "interrupted" and len(res.t) == 7
