@@ -12,26 +12,17 @@ import datetime as _dt
 import signal
 import sys
 import time
-import traceback
 from pathlib import Path
 
+from stack.console import EXIT_INTERRUPTED, ArgumentError, Parser, run_command
 from stack.run_folder import new_run_folder, run_into_folder
 from stack.scenario import ScenarioError, load
 
-EXIT_OK, EXIT_INPUT, EXIT_NO_PLAN, EXIT_UNSAFE, EXIT_INTERRUPTED = 0, 2, 3, 4, 130
-
-
-class _ArgumentError(Exception):
-    """A bad command line, reported like a bad scenario (exit 2)."""
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # argparse would exit itself; we want our exit code and one line
-        raise _ArgumentError(f"{self.prog}: {message} (see --help)")
+EXIT_OK, EXIT_NO_PLAN, EXIT_UNSAFE = 0, 3, 4
 
 
 def _parser() -> argparse.ArgumentParser:
-    ap = _Parser(prog="stack-run", description=__doc__.split("\n\n")[0])
+    ap = Parser(prog="stack-run", description=__doc__.split("\n\n")[0])
     ap.add_argument("scenario", help="scenario YAML file (format v1, see docs/scenarios.md)")
     ap.add_argument("--out", metavar="DIR", help="run folder (default logs/<name>/<timestamp>/); must be new or empty")
     ap.add_argument("--seed", type=int, default=0, help="disturbance seed (default 0)")
@@ -44,7 +35,7 @@ def _make_folder(out: str | None, name: str) -> Path:
     if out:
         folder = Path(out)
         if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
-            raise _ArgumentError(f"--out {folder}: exists and is not an empty folder; choose a new one")
+            raise ArgumentError(f"--out {folder}: exists and is not an empty folder; choose a new one")
         folder.mkdir(parents=True, exist_ok=True)
         return folder
     return new_run_folder(Path("logs"), name, _dt.datetime.now())
@@ -125,21 +116,10 @@ def run(args, interrupt: "_Interrupt") -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """Console entry point."""
-    debug = "--debug" in (argv if argv is not None else sys.argv[1:])
     interrupt = _Interrupt()
     signal.signal(signal.SIGTERM, interrupt.handle)
     signal.signal(signal.SIGINT, interrupt.handle)
-    try:
-        args = _parser().parse_args(argv)
-        return run(args, interrupt)
-    except (ScenarioError, _ArgumentError) as e:
-        if debug:
-            traceback.print_exc()
-        print(f"error: {e}", file=sys.stderr)
-        return EXIT_INPUT
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    return run_command(argv, lambda: run(_parser().parse_args(argv), interrupt), (ScenarioError,))
 
 
 if __name__ == "__main__":

@@ -14,9 +14,9 @@ import os
 import signal
 import sys
 import time
-import traceback
 from pathlib import Path
 
+from stack.console import EXIT_INTERRUPTED, ArgumentError, Parser, run_command
 from stack.run_folder import new_run_folder
 from stack.scenario import ScenarioError, dump, load, parse
 from stack.sweep import plots, report, table
@@ -26,23 +26,14 @@ from stack.sweep.expand import Run, expand
 from stack.sweep.spec import SweepSpec, load_sweep
 from stack.sweep.store import ResultWriter, read_records
 
-EXIT_OK, EXIT_INPUT, EXIT_RUN_ERRORS, EXIT_INTERRUPTED = 0, 2, 5, 130
+EXIT_OK, EXIT_RUN_ERRORS = 0, 5
 RESULTS = "results.jsonl"
 PLOTS = {"start-pose success map": "success_map.png", "tracking error distributions": "errors.png",
          "NMPC solve times": "solve_times.png"}
 
 
-class _ArgumentError(Exception):
-    """A bad command line, reported like a bad sweep file (exit 2)."""
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # argparse would exit itself; we want our exit code and one line
-        raise _ArgumentError(f"{self.prog}: {message} (see --help)")
-
-
 def _parser() -> argparse.ArgumentParser:
-    ap = _Parser(prog="stack-sweep", description=__doc__.split("\n\n")[0])
+    ap = Parser(prog="stack-sweep", description=__doc__.split("\n\n")[0])
     ap.add_argument("sweep", help="sweep YAML file (see docs/sweeps.md)")
     ap.add_argument("--workers", type=int, default=None, metavar="N",
                     help="worker processes (process pool or --dask-local; default: the core count)")
@@ -64,17 +55,17 @@ def _folder(args, spec: SweepSpec) -> Path:
         if args.out:
             folder = Path(args.out)
             if not (folder / RESULTS).exists():
-                raise _ArgumentError(f"--resume: {folder} holds no {RESULTS}; nothing to resume")
+                raise ArgumentError(f"--resume: {folder} holds no {RESULTS}; nothing to resume")
             return folder
         base = Path("logs") / "sweeps" / spec.name
         earlier = sorted((p for p in base.glob("*") if (p / RESULTS).exists()), key=lambda p: p.stat().st_mtime)
         if not earlier:
-            raise _ArgumentError(f"--resume: no earlier sweep of '{spec.name}' under {base}; give its folder with --out")
+            raise ArgumentError(f"--resume: no earlier sweep of '{spec.name}' under {base}; give its folder with --out")
         return earlier[-1]
     if args.out:
         folder = Path(args.out)
         if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
-            raise _ArgumentError(f"--out {folder}: exists and is not an empty folder; choose a new one "
+            raise ArgumentError(f"--out {folder}: exists and is not an empty folder; choose a new one "
                                  "(or add --resume to continue the sweep in it)")
         folder.mkdir(parents=True, exist_ok=True)
         return folder
@@ -135,9 +126,9 @@ def _finish(folder: Path, spec: SweepSpec, runs: tuple[Run, ...], meta: dict) ->
 def run(args) -> int:
     """Everything after argument parsing; returns the exit code."""
     if args.workers is not None and args.workers < 1:
-        raise _ArgumentError(f"--workers must be >= 1, got {args.workers}")
+        raise ArgumentError(f"--workers must be >= 1, got {args.workers}")
     if args.scheduler and args.workers is not None:
-        raise _ArgumentError("--workers does not apply to --scheduler (the cluster has its own workers)")
+        raise ArgumentError("--workers does not apply to --scheduler (the cluster has its own workers)")
     spec = load_sweep(args.sweep)
     base = load(spec.scenario)
     runs = expand(spec, base)
@@ -215,25 +206,9 @@ def _raise_interrupt(signum, frame):
 
 def main(argv: list[str] | None = None) -> int:
     """Console entry point."""
-    debug = "--debug" in (argv if argv is not None else sys.argv[1:])
     signal.signal(signal.SIGTERM, _raise_interrupt)
-    try:
-        args = _parser().parse_args(argv)
-        return run(args)
-    except (ScenarioError, _ArgumentError) as e:
-        if debug:
-            traceback.print_exc()
-        print(f"error: {e}", file=sys.stderr)
-        return EXIT_INPUT
-    except (OSError, TimeoutError) as e:
-        # A scheduler that does not answer, a folder that cannot be written: input problems, not crashes.
-        if debug:
-            traceback.print_exc()
-        print(f"error: {type(e).__name__}: {e}", file=sys.stderr)
-        return EXIT_INPUT
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    # A scheduler that does not answer, a folder that cannot be written: input problems, not crashes.
+    return run_command(argv, lambda: run(_parser().parse_args(argv)), (ScenarioError,), (OSError, TimeoutError))
 
 
 if __name__ == "__main__":
