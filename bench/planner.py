@@ -93,7 +93,7 @@ def markdown(summary: dict, meta: dict) -> str:
             ("min_clearance_m", "{:.3f}"), ("final_position_error_max_m", "{:.3f}"),
             ("final_yaw_error_max_deg", "{:.2f}"), ("collisions", "{}"), ("hitch_violations", "{}")]
     head = "| scenario | algorithm | " + " | ".join(c for c, _ in cols) + " |"
-    lines = [f"# Planner benchmark", "", f"{meta['when']}, {meta['machine']}, command `{meta['command']}`.", "",
+    lines = ["# Planner benchmark", "", f"{meta['when']}, {meta['machine']}, command `{meta['command']}`.", "",
              "Times over all 12 starts (failures count with the time they took); clearance is the exact "
              "footprint clearance of both bodies over the whole path; errors are of the trailer axle to the goal.",
              "", head, "|" + "---|" * (len(cols) + 2)]

@@ -23,7 +23,7 @@ from stack.core.goal import in_goal
 from stack.core.grid import centreline_collides, inflate, rasterise
 from stack.core.inverse import admissible_virtual_steer, rear_speed_for_trailer_speed, steer_for_virtual
 from stack.core.kinematics import rollout, state_from_trailer, trailer_axle
-from stack.core.plan import ExploredTree, Plan, PlanningFailed, PlanStats
+from stack.core.plan import Plan, PlanningFailed, PlanStats
 from stack.core.vehicle import VehicleParams
 from stack.core.world import World
 from stack.planning.assemble import ExploredLog, assemble_plan

@@ -7,7 +7,7 @@ from stack.core.config import ControllerConfig
 from stack.core.footprint import car_polygon, trailer_polygon
 from stack.core.geometry import box_polygon
 from stack.core.grid import distance_field, rasterise
-from stack.core.kinematics import rk4_step, trailer_axle
+from stack.core.kinematics import rk4_step
 from stack.core.vehicle import VehicleParams
 from stack.core.world import World
 
