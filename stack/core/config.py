@@ -69,7 +69,8 @@ class PlannerConfig:
     steer_change_penalty: float = param(0.5, "cost per radian of virtual-steer change between primitives [m/rad]",
                                         lo=0.0, hi=1e4)
     steer_penalty: float = param(0.2, "cost per radian of virtual steer per metre [1/rad]", lo=0.0, hi=1e4)
-    heuristic_weight: float = param(3.0, "inflation of the cost-to-go (1: a lower bound in reverse-only search)", lo=1.0, hi=10.0)
+    heuristic_weight: float = param(3.0, "inflation of the cost-to-go (1: within the octile grid's 8 % of a lower bound)",
+                                    lo=1.0, hi=10.0)
     heuristic_clearance: float = param(0.9, "fraction of the trailer half width the 2-D heuristic keeps clear",
                                        lo=0.0, hi=1.0)
     safety_margin: float = param(0.02, "clearance both bodies keep from obstacles during search [m]", lo=0.0,

@@ -78,9 +78,11 @@ def build_heuristic(field: DistanceField, goal_xy_yaw: tuple[float, float, float
                     min_radius: float, reverse_only: bool) -> Heuristic:
     """Dijkstra over cells with at least ``clearance`` to obstacles, seeded at the goal's cell.
 
-    Eight-connected grid paths overestimate straight lines by up to 1/cos(22.5 deg), and the goal and the
-    query each sit up to half a cell diagonal from their cell centres; scaling and subtracting both makes
-    the 2-D cost a lower bound of the collision-free distance for the trailer axle.
+    The cost is the eight-connected (octile) grid distance, which overestimates a straight line by up to
+    1/cos(22.5 deg) - 1 = 8 %, plus up to a cell diagonal for the cell-centre evaluation. Scaling it down
+    to a strict lower bound was measured to cost the search dearly: on the 12-start perpendicular grid of
+    bench/planner.py the median expansions went from 105 to 472 (heuristic weights 2-5 did not recover
+    it), so the search uses the octile distance as it is; the search is weighted (inflated) anyway.
     """
     passable = field.distance >= clearance
     gx, gy, _ = goal_xy_yaw
@@ -89,6 +91,5 @@ def build_heuristic(field: DistanceField, goal_xy_yaw: tuple[float, float, float
     passable = passable.copy()
     passable[iy, ix] = True  # the goal itself was checked exactly; the grid must not disown it
     cost = grid_dijkstra(passable, (iy, ix), field.resolution)
-    cost = np.maximum(cost * np.cos(np.pi / 8.0) - np.sqrt(2.0) * field.resolution, 0.0)
     cost.setflags(write=False)
     return Heuristic(field.origin, field.resolution, cost, goal_xy_yaw, min_radius, reverse_only)

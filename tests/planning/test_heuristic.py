@@ -58,20 +58,20 @@ def test_grid_dijkstra_closed_form():
     assert np.all(np.isinf(d[:, 3:])) and np.all(np.isfinite(d[:, :3]))
 
 
-def test_dijkstra_is_a_lower_bound_within_the_grid_error_of_euclid(walled):
+def test_dijkstra_is_the_octile_distance_within_its_known_bounds_of_euclid(walled):
     _, _, h = walled
     cx, cy = _cell_centres(h)
     finite = np.isfinite(h.cost2d)
     assert finite.mean() > 0.5  # most of the room is reachable
     euclid = np.hypot(cx - GOAL[0], cy - GOAL[1])
     res = h.resolution
-    shrink = math.cos(math.radians(22.5))
-    # Scaled octile distance minus a cell diagonal: never below Euclid by more than the grid error ...
-    assert np.all(h.cost2d[finite] >= np.maximum((euclid[finite] - res / math.sqrt(2)) * shrink
-                                                 - math.sqrt(2) * res, 0.0) - 1e-9)
-    # ... and never above it in the open part of the room, left of the wall, where the line is free.
+    # Never shorter than the straight line, less the goal's offset from its cell centre ...
+    assert np.all(h.cost2d[finite] >= euclid[finite] - res / math.sqrt(2) - 1e-9)
+    # ... and in the open part of the room, left of the wall, at most the octile factor above it.
     open_left = finite & (cx < 8.5) & (cx > 1.0) & (cy > 1.0) & (cy < 19.0)
-    assert np.all(h.cost2d[open_left] <= euclid[open_left] + 1e-9)
+    octile = 1.0 / math.cos(math.radians(22.5))
+    assert np.all(h.cost2d[open_left] <= octile * euclid[open_left] + res + 1e-9)
+    assert np.max(h.cost2d[open_left] / np.maximum(euclid[open_left], 1.0)) > 1.05  # it is octile, not Euclid
 
 
 def test_dijkstra_is_inf_inside_walls_and_near_them(walled):
@@ -177,7 +177,7 @@ def test_reverse_dubins_bound_never_exceeds_a_feasible_reverse_path(open_plans):
         assert h[0] >= 0.7 * remaining[0]  # and it is a useful bound, not a trivially small one
 
 
-def test_combined_heuristic_is_admissible_in_open_space(open_plans):
+def test_combined_heuristic_overestimates_by_no_more_than_the_octile_factor_in_open_space(open_plans):
     sc, plans = open_plans
     field = distance_field(rasterise(sc.world))
     clearance = sc.planner.heuristic_clearance * 0.5 * sc.vehicle.trailer_width
@@ -185,5 +185,7 @@ def test_combined_heuristic_is_admissible_in_open_space(open_plans):
         tr, remaining = _remaining_trailer_travel(plan, sc.vehicle)
         end = (float(tr[-1, 0]), float(tr[-1, 1]), float(plan.x[-1, 3]))
         h = build_heuristic(field, end, clearance, R_MIN, reverse_only=True)(tr, plan.x[:, 3])
-        # Allow the pose-bound slack and one cell diagonal for the cell-centre evaluation.
-        assert np.all(h <= remaining * (1.0 + POSE_BOUND_SLACK) + math.sqrt(2) * 0.1), (h - remaining).max()
+        # Allow the pose-bound slack, the octile grid's 8 % and one cell diagonal for the cell-centre evaluation.
+        octile = 1.0 / math.cos(math.radians(22.5))
+        assert np.all(h <= remaining * max(1.0 + POSE_BOUND_SLACK, octile) + math.sqrt(2) * 0.1), \
+            (h - remaining).max()
