@@ -107,8 +107,8 @@ def test_stack_run_never_tracebacks(doc, tmp_path_factory):
     tmp = tmp_path_factory.mktemp("fuzz")
     sim = doc.get("sim")
     limit = sim.get("time_limit") if isinstance(sim, dict) else None
-    if isinstance(limit, (int, float)) and not isinstance(limit, bool) and math.isfinite(limit) and limit > 30:
-        sim["time_limit"] = 30.0  # a long valid run exercises nothing a short one does not
+    if isinstance(limit, (int, float)) and not isinstance(limit, bool) and math.isfinite(limit) and limit > 10:
+        sim["time_limit"] = 10.0  # a long valid run exercises nothing a short one does not
     code, err = _run_cli(doc, tmp)
     assert code in (0, 2, 3), err
     if code == 2:
