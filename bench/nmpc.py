@@ -26,8 +26,8 @@ from stack.scenario import ScenarioError, load
 
 DESCRIPTIONS = {
     "ipopt": "IPOPT (MUMPS), warm-started primal-dual, to convergence",
-    "sqp": "Gauss-Newton SQP, HPIPM QPs, to convergence (IPOPT retries a failed QP)",
-    "rti": "real-time iteration: one Gauss-Newton QP (HPIPM) per period (IPOPT retries a failed QP)",
+    "sqp": "Gauss-Newton SQP to convergence, qrqp QPs with the clearance rows (IPOPT retries a failed QP)",
+    "rti": "real-time iteration: one Gauss-Newton QP (qrqp) per period (IPOPT retries a failed QP)",
 }
 
 

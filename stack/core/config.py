@@ -96,8 +96,9 @@ class ControllerConfig:
 
     horizon: int = param(30, "N, prediction steps", lo=2, hi=200)
     dt: float = param(0.1, "prediction step and control period [s]", lo=0.01, hi=1.0)
-    solver: str = param("ipopt", "'ipopt' (IPOPT to convergence), 'sqp' (Gauss-Newton SQP with HPIPM QPs) or 'rti' "
-                                 "(one such QP per period, the real-time iteration); failed QPs are retried by IPOPT",
+    solver: str = param("ipopt", "'ipopt' (IPOPT to convergence), 'sqp' (Gauss-Newton SQP to convergence) or 'rti' "
+                                 "(one Gauss-Newton QP per period, the real-time iteration); QPs on HPIPM without "
+                                 "clearance rows, else qrqp; a failed QP is retried by IPOPT",
                         choices=("ipopt", "sqp", "rti"))
     max_iter: int = param(60, "solver iteration cap per step", lo=1, hi=10000)
     w_trailer_pos: float = param(20.0, "weight on trailer axle position error [1/m^2]", lo=0.0, hi=1e6)

@@ -9,7 +9,6 @@ arrives (the caller appends it to disk), so nothing is lost to an interrupt but 
 from __future__ import annotations
 
 import concurrent.futures as cf
-import math
 import os
 import signal
 import socket
@@ -21,12 +20,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
-import numpy as np
 
 from stack.control import NmpcTracker, build_tracker_problem
 from stack.pipeline import Outcome, run_scenario
 from stack.run_folder import run_into_folder
 from stack.scenario import Scenario, parse
+from stack.sinks.files import json_ready
 from stack.sweep.expand import Run
 
 RUN_LABELS = ("open_loop", "closed_loop")
@@ -42,21 +41,6 @@ class Task:
     """Where the run comes from (sweep file and run index), for messages."""
     folder: str | None = None
     """With full logs: the run folder to write (created by the worker; must not exist); None: metrics only."""
-
-
-def jsonable(obj: Any) -> Any:
-    """Plain JSON types; NaN and infinities as None (JSON has no spelling for them)."""
-    if isinstance(obj, dict):
-        return {str(k): jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [jsonable(v) for v in obj]
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) if math.isfinite(obj) else None
-    return obj
 
 
 # --- CasADi problems built once per worker --------------------------------------------------------------------
@@ -135,7 +119,7 @@ def execute(task: Task) -> dict:
         if out is None or out.interrupted:
             record.update(status="interrupted", error=None, metrics=None)
         else:
-            record.update(status="ok", error=None, metrics=jsonable(out.metrics))
+            record.update(status="ok", error=None, metrics=json_ready(out.metrics))
     except Exception as e:  # noqa: BLE001 - one broken run must not end the sweep; its record says what broke
         last = traceback.format_exception_only(type(e), e)[-1].strip()
         record.update(status="error", error=last, metrics=None)

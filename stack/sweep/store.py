@@ -12,7 +12,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from stack.sweep.execute import jsonable
+from stack.sinks.files import json_ready
 
 DONE = ("ok",)
 """Statuses that count as finished: a resumed sweep skips these runs and runs the others (errors) again."""
@@ -76,7 +76,7 @@ class ResultWriter:
 
     def append(self, record: dict) -> None:
         """Write one record as one line and push it to the disk."""
-        self._f.write(json.dumps(jsonable(record), separators=(",", ":")) + "\n")
+        self._f.write(json.dumps(json_ready(record), separators=(",", ":")) + "\n")
         self._f.flush()
         os.fsync(self._f.fileno())
 
