@@ -4,6 +4,10 @@ PATH is a ``.mcap`` file or a folder searched recursively (a run folder, or a fo
 run and controller. ``--check`` compares the recomputed numbers with the ``metrics.json`` beside each log (or,
 without one, with the metrics the log recorded) and fails when they disagree.
 
+The per-tick cross-track error, yaw error and clearance are not taken from the log's error channel: they are
+recomputed from the logged true states, the logged plan and the map and model error of the logged resolved
+scenario, so ``--check`` also catches a wrong error computation in the live loop.
+
 A CLI: the only place here that prints and returns exit codes.
 """
 
@@ -11,15 +15,22 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import io
 import json
 import math
 import sys
 from pathlib import Path
 
-from stack.metrics import result_metrics
+import yaml
+
+from stack.core.records import RunResult
+from stack.core.rig import actual_vehicle
+from stack.core.vehicle import VehicleParams
+from stack.metrics import result_metrics, tick_errors
+from stack.scenario import Scenario, ScenarioError, parse
 from stack.sinks.files import json_ready
-from stack.sinks.mcap_read import LogFormatError, LoggedRun, LoggedSession, read_session
+from stack.sinks.mcap_read import PLAN_TOPIC, LogFormatError, LoggedRun, LoggedSession, read_session
 
 EXIT_OK, EXIT_MISMATCH, EXIT_INPUT = 0, 1, 2
 
@@ -27,19 +38,51 @@ ID_KEYS = ("path", "scenario", "seed", "run", "outcome", "ticks")
 """The first columns of every row; the metrics follow in the order :func:`stack.metrics.run_metrics` gives them."""
 
 
-def logged_run_metrics(session: LoggedSession, run: LoggedRun) -> dict:
-    """The metrics of one logged run: the arrays extracted from the log go through the one definition that
-    also writes metrics.json (:func:`stack.metrics.result_metrics`), so the two cannot drift apart."""
-    return result_metrics(run.result, session.goal, session.vehicle)
+def logged_scenario(session: LoggedSession) -> Scenario:
+    """The resolved scenario the log carries (its map and model error); :class:`LogFormatError` if unreadable."""
+    try:
+        return parse(yaml.safe_load(session.resolved_yaml), source=f"{session.path} metadata 'scenario'")
+    except (ScenarioError, yaml.YAMLError) as e:
+        raise LogFormatError(f"{session.path}: the resolved scenario it logged does not read back, so its errors "
+                             f"cannot be recomputed ({e})") from e
+
+
+def simulated_rig(session: LoggedSession, scenario: Scenario) -> VehicleParams:
+    """The rig the plant simulated: the believed one (the logged ``vehicle``) plus the scenario's model error."""
+    return actual_vehicle(session.vehicle, scenario.disturbances.model_error)
+
+
+def recomputed_result(session: LoggedSession, run: LoggedRun, scenario: Scenario) -> RunResult:
+    """The logged run with ``e_ct``, ``e_yaw`` and ``clearance`` recomputed as the live loop computes them.
+
+    From the logged true states against the logged plan (reference built with the believed rig, the logged
+    ``vehicle``), with the simulated rig's geometry (:func:`simulated_rig`) and the scenario's map.
+    """
+    plan = session.plan
+    if plan is None:
+        raise LogFormatError(f"{session.path}: no {PLAN_TOPIC} message, so the errors cannot be recomputed")
+    e_ct, e_yaw, clearance = tick_errors(plan.t, plan.x, plan.u, run.result.x, scenario.world, session.vehicle,
+                                         simulated_rig(session, scenario))
+    return dataclasses.replace(run.result, e_ct=e_ct, e_yaw=e_yaw, clearance=clearance)
+
+
+def logged_run_metrics(session: LoggedSession, run: LoggedRun, scenario: Scenario) -> dict:
+    """The metrics of one logged run: the recomputed arrays go through the one definition that also writes
+    metrics.json (:func:`stack.metrics.result_metrics`, with the simulated rig, as the pipeline calls it), so
+    the two cannot drift apart."""
+    return result_metrics(recomputed_result(session, run, scenario), session.goal, simulated_rig(session, scenario))
 
 
 def session_rows(session: LoggedSession) -> list[dict]:
-    """One row per run: :data:`ID_KEYS`, then the metrics."""
+    """One row per run: :data:`ID_KEYS`, then the metrics; :class:`LogFormatError` when they cannot be computed."""
+    if not session.runs:
+        return []
+    scenario = logged_scenario(session)
     rows = []
     for run in session.runs:
         row = {"path": str(session.path), "scenario": session.scenario_name, "seed": session.seed,
                "run": run.result.run, "outcome": run.result.outcome, "ticks": len(run.result.t)}
-        row.update(logged_run_metrics(session, run))
+        row.update(logged_run_metrics(session, run, scenario))
         rows.append(row)
     return rows
 
@@ -134,11 +177,12 @@ def main(argv: list[str] | None = None) -> int:
     for path in logs:
         try:
             session = read_session(path)
+            session_table = session_rows(session)
         except (LogFormatError, OSError) as e:
             print(f"error: {path}: {e}", file=sys.stderr)
             code = EXIT_INPUT
             continue
-        for run, row in zip(session.runs, session_rows(session)):
+        for run, row in zip(session.runs, session_table):
             rows.append(row)
             if args.check:
                 target = expected_metrics(session, run)

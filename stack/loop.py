@@ -83,7 +83,7 @@ def run(label: str, setup: LoopSetup, controller: Controller, sinks: Iterable[Si
                 u = np.array([0.0, last_u[1]])
                 diag = dataclasses.replace(diag, status="non-finite command replaced", failed=True)
             tick = _tick_input(real, k)
-            speed, _, wheel = plant.delivered(state, u, tick)
+            speed, wheel = plant.delivered(state, u, tick)
             e_ct, e_yaw = tracking_errors(ref, state.x, p)
             rec = StepRecord(label, k, t, state.x.copy(), measured, u.copy(), np.array([speed, wheel]),
                              ref.state_at(t), float(e_ct[0]), float(e_yaw[0]), float(checker.clearance(state.x)),
@@ -91,7 +91,7 @@ def run(label: str, setup: LoopSetup, controller: Controller, sinks: Iterable[Si
             rows.append(rec)
             for s in sinks:
                 s.step(rec)
-            event = plant.event(state)
+            event = plant.event(state) or ("controller_failure" if diag.abort else None)
             if event is not None:
                 outcome = event
                 break

@@ -11,8 +11,15 @@ from stack.core.goal import goal_errors
 from stack.core.kinematics import trailer_axle
 from stack.core.plan import Plan, PlanStats
 from stack.core.records import RunResult
+from stack.core.reference import Reference, tracking_errors
 from stack.core.vehicle import VehicleParams
-from stack.core.world import FootprintChecker
+from stack.core.world import FootprintChecker, World
+
+SETTLE_TRAVEL_M = 3.0
+"""Trailer travel [m] after which a run counts as settled: the ``*_settled_m`` metrics leave out the ticks before."""
+
+_TICK_BLOCK = 256
+"""Ticks per block in :func:`tick_errors` (bounds its ``[ticks, plan samples, 2]`` temporaries)."""
 
 
 def path_length(xy: np.ndarray) -> float:
@@ -50,26 +57,68 @@ def failed_plan_metrics(stats: PlanStats) -> dict:
             "primitives": stats.generated}
 
 
+def tick_errors(plan_t: np.ndarray, plan_x: np.ndarray, plan_u: np.ndarray, x: np.ndarray, world: World,
+                believed: VehicleParams, actual: VehicleParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per tick of the true states ``x[N, 4]``: cross-track error [m], yaw error [rad] and clearance [m].
+
+    As the live loop computes them: the reference is built from the plan with the ``believed`` rig (the one
+    the planner and the tracker use), while the true rig's trailer position and bodies come from the
+    ``actual`` one (the plant's, :func:`stack.core.rig.actual_vehicle`).
+    """
+    x = np.asarray(x, dtype=float).reshape(-1, 4)
+    reference = Reference.from_samples(plan_t, plan_x, plan_u, believed)
+    checker = FootprintChecker.build(world, actual)
+    e_ct, e_yaw, clearance = np.empty(len(x)), np.empty(len(x)), np.empty(len(x))
+    for i in range(0, len(x), _TICK_BLOCK):
+        block = slice(i, i + _TICK_BLOCK)
+        e_ct[block], e_yaw[block] = tracking_errors(reference, x[block], actual)
+        clearance[block] = checker.clearance(x[block])
+    return e_ct, e_yaw, clearance
+
+
+def trailer_travel(x: np.ndarray, vehicle: VehicleParams) -> np.ndarray:
+    """``[N]`` cumulative path length of the trailer axle over the states ``x[N, 4]``, 0 at the first [m]."""
+    if len(x) == 0:
+        return np.zeros(0)
+    step = np.hypot(*np.diff(trailer_axle(x, vehicle), axis=0).T)
+    return np.concatenate(([0.0], np.cumsum(step)))
+
+
+def settled_cross_track(x: np.ndarray, e_ct: np.ndarray, vehicle: VehicleParams) -> tuple[float, float]:
+    """(RMS, max |.|) of the cross-track error over the ticks after :data:`SETTLE_TRAVEL_M` of trailer travel.
+
+    NaN for both (null in JSON) when the trailer never travels that far: a run that short has no settled part.
+    """
+    settled = e_ct[trailer_travel(x, vehicle) >= SETTLE_TRAVEL_M]
+    if len(settled) == 0:
+        return math.nan, math.nan
+    return float(np.sqrt(np.mean(settled**2))), float(np.max(np.abs(settled)))
+
+
 def _stats_ms(v: np.ndarray) -> dict:
     if len(v) == 0:
         return {"median": 0.0, "p95": 0.0, "max": 0.0}
     return {"median": float(np.median(v)), "p95": float(np.percentile(v, 95)), "max": float(np.max(v))}
 
 
-def run_metrics(t: np.ndarray, x: np.ndarray, u_applied: np.ndarray, e_ct: np.ndarray, e_yaw: np.ndarray,
+def run_metrics(t: np.ndarray, x: np.ndarray, u_command: np.ndarray, e_ct: np.ndarray, e_yaw: np.ndarray,
                 clearance: np.ndarray, solve_ms: np.ndarray, iterations: np.ndarray, failed: np.ndarray,
                 outcome: str, goal: Goal, vehicle: VehicleParams) -> dict:
     """Tracking metrics of one run from its per-tick arrays (the one definition; the MCAP exporter uses it too).
 
-    RMS and max are over all ticks; 'final' is the last tick's true state; control effort is the RMS
-    steering rate of the delivered wheel angle.
+    RMS and max are over all ticks, the ``*_settled_m`` ones over the ticks after :data:`SETTLE_TRAVEL_M` of
+    trailer travel (NaN when there are none); 'final' is the last tick's true state; control effort is the RMS
+    rate of the commanded steer (what the controller asked for: the delivered angle carries the injected
+    steering noise, which would give every controller the same floor). ``vehicle`` is the rig the states
+    ``x`` are of (the simulated one): the goal errors and the trailer travel use its geometry.
     """
     n = len(t)
     if n == 0:
         return {"ticks": 0, "outcome": outcome}
     pos, yaw = goal_errors(x[-1], goal, vehicle)
     hitch = x[:, 2] - x[:, 3]
-    steer_rate = np.diff(u_applied[:, 1]) / np.diff(t) if n > 1 else np.zeros(1)
+    steer_rate = np.diff(u_command[:, 1]) / np.diff(t) if n > 1 else np.zeros(1)
+    rms_settled, max_settled = settled_cross_track(x, e_ct, vehicle)
     reached = outcome == "goal" or (outcome == "time_limit" and pos <= goal.tolerance.position
                                     and yaw <= goal.tolerance.yaw)
     return {
@@ -78,6 +127,8 @@ def run_metrics(t: np.ndarray, x: np.ndarray, u_applied: np.ndarray, e_ct: np.nd
         "duration_s": float(t[-1]),
         "rms_cross_track_m": float(np.sqrt(np.mean(e_ct**2))),
         "max_cross_track_m": float(np.max(np.abs(e_ct))),
+        "rms_cross_track_settled_m": rms_settled,
+        "max_cross_track_settled_m": max_settled,
         "rms_yaw_error_deg": math.degrees(float(np.sqrt(np.mean(e_yaw**2)))),
         "max_yaw_error_deg": math.degrees(float(np.max(np.abs(e_yaw)))),
         "final_position_error_m": float(pos),
@@ -97,5 +148,5 @@ def run_metrics(t: np.ndarray, x: np.ndarray, u_applied: np.ndarray, e_ct: np.nd
 
 def result_metrics(result: RunResult, goal: Goal, vehicle: VehicleParams) -> dict:
     """:func:`run_metrics` of a finished run."""
-    return run_metrics(result.t, result.x, result.u_applied, result.e_ct, result.e_yaw, result.clearance,
+    return run_metrics(result.t, result.x, result.u_command, result.e_ct, result.e_yaw, result.clearance,
                        result.solve_ms, result.iterations, result.failed, result.outcome, goal, vehicle)

@@ -14,14 +14,15 @@ import numpy as np
 
 from stack.control import NmpcTracker, OpenLoopReplay
 from stack.core.config import ControllerConfig
-from stack.core.grid import DistanceField, distance_field, inflate, rasterise
+from stack.core.map_context import MapContext
 from stack.core.plan import Plan, PlanningFailed
 from stack.core.records import Controller, RunContext, RunResult, Sink
 from stack.core.reference import Reference
+from stack.core.rig import actual_vehicle
 from stack.core.vehicle import VehicleParams
-from stack.core.world import FootprintChecker
 from stack.loop import LoopSetup, run
 from stack.metrics import failed_plan_metrics, plan_metrics, result_metrics
+from stack.planning import clearance_cap
 from stack.planning import plan as run_planner
 from stack.scenario import Scenario, dump
 from stack.sim.disturbances import realise
@@ -29,14 +30,19 @@ from stack.sim.plant import Plant
 
 RUNS = ("open_loop", "closed_loop")
 
-TrackerFactory = Callable[[Reference, VehicleParams, ControllerConfig, DistanceField], Controller]
-"""Builds the closed-loop controller of a run: ``(reference, vehicle, controller config, distance field)``."""
+TrackerFactory = Callable[[Reference, VehicleParams, ControllerConfig, MapContext], Controller]
+"""Builds the closed-loop controller of a run: ``(reference, believed vehicle, controller config, map)``."""
 
 
 def default_tracker(reference: Reference, vehicle: VehicleParams, cfg: ControllerConfig,
-                    field: DistanceField) -> Controller:
+                    world: MapContext) -> Controller:
     """An :class:`NmpcTracker` that builds its own problem."""
-    return NmpcTracker(reference, vehicle, cfg, field)
+    return NmpcTracker(reference, vehicle, cfg, world.field)
+
+
+def build_map(sc: Scenario) -> MapContext:
+    """The scenario's map in every form, built once (the exact clearance grid as far as the planner needs)."""
+    return MapContext.build(sc.world, sc.vehicle, clearance_cap(sc.vehicle, sc.planner))
 
 
 @dataclass(frozen=True, slots=True)
@@ -53,6 +59,19 @@ class Outcome:
     """Finished runs by label (possibly fewer than two after an interrupt)."""
     interrupted: bool
     """True when Ctrl-C or SIGTERM cut the work short."""
+    map: MapContext
+    """The map the run used (for the files written after it)."""
+    rig: VehicleParams
+    """The simulated rig (the believed vehicle plus the model error)."""
+
+
+def _loop_setup(sc: Scenario, world: MapContext, rig: VehicleParams, reference: Reference, seed: int) -> LoopSetup:
+    """The plant of the simulated rig and the disturbances both runs meet."""
+    period = sc.controller.dt
+    plant = Plant(rig, period, sc.sim.substeps, world.checker_for(rig), sc.disturbances.model_error.steer_lag)
+    ticks = int(np.ceil(min(reference.duration + sc.sim.settle_time, sc.sim.time_limit) / period)) + 2
+    realisation = realise(sc.disturbances, ticks, period, np.random.SeedSequence(seed))
+    return LoopSetup(reference, plant, realisation, sc.goal, sc.sim)
 
 
 def run_scenario(sc: Scenario, seed: int, sinks: Iterable[Sink], progress: Callable[[str], None] = lambda s: None,
@@ -65,30 +84,27 @@ def run_scenario(sc: Scenario, seed: int, sinks: Iterable[Sink], progress: Calla
     """
     make_tracker = make_tracker or default_tracker
     sinks = list(sinks)
-    world, vehicle = sc.world, sc.vehicle
-    grid = rasterise(world)
-    inflated = inflate(grid, vehicle.inflation_radius)
-    checker = FootprintChecker.build(world, vehicle)
+    vehicle, world = sc.vehicle, build_map(sc)
+    rig = actual_vehicle(vehicle, sc.disturbances.model_error)
     metrics: dict = {"schema": 1, "scenario": sc.name, "seed": seed}
     progress(f"planning ({sc.planner.algorithm})")
+
+    def begin(plan: Plan | None, explored, runs: tuple[str, ...]) -> None:
+        ctx = RunContext(sc.name, seed, dump(sc), world.world, vehicle, rig, world.grid, world.inflated, plan,
+                         explored, sc.goal, runs)
+        for s in sinks:
+            s.begin(ctx)
+
     try:
         plan = run_planner(world, vehicle, sc.start, sc.goal, sc.planner, clock)
     except PlanningFailed as e:
         metrics["plan"] = failed_plan_metrics(e.stats)
-        ctx = RunContext(sc.name, seed, dump(sc), world, vehicle, grid, inflated, None, e.explored, sc.goal, ())
-        for s in sinks:
-            s.begin(ctx)
-        return Outcome(metrics, None, e, {}, False)
-    metrics["plan"] = plan_metrics(plan, sc.goal, vehicle, checker)
-    ctx = RunContext(sc.name, seed, dump(sc), world, vehicle, grid, inflated, plan, plan.explored, sc.goal, RUNS)
-    for s in sinks:
-        s.begin(ctx)
+        begin(None, e.explored, ())
+        return Outcome(metrics, None, e, {}, False, world, rig)
+    metrics["plan"] = plan_metrics(plan, sc.goal, vehicle, world.checker)
+    begin(plan, plan.explored, RUNS)
     reference = Reference.from_samples(plan.t, plan.x, plan.u, vehicle)
-    period = sc.controller.dt
-    plant = Plant(vehicle, period, sc.sim.substeps, checker)
-    ticks = int(np.ceil(min(reference.duration + sc.sim.settle_time, sc.sim.time_limit) / period)) + 2
-    realisation = realise(sc.disturbances, ticks, period, np.random.default_rng(seed))
-    setup = LoopSetup(reference, plant, realisation, sc.goal, sc.sim)
+    setup = _loop_setup(sc, world, rig, reference, seed)
     results: dict[str, RunResult] = {}
     metrics["runs"] = {}
     for label in RUNS:
@@ -96,13 +112,13 @@ def run_scenario(sc: Scenario, seed: int, sinks: Iterable[Sink], progress: Calla
         if label == "open_loop":
             controller = OpenLoopReplay(reference)
         else:
-            controller = make_tracker(reference, vehicle, sc.controller, distance_field(grid))
+            controller = make_tracker(reference, vehicle, sc.controller, world)
         result = run(label, setup, controller, sinks, stop)
-        m = result_metrics(result, sc.goal, vehicle)
+        m = result_metrics(result, sc.goal, rig)
         results[label] = result
         metrics["runs"][label] = m
         for s in sinks:
             s.end_run(result, m)
         if result.outcome == "interrupted":
-            return Outcome(metrics, plan, None, results, True)
-    return Outcome(metrics, plan, None, results, False)
+            return Outcome(metrics, plan, None, results, True, world, rig)
+    return Outcome(metrics, plan, None, results, False, world, rig)

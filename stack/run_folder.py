@@ -13,7 +13,6 @@ import datetime as _dt
 from pathlib import Path
 from typing import Callable
 
-from stack.core.grid import inflate, rasterise
 from stack.core.kinematics import trailer_axle
 from stack.pipeline import Outcome, TrackerFactory, run_scenario
 from stack.scenario import Scenario, ScenarioError, dump
@@ -39,15 +38,13 @@ def new_run_folder(base: Path, name: str, now: _dt.datetime) -> Path:
 
 def write_outputs(folder: Path, sc: Scenario, out: Outcome) -> None:
     """``plan.csv`` (when there is a plan) and ``summary.png`` of a finished run."""
-    grid = rasterise(sc.world)
-    inflated = inflate(grid, sc.vehicle.inflation_radius)
     if out.plan is not None:
         write_csv(folder / "plan.csv", PLAN_COLUMNS, plan_table(out.plan, sc.vehicle))
-    runs = {label: {"t": r.t, "u": r.u_applied, "trailer_xy": trailer_axle(r.x, sc.vehicle), "e_ct": r.e_ct}
+    runs = {label: {"t": r.t, "u": r.u_applied, "trailer_xy": trailer_axle(r.x, out.rig), "e_ct": r.e_ct}
             for label, r in out.results.items() if len(r.t)}
     tree = out.plan.explored if out.plan is not None else out.failure.explored
-    write_summary_png(folder / "summary.png", f"{sc.name}: {sc.planner.algorithm} planner", sc.world, grid,
-                      inflated, sc.vehicle, out.plan, tree, (sc.goal.x, sc.goal.y, sc.goal.yaw), runs)
+    write_summary_png(folder / "summary.png", f"{sc.name}: {sc.planner.algorithm} planner", sc.world, out.map.grid,
+                      out.map.inflated, sc.vehicle, out.plan, tree, (sc.goal.x, sc.goal.y, sc.goal.yaw), runs)
 
 
 def run_into_folder(folder: Path, sc: Scenario, seed: int, *, progress: Callable[[str], None] = lambda s: None,

@@ -24,6 +24,7 @@ from stack.core.geometry import box_polygon, is_convex
 from stack.core.grid import MAX_CELLS
 from stack.core.kinematics import state_from_trailer
 from stack.core.params import file_key
+from stack.core.rig import actual_vehicle
 from stack.core.vehicle import VehicleParams
 from stack.core.world import FootprintChecker, World
 
@@ -281,6 +282,15 @@ def _check_geometry(r: _Reader, sc: Scenario) -> None:
     if v.rear_overhang >= v.hitch_offset:
         r.fail("vehicle.rear_overhang", f"must be less than hitch_offset ({v.hitch_offset} m): the hitch sits "
                                         f"behind the rear bumper, got {v.rear_overhang}")
+    true = actual_vehicle(v, sc.disturbances.model_error)
+    for key, value in (("wheelbase", true.wheelbase), ("hitch_offset", true.hitch_offset),
+                       ("trailer_wheelbase", true.trailer_wheelbase)):
+        if value <= 0.0:
+            r.fail(f"disturbances.model_error.{key}", f"leaves the simulated rig's {key} at {value:.3f} m; it must "
+                                                      f"stay > 0 (the offset is added to vehicle.{key})")
+    if true.trailer_front >= true.trailer_wheelbase or true.rear_overhang >= true.hitch_offset:
+        r.fail("disturbances.model_error", "the simulated rig's trailer body would reach the hitch or its hitch sit "
+                                           "inside the car; make the offsets smaller")
     if abs(sc.start.hitch) > v.max_hitch:
         r.fail("start.hitch_deg", f"|{math.degrees(sc.start.hitch):.1f}| exceeds vehicle.max_hitch_deg "
                                   f"({math.degrees(v.max_hitch):.1f})")

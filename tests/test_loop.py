@@ -29,7 +29,7 @@ GOAL = Goal(x=-5.0, y=0.0, yaw=0.0, tolerance=GoalTolerance(position=0.05, yaw=m
 def setup(cfg: DisturbanceConfig = NONE, seed: int = 0, sim: SimConfig = SimConfig(settle_time=2.0)) -> LoopSetup:
     world = World.build((-20.0, -10.0, 10.0, 10.0), [], 0.1)
     plant = Plant(P, 0.1, 10, FootprintChecker.build(world, P))
-    return LoopSetup(REF, plant, realise(cfg, 100, 0.1, np.random.default_rng(seed)), GOAL, sim)
+    return LoopSetup(REF, plant, realise(cfg, 100, 0.1, np.random.SeedSequence(seed)), GOAL, sim)
 
 
 def test_replaying_an_exact_plan_without_disturbances_ends_at_the_goal_when_the_plan_does():

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from stack.core.inverse import rear_speed_for_trailer_speed, steer_for_virtual
-from stack.core.kinematics import rk4_step, state_from_trailer
+from stack.core.kinematics import state_from_trailer
+from stack.core.rig import hold
 from stack.core.reference import Reference
 from stack.core.vehicle import VehicleParams
 
@@ -31,7 +32,7 @@ def reverse_s_curve(vehicle: VehicleParams, duration: float = 15.0, dt: float = 
                 np.clip(steer_for_virtual(hitch, delta_t, vehicle), -vehicle.max_steer, vehicle.max_steer))
         xk = x[k]
         for _ in range(substeps):
-            xk = rk4_step(xk, u[k], dt / substeps, vehicle)
+            xk = hold(xk, u[k], dt / substeps, vehicle)
         x[k + 1] = xk
     return Reference.from_samples(t, x, u, vehicle)
 

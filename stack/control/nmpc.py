@@ -1,11 +1,15 @@
 """NMPC tracker of a time-indexed reference: built once, then each step sets parameters, warm starts and solves.
 
 The plant's steering angle is not measured (the measured state is the 4-vector of the model), so the
-tracker carries the steer as a state of its own problem and assumes the last command it sent is the
-steer in force when the next period starts; before the first command it assumes ``initial_steer``
-(default: the plan's steer at the first step's time). With ``cfg.estimate_bias`` a
-:class:`ModelErrorObserver` estimates a constant steering bias (and the speed scale error) and the
-prediction model uses ``delta_effective = delta_cmd + bias``.
+tracker carries the actuator angle as a state of its own problem and assumes the last command it sent is
+the angle in force when the next period starts (the rig model ramps the actuator to its command within a
+period); before the first command it assumes ``initial_steer`` (default: the plan's steer at the first
+step's time). With ``cfg.estimate_bias`` a :class:`ModelErrorObserver` estimates a constant steering bias
+(and the speed scale error) and the prediction model adds the bias to the wheel angle.
+
+After ``cfg.max_consecutive_failures`` failed solves in a row the tracker gives up: it commands a stop and
+says so in its diagnostics (``abort``), and the loop ends the run with outcome ``controller_failure``; until
+then a failed solve applies the shifted previous solution.
 """
 
 from __future__ import annotations
@@ -18,22 +22,17 @@ import casadi as ca
 import numpy as np
 
 from stack.control.discs import DiscCover, disc_cover, linearise_clearance
-from stack.control.observer import ModelErrorObserver, ObserverParams
-from stack.control.ocp import TrackingOcp, build_tracking_ocp, discrete_model
+from stack.control.observer import ModelErrorObserver
+from stack.control.ocp import TrackingOcp, build_tracking_ocp
 from stack.control.solvers import Backend, make_backend
 from stack.core.config import ControllerConfig
 from stack.core.grid import DistanceField
 from stack.core.records import ControlOutput, Diagnostics
 from stack.core.reference import Reference
 from stack.core.vehicle import VehicleParams
+from stack.optim.blocks import soft_min_np, stage_model
 
 TWO_PI = 2.0 * np.pi
-
-
-def soft_min_np(values: np.ndarray, sharpness: float) -> np.ndarray:
-    """The OCP's soft-min (:func:`stack.control.ocp.soft_min`) over the last axis, in numpy."""
-    m = values.min(axis=-1)
-    return m - np.log(np.exp(-sharpness * (values - m[..., None])).sum(axis=-1)) / sharpness
 
 
 def align_yaws(x: np.ndarray, like: np.ndarray) -> np.ndarray:
@@ -54,58 +53,52 @@ class TrackerProblem:
     """
 
     vehicle: VehicleParams
+    """The rig the tracker believes in."""
     cfg: ControllerConfig
+    """Every tunable of the tracker."""
     cover: DiscCover | None
     """Disc cover of the clearance rows; None when the problem has none."""
-    sharpness: float
-    """Soft-min sharpness of the clearance rows [1/m]."""
-    substeps: int
-    """RK4 steps per control period of the prediction model."""
     ocp: TrackingOcp
+    """The discretised problem."""
     backend: Backend
+    """Its solver."""
     step_model: ca.Function
-    """One control period of the prediction model, ``(x, v, delta, bias, gain) -> x+``."""
+    """One control period of the rig model, ``(x, steer, v, steer_cmd, bias, gain) -> x+``."""
     constraints: ca.Function
     """``(w, p) -> g``, for setting the slacks of a warm start."""
 
 
-def build_tracker_problem(vehicle: VehicleParams, cfg: ControllerConfig, *, clearance: bool = True,
-                          substeps: int = 2, cover: DiscCover | None = None, clearance_sharpness: float = 40.0,
+def build_tracker_problem(vehicle: VehicleParams, cfg: ControllerConfig, *, clearance: bool | None = None,
                           interpolated_field: DistanceField | None = None) -> TrackerProblem:
-    """Discretise the tracking problem and build its solver (``clearance`` False: no clearance rows).
+    """Discretise the tracking problem and build its solver.
 
-    ``cover`` defaults to 8 car and 6 trailer discs; ``interpolated_field`` puts that distance field inside
-    the problem as an interpolant instead of the per-step affine models.
+    ``clearance`` (default ``cfg.clearance``) False drops the clearance rows; ``interpolated_field`` puts that
+    distance field inside the problem as an interpolant instead of the per-step affine models.
     """
-    cover = (cover or disc_cover(vehicle, 8, 6)) if clearance else None
-    ocp = build_tracking_ocp(vehicle, cfg, cover, substeps=substeps, sharpness=clearance_sharpness,
-                             interpolated_field=interpolated_field)
-    return TrackerProblem(vehicle, cfg, cover, clearance_sharpness, substeps, ocp,
-                          make_backend(cfg.solver, ocp, cfg.max_iter), discrete_model(vehicle, cfg.dt, substeps),
+    use_clearance = cfg.clearance if clearance is None else clearance
+    cover = disc_cover(vehicle, cfg.car_discs, cfg.trailer_discs) if use_clearance else None
+    ocp = build_tracking_ocp(vehicle, cfg, cover, interpolated_field=interpolated_field)
+    return TrackerProblem(vehicle, cfg, cover, ocp, make_backend(cfg, ocp), stage_model(vehicle, cfg.dt, cfg.substeps),
                           ca.Function("g", [ocp.w, ocp.p], [ocp.g]))
 
 
 class NmpcTracker:
-    """Multiple-shooting NMPC on the core model, IPOPT by default; see the module docstring for the steer state."""
+    """Multiple-shooting NMPC on the rig model, IPOPT by default; see the module docstring for the steer state."""
 
     def __init__(self, reference: Reference, vehicle: VehicleParams, cfg: ControllerConfig = ControllerConfig(),
                  distance_field: DistanceField | None = None, *, problem: TrackerProblem | None = None,
-                 initial_steer: float | None = None, clearance_model: str = "linearised",
-                 clearance_tolerance: float = 0.1, observer: ObserverParams = ObserverParams(),
-                 clock: Callable[[], float] = time.perf_counter) -> None:
+                 initial_steer: float | None = None, clock: Callable[[], float] = time.perf_counter) -> None:
         """Build the problem and the solver, or take ``problem`` built for this vehicle and config.
 
-        ``distance_field`` None drops the clearance constraints; ``clearance_model`` 'linearised' (affine
-        model of the field at the warm start, refreshed each step) or 'interpolant' (the field inside the
-        problem; slower, for comparison, and never shared).
+        Clearance rows are on when ``cfg.clearance`` is and a ``distance_field`` is given; with
+        ``cfg.clearance_model`` 'interpolant' the field is built into the problem (slower; never shared).
         """
-        if clearance_model not in ("linearised", "interpolant"):
-            raise ValueError(f"unknown clearance_model {clearance_model!r}")
+        use_clearance = cfg.clearance and distance_field is not None
         if problem is None:
             problem = build_tracker_problem(
-                vehicle, cfg, clearance=distance_field is not None,
-                interpolated_field=distance_field if clearance_model == "interpolant" else None)
-        elif problem.vehicle != vehicle or problem.cfg != cfg or (problem.cover is None) != (distance_field is None):
+                vehicle, cfg, clearance=use_clearance,
+                interpolated_field=distance_field if cfg.clearance_model == "interpolant" else None)
+        elif problem.vehicle != vehicle or problem.cfg != cfg or (problem.cover is not None) != use_clearance:
             raise ValueError("the tracker problem was built for another vehicle, config or clearance setting")
         self._reference = reference
         self._vehicle = vehicle
@@ -113,24 +106,23 @@ class NmpcTracker:
         self._field = distance_field
         self._clock = clock
         self._cover = problem.cover
-        self._ocp_sharpness = problem.sharpness
-        self._clearance_tolerance = clearance_tolerance
         self._ocp = problem.ocp
         self._backend = problem.backend
         self._step_model = problem.step_model
         self._g = problem.constraints
-        self._observer = ModelErrorObserver(vehicle, observer, problem.substeps) if cfg.estimate_bias else None
+        self._observer = ModelErrorObserver(vehicle, cfg.observer, cfg.substeps) if cfg.estimate_bias else None
         if initial_steer is None:
             initial_steer = float(reference.input_at(reference.t[0])[1])
         self._steer = float(np.clip(initial_steer, -vehicle.max_steer, vehicle.max_steer))
-        n_w, n_g = self._ocp.layout.n_w, self._ocp.layout.n_g
         self._w: np.ndarray | None = None
-        self._lam_x = np.zeros(n_w)
-        self._lam_g = np.zeros(n_g)
+        self._lam_x = np.zeros(self._ocp.layout.n_w)
+        self._lam_g = np.zeros(self._ocp.layout.n_g)
         self._t_prev: float | None = None
         self._y_prev: np.ndarray | None = None
         self._u_prev: np.ndarray | None = None
+        self._steer_prev = self._steer
         self._failures = 0
+        self._failures_in_row = 0
         self._shift_maps: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
     @property
@@ -150,56 +142,80 @@ class NmpcTracker:
 
     def step(self, t: float, measured: np.ndarray) -> ControlOutput:
         """Solve for the command to apply from ``t``; on failure apply the shifted previous solution."""
-        cfg, lay, pl = self._cfg, self._ocp.layout, self._ocp.params
-        x_ref, u_ref = self._reference.window(t, cfg.horizon, cfg.dt)
+        x_ref, u_ref = self._reference.window(t, self._cfg.horizon, self._cfg.dt)
         y = np.asarray(measured, dtype=float).reshape(4)
         valid = bool(np.all(np.isfinite(y)))
         if valid:
             y = align_yaws(y, x_ref[0])
-            if self._observer and self._y_prev is not None and self._t_prev is not None:
-                self._observer.update(align_yaws(self._y_prev, y), self._u_prev, y, t - self._t_prev)
-        bias, gain = self.bias_estimate, self.speed_gain_estimate
-
-        if self._w is None:
-            w0 = self._guess_from_reference(y if valid else x_ref[0], u_ref, bias, gain)
-            lam_x0, lam_g0 = self._lam_x, self._lam_g
-        else:
-            w0, lam_x0, lam_g0 = self._shifted(t)
-        w0[lay.z[0]] = np.concatenate((y if valid else w0[lay.z[0, :4]], [self._steer]))
-
+            self._observe(t, y)
+        w0, lam_x0, lam_g0 = self._warm_start(t, y if valid else None, x_ref, u_ref)
         t0 = self._clock()
         if valid:
-            affine, shift, relax = self._clearance_models(w0, x_ref) if pl.n_bodies else (None, None, None)
-            p = pl.pack(y, self._steer, bias, gain, x_ref, u_ref, affine, shift, relax)
-            if pl.n_bodies:
-                self._lift_slacks(w0, p)
-            res = self._backend.solve(w0, lam_x0, lam_g0, p)
+            res = self._solve(w0, lam_x0, lam_g0, y, x_ref, u_ref)
             ok = res.success and bool(np.all(np.isfinite(res.w)))
             iterations, status = res.iterations, ("ok" if ok else res.status)
         else:
             ok, iterations, status = False, 0, "invalid_measurement"
         solve_ms = 1e3 * (self._clock() - t0)
-
         if ok:
             self._w = res.w
             self._lam_x = np.where(np.isfinite(res.lam_x), res.lam_x, 0.0)
             self._lam_g = np.where(np.isfinite(res.lam_g), res.lam_g, 0.0)
+            self._failures_in_row = 0
         else:
             self._failures += 1
+            self._failures_in_row += 1
             self._w, self._lam_x, self._lam_g = w0, lam_x0, lam_g0
-        u = self._command(self._w)
-
-        self._t_prev = t
-        self._y_prev = y if valid else None
-        self._u_prev = u
-        self._steer = float(u[1])
-        predicted = self._w[lay.z[:, :4]].copy()
+        abort = self._failures_in_row >= self._cfg.max_consecutive_failures
+        u = np.array([0.0, self._steer]) if abort else self._command(self._w)
+        if abort:
+            status = f"gave up after {self._failures_in_row} failed solves in a row ({status})"
+        self._remember(t, y if valid else None, u)
         diag = Diagnostics(solve_ms=solve_ms, iterations=int(iterations), status=status, failed=not ok,
-                           predicted=predicted, reference=np.array(x_ref), bias_estimate=bias)
+                           predicted=self._w[self._ocp.layout.z[:, :4]].copy(), reference=np.array(x_ref),
+                           bias_estimate=self.bias_estimate, abort=abort)
         return ControlOutput(u, diag)
 
+    def _observe(self, t: float, y: np.ndarray) -> None:
+        """Feed the observer the last tick: the previous measurement, the actuator then, the command, and ``y``."""
+        if self._observer and self._y_prev is not None and self._t_prev is not None:
+            self._observer.update(align_yaws(self._y_prev, y), self._steer_prev, self._u_prev, y, t - self._t_prev)
+
+    def _remember(self, t: float, y: np.ndarray | None, u: np.ndarray) -> None:
+        """What the next step needs of this one: time, measurement, the actuator angle now and the command."""
+        self._t_prev = t
+        self._y_prev = y
+        self._u_prev = u
+        self._steer_prev = self._steer
+        self._steer = float(u[1])
+
+    def _warm_start(self, t: float, y: np.ndarray | None, x_ref: np.ndarray, u_ref: np.ndarray):
+        """The primal-dual guess: a rollout of the plan at the first step, then the shifted previous solution."""
+        lay = self._ocp.layout
+        if self._w is None:
+            w0 = self._guess_from_reference(y if y is not None else x_ref[0], u_ref)
+            lam_x0, lam_g0 = self._lam_x, self._lam_g
+        else:
+            w0, lam_x0, lam_g0 = self._shifted(t)
+        w0[lay.z[0]] = np.concatenate((y if y is not None else w0[lay.z[0, :4]], [self._steer]))
+        return w0, lam_x0, lam_g0
+
+    def _solve(self, w0, lam_x0, lam_g0, y: np.ndarray, x_ref: np.ndarray, u_ref: np.ndarray):
+        """Fill the parameters (clearance models at the guess), lift the slacks, and solve."""
+        pl = self._ocp.params
+        values = {"x0": y, "steer0": self._steer, "bias": self.bias_estimate, "gain": self.speed_gain_estimate,
+                  "x_ref": x_ref, "u_ref": u_ref, "clearance": 0.0, "shift": 0.0, "relax": 0.0}
+        if self._cover is not None:
+            affine, values["shift"], values["relax"] = self._clearance_models(w0, x_ref)
+            if pl["clearance"].size:
+                values["clearance"] = affine
+        p = pl.pack(**values)
+        if self._cover is not None:
+            self._lift_slacks(w0, p)
+        return self._backend.solve(w0, lam_x0, lam_g0, p)
+
     def _command(self, w: np.ndarray) -> np.ndarray:
-        """(v, delta) of the first stage, clipped to the actuator limits; finite whatever ``w`` holds."""
+        """(v, steer) of the first stage, clipped to the actuator limits; finite whatever ``w`` holds."""
         lay, veh = self._ocp.layout, self._vehicle
         v, delta = float(w[lay.u[0, 0]]), float(w[lay.z[1, 4]])
         if not np.isfinite(v):
@@ -210,7 +226,7 @@ class NmpcTracker:
         delta = float(np.clip(delta, self._steer - step, self._steer + step))
         return np.array([np.clip(v, -veh.max_speed, veh.max_speed), np.clip(delta, -veh.max_steer, veh.max_steer)])
 
-    def _guess_from_reference(self, x_start: np.ndarray, u_ref: np.ndarray, bias: float, gain: float) -> np.ndarray:
+    def _guess_from_reference(self, x_start: np.ndarray, u_ref: np.ndarray) -> np.ndarray:
         """The first solve's warm start: the planned inputs over the window, rolled out from ``x_start``.
 
         A rollout rather than the planned states themselves: with the start off the plan, the planned states
@@ -219,6 +235,7 @@ class NmpcTracker:
         (measured). The rollout is consistent from the start, and the slacks are then set to match.
         """
         lay, veh, dt = self._ocp.layout, self._vehicle, self._cfg.dt
+        bias, gain = self.bias_estimate, self.speed_gain_estimate
         w = np.zeros(lay.n_w)
         steer = np.concatenate(([self._steer], np.clip(u_ref[:, 1] - bias, -veh.max_steer, veh.max_steer)))
         rate = np.clip(np.diff(steer) / dt, -veh.max_steer_rate, veh.max_steer_rate)
@@ -228,7 +245,7 @@ class NmpcTracker:
         x = np.array(x_start, dtype=float)
         w[lay.z[0]] = np.concatenate((x, [steer[0]]))
         for k in range(self._cfg.horizon):
-            x = np.asarray(self._step_model(x, v[k], steer[k + 1], bias, gain)).ravel()
+            x = np.asarray(self._step_model(x, steer[k], v[k], steer[k + 1], bias, gain)).ravel()
             w[lay.z[k + 1]] = np.concatenate((x, [steer[k + 1]]))
         return w
 
@@ -255,10 +272,10 @@ class NmpcTracker:
         planners pass obstacles closer than a disc cover plus margin allows (their own check is the inflated
         centre line), and without it the tracker would leave the plan in every tight spot to buy clearance
         the plan never had. With it the bodies keep the margin where the plan does and, elsewhere, come no
-        closer than the plan.
+        closer than the plan (within ``cfg.clearance_tolerance``).
         """
         n_car = len(self._cover.car_offsets)
-        k = self._ocp_sharpness
+        k = self._cfg.clearance_sharpness
         centres = self._cover.centres(w[self._ocp.layout.z[1:, :4]], self._vehicle)
         models = linearise_clearance(self._field, centres)
         gap = models[..., 2] + np.einsum("...i,...i->...", models[..., :2], centres) \
@@ -266,7 +283,7 @@ class NmpcTracker:
         shift = np.stack((gap[:, :n_car].min(axis=1), gap[:, n_car:].min(axis=1)), axis=1)
         _, plan_gap = self._body_gaps(x_ref[1:])
         relax = np.stack((soft_min_np(plan_gap[:, :n_car], k), soft_min_np(plan_gap[:, n_car:], k)), axis=1)
-        return models, shift, np.maximum(self._clearance_tolerance - relax, 0.0)
+        return models, shift, np.maximum(self._cfg.clearance_tolerance - relax, 0.0)
 
     def _shift_map(self, k: int) -> tuple[np.ndarray, np.ndarray]:
         """Index maps moving every stage block ``k`` stages earlier (the tail repeats the last stage)."""
@@ -299,6 +316,6 @@ class NmpcTracker:
                 z, u = w[lay.z[j]], w[lay.u[j]]
                 u[1] = 0.0
                 w[lay.u[j]] = u
-                x_next = np.asarray(self._step_model(z[:4], u[0], z[4], bias, gain)).ravel()
+                x_next = np.asarray(self._step_model(z[:4], z[4], u[0], z[4], bias, gain)).ravel()
                 w[lay.z[j + 1]] = np.concatenate((x_next, [z[4]]))
         return w, lam_x, lam_g

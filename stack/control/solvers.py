@@ -13,6 +13,7 @@ import casadi as ca
 import numpy as np
 
 from stack.control.ocp import TrackingOcp
+from stack.core.config import ControllerConfig, IpoptConfig
 
 SOLVERS = ("ipopt", "sqp", "rti")
 """Backend names accepted by :func:`make_backend` (the values of ``ControllerConfig.solver``)."""
@@ -69,25 +70,24 @@ def gauss_newton_hessian(ocp: TrackingOcp):
 class IpoptBackend:
     """IPOPT with MUMPS, primal-dual warm started (``warm_start_init_point``, small ``mu_init``).
 
-    ``hessian='gauss-newton'`` (default) hands IPOPT ``J_r' J_r`` instead of the exact Hessian of the
-    Lagrangian: the cost is least squares and the tracking residuals are small, so the iterations barely
-    change while each Hessian evaluation is about ten times cheaper (measured: one more iteration in four
-    solves out of ten, ~1 ms less per solve).
+    ``options.hessian`` 'exact' (default) uses the exact Hessian of the Lagrangian; 'gauss-newton' hands IPOPT
+    ``J_r' J_r`` plus the clearance rows' curvature (:func:`gauss_newton_hessian`), cheaper per iteration
+    on this least-squares problem. The IPOPT settings not in :class:`IpoptConfig` are fixed for a reason
+    given beside each.
     """
 
-    def __init__(self, ocp: TrackingOcp, max_iter: int, tol: float = 1e-6, hessian: str = "exact",
+    def __init__(self, ocp: TrackingOcp, max_iter: int, options: IpoptConfig = IpoptConfig(),
                  extra: dict | None = None) -> None:
-        if hessian not in ("gauss-newton", "exact"):
-            raise ValueError(f"unknown hessian {hessian!r}")
         ipopt = {
-            "print_level": 0, "sb": "yes", "max_iter": max_iter, "tol": tol,
+            "print_level": 0, "sb": "yes", "max_iter": max_iter, "tol": options.tol,
             # Stop at the first iterate that is good enough for control (an iteration less in most steps);
             # the complementarity and feasibility parts are tightened from their loose defaults.
-            "acceptable_tol": 1e-4, "acceptable_iter": 1, "acceptable_constr_viol_tol": 1e-5,
-            "acceptable_compl_inf_tol": 1e-4,
+            "acceptable_tol": options.acceptable_tol, "acceptable_iter": options.acceptable_iter,
+            "acceptable_constr_viol_tol": options.acceptable_constr_viol_tol,
+            "acceptable_compl_inf_tol": options.acceptable_compl_inf_tol,
             # Every solve after the first starts next to the optimum, so start the barrier small and keep
             # the given multipliers instead of re-initialising them.
-            "warm_start_init_point": "yes", "mu_init": 1e-3, "mu_strategy": "adaptive",
+            "warm_start_init_point": "yes", "mu_init": options.mu_init, "mu_strategy": "adaptive",
             "warm_start_bound_push": 1e-6, "warm_start_mult_bound_push": 1e-6,
             # The problem is small and well scaled: skip the KKT residual check and MUMPS' scaling passes,
             # which showed up in profiles as a fixed cost per solve.
@@ -96,7 +96,7 @@ class IpoptBackend:
         }
         ipopt.update(extra or {})
         opts = {"expand": True, "print_time": False, "error_on_fail": False, "calc_lam_p": False, "ipopt": ipopt}
-        if hessian == "gauss-newton":
+        if options.hessian == "gauss-newton":
             opts["hess_lag"] = gauss_newton_hessian(ocp)
         self._solver = ca.nlpsol("tracker", "ipopt", ocp.nlp(), opts)
         self._bounds = {"lbx": ocp.lbw, "ubx": ocp.ubw, "lbg": ocp.lbg, "ubg": ocp.ubg}
@@ -248,16 +248,17 @@ class RescuedBackend:
                            second.success)
 
 
-def make_backend(name: str, ocp: TrackingOcp, max_iter: int) -> Backend:
-    """The backend for ``ControllerConfig.solver``.
+def make_backend(cfg: ControllerConfig, ocp: TrackingOcp) -> Backend:
+    """The backend for ``cfg.solver``.
 
-    'ipopt': IPOPT. 'sqp': Gauss-Newton SQP to convergence (at most ``max_iter`` QPs). 'rti': the real-time
+    'ipopt': IPOPT. 'sqp': Gauss-Newton SQP to convergence (at most ``cfg.max_iter`` QPs). 'rti': the real-time
     iteration, one QP per step. Both Gauss-Newton variants hand a failed QP to IPOPT (:class:`RescuedBackend`).
     """
-    if name == "ipopt":
-        return IpoptBackend(ocp, max_iter)
-    if name == "sqp":
-        return RescuedBackend(GaussNewtonSqpBackend(ocp, max_iter), IpoptBackend(ocp, max_iter))
-    if name == "rti":
-        return RescuedBackend(GaussNewtonSqpBackend(ocp, 1), IpoptBackend(ocp, max_iter))
-    raise ValueError(f"unknown solver {name!r}; expected one of {SOLVERS}")
+    ipopt = IpoptBackend(ocp, cfg.max_iter, cfg.ipopt)
+    if cfg.solver == "ipopt":
+        return ipopt
+    if cfg.solver == "sqp":
+        return RescuedBackend(GaussNewtonSqpBackend(ocp, cfg.max_iter), ipopt)
+    if cfg.solver == "rti":
+        return RescuedBackend(GaussNewtonSqpBackend(ocp, 1), ipopt)
+    raise ValueError(f"unknown solver {cfg.solver!r}; expected one of {SOLVERS}")

@@ -71,8 +71,9 @@ class PlannerConfig:
     steer_penalty: float = param(0.2, "cost per radian of virtual steer per metre [1/rad]", lo=0.0, hi=1e4)
     heuristic_weight: float = param(3.0, "inflation of the cost-to-go (1: within the octile grid's 8 % of a lower bound)",
                                     lo=1.0, hi=10.0)
-    heuristic_clearance: float = param(0.9, "fraction of the trailer half width the 2-D heuristic keeps clear",
-                                       lo=0.0, hi=1.0)
+    heuristic_clearance: float = param(0.9, "fraction of the trailer's inscribed radius about its axle (min of half "
+                                            "width, trailer_rear, trailer_front) the 2-D heuristic keeps clear; "
+                                            "capped so no state the search accepts is dropped", lo=0.0, hi=1.0)
     safety_margin: float = param(0.02, "clearance both bodies keep from obstacles during search [m]", lo=0.0,
                                  hi=2.0)
     recheck_substeps: int = param(5, "sub-steps per sample when the final path is re-checked", lo=1, hi=100)
@@ -87,7 +88,50 @@ class PlannerConfig:
     allow_forward: bool = param(False, "add forward primitives (the car leads) for layouts that need them")
     forward_penalty: float = param(2.0, "cost multiplier on forward travel", lo=1.0, hi=100.0)
     gear_change_penalty: float = param(5.0, "cost of a change of gear [m]", lo=0.0, hi=1e4)
+    car_discs: int = param(4, "discs covering the car body in the search's clearance pre-check", lo=1, hi=50)
+    trailer_discs: int = param(3, "discs covering the trailer body in the search's clearance pre-check", lo=1, hi=50)
     paper: PaperPlannerConfig = param(PaperPlannerConfig(), "the paper's algorithm (algorithm: paper)")
+
+
+@dataclass(frozen=True, slots=True)
+class ObserverConfig:
+    """Noise model and limits of the tracker's model-error observer (a Kalman filter on steer bias and speed scale).
+
+    Defaults are sized for 1 cm / 0.2 deg measurement noise.
+    """
+
+    position_noise: float = param(0.01, "measurement noise on positions, std [m]", lo=0.0, lo_open=True, hi=1.0)
+    yaw_noise: float = param(0.2, "measurement noise on yaw angles, std", deg=True, lo=0.0, lo_open=True, hi=10.0)
+    process_position: float = param(0.003, "unmodelled position change per tick, std [m]", lo=0.0, hi=1.0)
+    process_yaw: float = param(0.1, "unmodelled yaw change per tick (slip, yaw noise), std", deg=True, lo=0.0,
+                               hi=10.0)
+    bias_drift: float = param(0.5, "random-walk intensity of the bias [deg/sqrt(s)]: larger tracks faster and "
+                                   "noisier", deg=True, lo=0.0, hi=20.0)
+    speed_scale_drift: float = param(0.01, "random-walk intensity of the speed scale error [1/sqrt(s)]", lo=0.0,
+                                     hi=1.0)
+    initial_bias_std: float = param(3.0, "prior std of the bias", deg=True, lo=0.0, hi=30.0)
+    initial_speed_scale_std: float = param(0.1, "prior std of the speed scale error", lo=0.0, hi=1.0)
+    max_bias: float = param(10.0, "the bias estimate is clamped to +- this", deg=True, lo=0.0, hi=45.0)
+    max_speed_scale: float = param(0.3, "the speed scale estimate is clamped to +- this", lo=0.0, hi=0.9)
+    estimate_speed_scale: bool = param(True, "also estimate the speed scale error (otherwise it stays 0)")
+
+
+@dataclass(frozen=True, slots=True)
+class IpoptConfig:
+    """IPOPT's options for the tracker (and the rescue of the Gauss-Newton backends)."""
+
+    tol: float = param(1e-6, "convergence tolerance", lo=0.0, lo_open=True, hi=1.0)
+    acceptable_tol: float = param(1e-4, "stop at the first iterate this good (control needs no more)", lo=0.0,
+                                  lo_open=True, hi=1.0)
+    acceptable_iter: int = param(1, "iterates in a row that must be acceptable", lo=0, hi=1000)
+    acceptable_constr_viol_tol: float = param(1e-5, "constraint violation an acceptable iterate may have", lo=0.0,
+                                              lo_open=True, hi=1.0)
+    acceptable_compl_inf_tol: float = param(1e-4, "complementarity an acceptable iterate may have", lo=0.0,
+                                            lo_open=True, hi=1.0)
+    mu_init: float = param(1e-3, "initial barrier parameter (small: every solve starts next to the optimum)",
+                           lo=0.0, lo_open=True, hi=1.0)
+    hessian: str = param("exact", "'exact' Hessian of the Lagrangian or 'gauss-newton' (J_r' J_r plus the "
+                                  "clearance rows' curvature)", choices=("exact", "gauss-newton"))
 
 
 @dataclass(frozen=True, slots=True)
@@ -113,6 +157,21 @@ class ControllerConfig:
                                     lo=0.0, hi=2.0)
     w_clearance: float = param(1000.0, "penalty on clearance-slack violation [1/m]", lo=0.0, hi=1e9)
     estimate_bias: bool = param(False, "estimate a constant steering bias for offset-free tracking")
+    substeps: int = param(2, "RK4 steps per period of the prediction model", lo=1, hi=100)
+    clearance: bool = param(True, "soft clearance rows from the map's distance field")
+    clearance_model: str = param("linearised", "'linearised' (affine model of the distance field at the warm start, "
+                                               "refreshed each step) or 'interpolant' (the field inside the problem; "
+                                               "slower)", choices=("linearised", "interpolant"))
+    clearance_sharpness: float = param(40.0, "soft-min sharpness over a body's discs [1/m] (under-estimates the "
+                                             "closest disc by at most ln(discs)/this)", lo=1.0, hi=1e4)
+    clearance_tolerance: float = param(0.1, "the tracker asks at most this much more clearance than the plan has "
+                                            "at the same time [m]", lo=0.0, hi=2.0)
+    car_discs: int = param(8, "discs covering the car body in the clearance rows", lo=1, hi=50)
+    trailer_discs: int = param(6, "discs covering the trailer body in the clearance rows", lo=1, hi=50)
+    max_consecutive_failures: int = param(10, "failed solves in a row after which the tracker commands a stop and "
+                                              "the run ends with outcome controller_failure", lo=1, hi=100000)
+    observer: ObserverConfig = param(ObserverConfig(), "the model-error observer (with estimate_bias)")
+    ipopt: IpoptConfig = param(IpoptConfig(), "IPOPT options")
 
 
 @dataclass(frozen=True, slots=True)
@@ -127,8 +186,25 @@ class Push:
 
 
 @dataclass(frozen=True, slots=True)
+class ModelError:
+    """How the simulated rig differs from the rig the planner and the tracker believe in (fixed, not random).
+
+    Defaults are what a careful user knows of a real rig: the car's wheelbase from its data sheet (1 cm), the
+    trailer's wheelbase measured with a tape to a few centimetres, the hitch ball's position behind the rear
+    axle to about 5 cm (the axle line is hidden under the car), and a power-steering actuator that follows its
+    command with a lag of about 0.1 s.
+    """
+
+    wheelbase: float = param(0.01, "true minus believed car wheelbase [m]", lo=-1.0, hi=1.0)
+    hitch_offset: float = param(0.05, "true minus believed hitch offset behind the rear axle [m]", lo=-1.0, hi=1.0)
+    trailer_wheelbase: float = param(0.03, "true minus believed trailer wheelbase [m]", lo=-1.0, hi=1.0)
+    steer_lag: float = param(0.1, "first-order time constant of the steering actuator [s] (0: it follows the "
+                                  "commanded ramp exactly)", lo=0.0, hi=5.0)
+
+
+@dataclass(frozen=True, slots=True)
 class DisturbanceConfig:
-    """Everything reality does that the plan did not know; one seeded generator drives all of it."""
+    """Everything reality does that the plan did not know; each random kind draws from its own seeded stream."""
 
     steer_bias: float = param(1.5, "constant front-steer bias", deg=True, lo=-20.0, hi=20.0)
     steer_noise: float = param(0.2, "white noise on the delivered steer angle, std", deg=True, lo=0.0, hi=20.0)
@@ -145,6 +221,7 @@ class DisturbanceConfig:
     measurement_noise_position: float = param(0.01, "measurement noise on positions, std [m]", lo=0.0, hi=1.0)
     measurement_noise_yaw: float = param(0.2, "measurement noise on yaw angles, std", deg=True, lo=0.0, hi=10.0)
     push: Push = param(Push(), "a one-off push")
+    model_error: ModelError = param(ModelError(), "the simulated rig's geometry and steering differ from the model")
 
 
 @dataclass(frozen=True, slots=True)

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from stack.core.geometry import rectangles, separation
-from stack.core.kinematics import hitch_point, trailer_axle
+from stack.core.kinematics import NUMPY_MATH, trailer_axle, trailer_axle_xy
 from stack.core.vehicle import VehicleParams
 
 
@@ -48,11 +49,6 @@ def centreline_points(x: np.ndarray, p: VehicleParams, spacing: float) -> np.nda
     return np.concatenate((car, tr), axis=-2)
 
 
-def key_points(x: np.ndarray, p: VehicleParams) -> dict[str, np.ndarray]:
-    """Rear axle, hitch and trailer axle positions ``[..., 2]`` for drawing and metrics."""
-    return {"rear_axle": x[..., :2], "hitch": hitch_point(x, p), "trailer_axle": trailer_axle(x, p)}
-
-
 def fold_angle(p: VehicleParams, step: float = np.radians(0.25)) -> float:
     """The smallest |hitch| [rad] at which the trailer body touches the car body (geometry only).
 
@@ -77,6 +73,11 @@ def fold_angle(p: VehicleParams, step: float = np.radians(0.25)) -> float:
     return float(worst)
 
 
+def hitch_limit(p: VehicleParams) -> float:
+    """The hitch bound every layer respects [rad]: the smaller of ``max_hitch`` and the angle where the bodies touch."""
+    return min(p.max_hitch, fold_angle(p) - 1e-6)
+
+
 @dataclass(frozen=True, slots=True)
 class DiscCover:
     """Discs that together cover both body rectangles, placed in body frames."""
@@ -92,12 +93,16 @@ class DiscCover:
 
     def centres(self, x: np.ndarray, p: VehicleParams) -> np.ndarray:
         """Disc centres ``[..., Nc + Nt, 2]`` for states ``x[..., 4]`` (car discs first)."""
-        t = trailer_axle(x, p)
-        car = x[..., None, :2] + self.car_offsets[:, None] * np.stack(
-            (np.cos(x[..., 2]), np.sin(x[..., 2])), axis=-1)[..., None, :]
-        tr = t[..., None, :] + self.trailer_offsets[:, None] * np.stack(
-            (np.cos(x[..., 3]), np.sin(x[..., 3])), axis=-1)[..., None, :]
-        return np.concatenate((car, tr), axis=-2)
+        xs, ys = self.centres_xy(x[..., 0], x[..., 1], x[..., 2], x[..., 3], p)
+        return np.stack((np.stack(xs, axis=-1), np.stack(ys, axis=-1)), axis=-1)
+
+    def centres_xy(self, x_r, y_r, psi1, psi2, p: VehicleParams, m: Any = NUMPY_MATH) -> tuple[list, list]:
+        """Disc centres as two lists ``(xs, ys)``, car discs first, over any math namespace (numpy or CasADi)."""
+        x_t, y_t = trailer_axle_xy(x_r, y_r, psi1, psi2, p, m)
+        c1, s1, c2, s2 = m.cos(psi1), m.sin(psi1), m.cos(psi2), m.sin(psi2)
+        xs = [x_r + a * c1 for a in self.car_offsets] + [x_t + b * c2 for b in self.trailer_offsets]
+        ys = [y_r + a * s1 for a in self.car_offsets] + [y_t + b * s2 for b in self.trailer_offsets]
+        return xs, ys
 
     @property
     def count(self) -> int:

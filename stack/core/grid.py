@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
+from stack.core.cells import cell_lookup
 from stack.core.geometry import points_in_convex
 from stack.core.world import World
 
@@ -33,13 +34,7 @@ class OccupancyGrid:
 
     def is_occupied(self, points: np.ndarray) -> np.ndarray:
         """Whether points ``[..., 2]`` fall in an occupied cell; points off the map count as occupied."""
-        ix = np.floor((points[..., 0] - self.origin[0]) / self.resolution).astype(np.int64)
-        iy = np.floor((points[..., 1] - self.origin[1]) / self.resolution).astype(np.int64)
-        ny, nx = self.occupied.shape
-        inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
-        out = np.ones(ix.shape, dtype=bool)
-        out[inside] = self.occupied[iy[inside], ix[inside]]
-        return out
+        return cell_lookup(self.occupied, self.origin, self.resolution, points, True)
 
 
 def grid_shape(world: World) -> tuple[int, int]:

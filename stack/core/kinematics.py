@@ -5,14 +5,14 @@ Input ``u = (v_r, delta_f)``: rear-axle speed (negative in reverse), front steer
 Hitch angle ``psi1 - psi2``.
 
 The right-hand side is written once, in terms of a small math namespace, so the same lines serve the
-vectorised numpy plant and planner and the CasADi NMPC (see :func:`symbolic_rhs`).
+vectorised numpy plant and planner and the CasADi NMPC; :mod:`stack.core.rig` adds the steering actuator
+and the one integrator.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from types import SimpleNamespace
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -21,7 +21,7 @@ from stack.core.vehicle import VehicleParams
 STATE_NAMES = ("x_r", "y_r", "psi1", "psi2")
 INPUT_NAMES = ("v_r", "delta_f")
 
-NUMPY_MATH = SimpleNamespace(sin=np.sin, cos=np.cos, tan=np.tan, atan=np.arctan)
+NUMPY_MATH = SimpleNamespace(sin=np.sin, cos=np.cos, tan=np.tan, atan=np.arctan, clip=np.clip)
 
 
 def rates(psi1, psi2, v_r, delta_f, p: VehicleParams, m: Any = NUMPY_MATH):
@@ -42,39 +42,6 @@ def trailer_speed(psi1, psi2, v_r, delta_f, p: VehicleParams, m: Any = NUMPY_MAT
     """Trailer axle-centre speed along the trailer axis, the bracket of eqs. (4)-(5) times V_R."""
     hitch = psi1 - psi2
     return v_r * (m.cos(hitch) + p.hitch_offset / p.wheelbase * m.sin(hitch) * m.tan(delta_f))
-
-
-def derivative(x: np.ndarray, u: np.ndarray, p: VehicleParams) -> np.ndarray:
-    """Vectorised state derivative: ``x[..., 4]``, ``u[..., 2]`` -> ``xdot[..., 4]``."""
-    r = rates(x[..., 2], x[..., 3], u[..., 0], u[..., 1], p)
-    out = np.empty(np.broadcast_shapes(x.shape, u.shape[:-1] + (4,)))
-    for i in range(4):
-        out[..., i] = r[i]
-    return out
-
-
-def rk4_step(x: np.ndarray, u: np.ndarray, dt: float, p: VehicleParams) -> np.ndarray:
-    """One classical Runge-Kutta step with the input held constant (zero-order hold)."""
-    k1 = derivative(x, u, p)
-    k2 = derivative(x + 0.5 * dt * k1, u, p)
-    k3 = derivative(x + 0.5 * dt * k2, u, p)
-    k4 = derivative(x + dt * k3, u, p)
-    return x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-
-
-def rollout(x0: np.ndarray, u: np.ndarray, dt: float, steps: int, p: VehicleParams) -> np.ndarray:
-    """Integrate constant inputs for ``steps`` RK4 steps.
-
-    ``x0[..., 4]`` and ``u[..., 2]`` broadcast together (one start, many primitives, say); returns
-    ``x[steps + 1, ..., 4]`` including the start.
-    """
-    x = np.broadcast_to(x0, np.broadcast_shapes(x0.shape, u.shape[:-1] + (4,))).astype(float)
-    out = np.empty((steps + 1,) + x.shape)
-    out[0] = x
-    for k in range(steps):
-        x = rk4_step(x, u, dt, p)
-        out[k + 1] = x
-    return out
 
 
 def hitch_point(x: np.ndarray, p: VehicleParams) -> np.ndarray:
@@ -103,27 +70,9 @@ def state_from_trailer(x_t: float, y_t: float, psi2: float, hitch: float, p: Veh
     return np.array([hx + p.hitch_offset * np.cos(psi1), hy + p.hitch_offset * np.sin(psi1), psi1, psi2])
 
 
-@dataclass(frozen=True, slots=True)
-class SymbolicModel:
-    """CasADi form of the same model: ``f(x[4], u[2]) -> xdot[4]``."""
-
-    f: Callable
-    """casadi.Function mapping (x, u) to the state derivative."""
-
-
 def casadi_math() -> SimpleNamespace:
-    """The math namespace for symbolic use of :func:`rates` and the inverse kinematics."""
-    import casadi as ca
+    """The math namespace for symbolic use of :func:`rates`, the rig model and the inverse kinematics."""
+    import casadi as ca  # only the symbolic form needs casadi
 
-    return SimpleNamespace(sin=ca.sin, cos=ca.cos, tan=ca.tan, atan=ca.atan)
-
-
-def symbolic_rhs(p: VehicleParams) -> SymbolicModel:
-    """Build the CasADi function of :func:`rates` (casadi is imported only here)."""
-    import casadi as ca
-
-    x = ca.SX.sym("x", 4)
-    u = ca.SX.sym("u", 2)
-    cm = casadi_math()
-    xdot = ca.vertcat(*rates(x[2], x[3], u[0], u[1], p, cm))
-    return SymbolicModel(ca.Function("trailer_rhs", [x, u], [xdot], ["x", "u"], ["xdot"]))
+    return SimpleNamespace(sin=ca.sin, cos=ca.cos, tan=ca.tan, atan=ca.atan,
+                           clip=lambda v, lo, hi: ca.fmin(ca.fmax(v, lo), hi))

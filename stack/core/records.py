@@ -26,6 +26,8 @@ class Diagnostics:
     """``[N + 1, 4]`` the reference window the controller tracked, when there is one."""
     bias_estimate: float = 0.0
     """Estimated steering bias [rad] (offset-free tracking), 0 when not estimated."""
+    abort: bool = False
+    """True when the controller gave up (too many failed solves in a row): the run ends as controller_failure."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -105,7 +107,7 @@ class RunResult:
     failed: np.ndarray
     """``[N]`` solver failure per tick."""
     outcome: str
-    """'goal', 'collision', 'jackknife', 'left_map', 'time_limit', 'interrupted' or 'gave_up'."""
+    """'goal', 'collision', 'jackknife', 'left_map', 'time_limit', 'controller_failure' or 'interrupted'."""
 
 
 class Sink(Protocol):
@@ -141,7 +143,9 @@ class RunContext:
     world: object
     """stack.core.world.World."""
     vehicle: object
-    """stack.core.vehicle.VehicleParams."""
+    """stack.core.vehicle.VehicleParams: the rig the planner and the tracker believe in (the plan is drawn with it)."""
+    rig: object
+    """stack.core.vehicle.VehicleParams: the simulated rig (believed plus model error; the runs are drawn with it)."""
     grid: object
     """stack.core.grid.OccupancyGrid (binary map)."""
     inflated: object

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from stack.core.cells import cell_lookup
 from stack.core.footprint import body_polygons
 from stack.core.geometry import counter_clockwise, separation, signed_distance
 from stack.core.vehicle import VehicleParams
@@ -120,17 +121,14 @@ class ExactClearanceGrid:
     resolution: float
     """Cell size [m]."""
     distance: np.ndarray
-    """``[ny, nx]`` exact signed distance at the cell centres [m]."""
+    """``[ny, nx]`` exact signed distance at the cell centres [m], capped at ``cap``."""
+    cap: float
+    """Distances above this are stored as this [m]: a lower bound is only ever asked up to it."""
 
     def lower_bound(self, points: np.ndarray) -> np.ndarray:
         """A guaranteed lower bound of the clearance at ``points[..., 2]`` (-inf off the map)."""
-        ix = np.floor((points[..., 0] - self.origin[0]) / self.resolution).astype(np.int64)
-        iy = np.floor((points[..., 1] - self.origin[1]) / self.resolution).astype(np.int64)
-        ny, nx = self.distance.shape
-        inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
-        out = np.full(ix.shape, -np.inf)
-        out[inside] = self.distance[iy[inside], ix[inside]] - self.resolution / np.sqrt(2.0)
-        return out
+        values = cell_lookup(self.distance, self.origin, self.resolution, points, -np.inf)
+        return values - self.resolution / np.sqrt(2.0)
 
 
 def exact_clearance_grid(world: World, cap: float, resolution: float | None = None) -> ExactClearanceGrid:
@@ -161,4 +159,4 @@ def exact_clearance_grid(world: World, cap: float, resolution: float | None = No
         block = (slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1))
         d[block] = np.minimum(d[block], np.where(points_in_convex(pts, poly), -dist, dist))
     d.setflags(write=False)
-    return ExactClearanceGrid((x0, y0), res, d)
+    return ExactClearanceGrid((x0, y0), res, d, float(cap))

@@ -1,4 +1,4 @@
-"""One realisation of every disturbance, drawn up front from one seeded generator.
+"""One realisation of every disturbance, drawn up front from the run's seed.
 
 Both runs of a scenario (open-loop replay and feedback) index the same arrays by tick, so they meet
 exactly the same reality and their difference is the controller's doing.
@@ -55,14 +55,23 @@ class Realisation:
         return state_from_trailer(x_t, y_t, psi2 + self.initial_yaw_offset, hitch, p)
 
 
-def realise(cfg: DisturbanceConfig, ticks: int, control_period: float, rng: np.random.Generator) -> Realisation:
-    """Draw every random disturbance for ``ticks`` ticks (always in the same order, so seeds are stable)."""
-    steer_noise = rng.normal(0.0, cfg.steer_noise, ticks) if cfg.steer_noise > 0 else np.zeros(ticks)
-    yaw_rate = rng.normal(0.0, cfg.trailer_yaw_rate_noise, ticks) if cfg.trailer_yaw_rate_noise > 0 else np.zeros(ticks)
+STREAMS = ("steer_noise", "trailer_yaw_rate_noise", "process_noise", "measurement_noise")
+"""The random kinds, each drawn from its own child of the run's seed, in this order of ``SeedSequence.spawn``."""
+
+
+def realise(cfg: DisturbanceConfig, ticks: int, control_period: float, seed: np.random.SeedSequence) -> Realisation:
+    """Draw every random disturbance for ``ticks`` ticks.
+
+    Each kind has its own generator spawned from ``seed``, so switching one kind off (or changing its
+    spread) leaves every other kind's samples as they were for the same seed.
+    """
+    rngs = dict(zip(STREAMS, (np.random.default_rng(s) for s in seed.spawn(len(STREAMS)))))
     std_process = np.array([cfg.process_noise_position] * 2 + [cfg.process_noise_yaw] * 2)
     std_measure = np.array([cfg.measurement_noise_position] * 2 + [cfg.measurement_noise_yaw] * 2)
-    process = rng.normal(0.0, 1.0, (ticks, 4)) * std_process
-    measure = rng.normal(0.0, 1.0, (ticks, 4)) * std_measure
+    steer_noise = rngs["steer_noise"].normal(0.0, 1.0, ticks) * cfg.steer_noise
+    yaw_rate = rngs["trailer_yaw_rate_noise"].normal(0.0, 1.0, ticks) * cfg.trailer_yaw_rate_noise
+    process = rngs["process_noise"].normal(0.0, 1.0, (ticks, 4)) * std_process
+    measure = rngs["measurement_noise"].normal(0.0, 1.0, (ticks, 4)) * std_measure
     push_tick = int(round(cfg.push.time / control_period)) if cfg.push.time >= 0 else -1
     arrays = (steer_noise, yaw_rate, process, measure)
     for a in arrays:

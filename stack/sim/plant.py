@@ -1,8 +1,9 @@
-"""The simulated rig: the one kinematic model, RK4 at a fine step, actuators as a real car has them.
+"""The simulated rig: the one rig model (:mod:`stack.core.rig`) at a fine step, plus collision events.
 
-The steering actuator is a state: it slews towards the command at no more than ``max_steer_rate`` and
-stops at ``max_steer``; the wheels then see the actuator angle plus the steering bias and noise. Speed
-is delivered with a scale error and clipped to ``max_speed``.
+The steering actuator is a state: it ramps towards the command at no more than ``max_steer_rate`` and
+stops at ``max_steer`` (or lags behind it, with a model error); the wheels then see the actuator angle plus
+the steering bias and noise. Speed is delivered with a scale error and clipped to ``max_speed``. Its
+vehicle parameters are the true rig's, which may differ from the planner's and the tracker's.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stack.core.kinematics import derivative
+from stack.core.rig import advance
 from stack.core.vehicle import VehicleParams
 from stack.core.world import FootprintChecker, bounds_clearance
 from stack.core.footprint import body_polygons, self_overlap
@@ -52,30 +53,21 @@ class Plant:
     checker: FootprintChecker
     """For collision and map-edge events."""
 
-    def delivered(self, state: PlantState, u_cmd: np.ndarray, tick: TickInput) -> tuple[float, float, float]:
-        """(speed, actuator angle after one period, wheel angle at the start) the rig sees."""
+    steer_lag: float = 0.0
+    """First-order time constant of the steering actuator [s] (a model error; 0: it ramps as commanded)."""
+
+    def delivered(self, state: PlantState, u_cmd: np.ndarray, tick: TickInput) -> tuple[float, float]:
+        """(speed, wheel angle) the rig sees at the start of a period under command ``u_cmd``."""
         p = self.params
         speed = float(np.clip(u_cmd[0], -p.max_speed, p.max_speed)) * tick.speed_scale
-        target = float(np.clip(u_cmd[1], -p.max_steer, p.max_steer))
-        step = p.max_steer_rate * self.period
-        steer_end = state.steer + float(np.clip(target - state.steer, -step, step))
-        return speed, steer_end, state.steer + tick.steer_offset
+        return speed, state.steer + tick.steer_offset
 
     def step(self, state: PlantState, u_cmd: np.ndarray, tick: TickInput) -> PlantState:
-        """Advance one control period under command ``u_cmd = (v_r, delta_f)``."""
-        speed, steer_end, _ = self.delivered(state, u_cmd, tick)
-        h = self.period / self.substeps
-        x = np.asarray(state.x, dtype=float)
-        for i in range(self.substeps):
-            # The actuator slews linearly over the period; each sub-step holds its mid-point angle.
-            a = state.steer + (steer_end - state.steer) * (i + 0.5) / self.substeps
-            u = np.array([speed, a + tick.steer_offset])
-            k1 = derivative(x, u, self.params) + tick.rate
-            k2 = derivative(x + 0.5 * h * k1, u, self.params) + tick.rate
-            k3 = derivative(x + 0.5 * h * k2, u, self.params) + tick.rate
-            k4 = derivative(x + h * k3, u, self.params) + tick.rate
-            x = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        return PlantState(x, steer_end)
+        """Advance one control period under command ``u_cmd = (v_r, delta_f)`` with the one rig model."""
+        x, steer = advance(tuple(np.asarray(state.x, dtype=float)), state.steer, float(u_cmd[0]), float(u_cmd[1]),
+                           self.period, self.substeps, self.params, speed_gain=tick.speed_scale,
+                           wheel_offset=tick.steer_offset, rate=tuple(tick.rate), steer_lag=self.steer_lag)
+        return PlantState(np.array([float(c) for c in x]), float(steer))
 
     def event(self, state: PlantState) -> str | None:
         """'jackknife' (hitch past its limit or the bodies folded onto each other), 'left_map' or 'collision'."""

@@ -1,4 +1,4 @@
-"""Reading back what :class:`stack.sinks.mcap_sink.McapSink` wrote: the runs as arrays, nothing recomputed.
+"""Reading back what :class:`stack.sinks.mcap_sink.McapSink` wrote: runs and plan as arrays, nothing recomputed.
 
 The reader is the other half of the writer's format, so it lives beside it; metrics are computed elsewhere
 (``stack-metrics``) from what this returns.
@@ -22,6 +22,8 @@ from stack.core.records import RunResult
 from stack.core.vehicle import VehicleParams
 from stack.sinks.mcap_sink import SCHEMA_PREFIX
 
+PLAN_TOPIC = "/plan/states"
+"""Where the writer logs the plan's arrays (one message)."""
 UNFINISHED = "interrupted"
 """The outcome given to a run whose ``run/<label>`` record is missing (the writer stopped before end_run)."""
 
@@ -35,13 +37,27 @@ class LoggedRun:
     """One run as logged."""
 
     result: RunResult
-    """The run's arrays; ``outcome`` from its ``run/<label>`` record."""
+    """The run's arrays as logged (the error channel's too); ``outcome`` from its ``run/<label>`` record."""
     x_reference: np.ndarray
     """``[N, 4]`` the time-indexed reference state per tick."""
     finished: bool
     """False when the log ends before the run's end record."""
     recorded_metrics: dict | None
     """The metrics the loop passed to ``end_run``, when it got that far."""
+
+
+@dataclass(frozen=True, slots=True)
+class LoggedPlan:
+    """The plan the runs tracked, from ``/plan/states``."""
+
+    t: np.ndarray
+    """``[N]`` sample times [s]."""
+    x: np.ndarray
+    """``[N, 4]`` planned states."""
+    u: np.ndarray
+    """``[N, 2]`` planned inputs (v_r, delta_f)."""
+    gear: np.ndarray
+    """``[N]`` gear (-1 reverse, +1 forward, 0 rest)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -64,6 +80,8 @@ class LoggedSession:
     """Runs in the order they were announced."""
     metrics: dict | None
     """The final metrics written on close, when the writer got that far."""
+    plan: LoggedPlan | None = None
+    """The plan, None when none was logged (planning failed, or the writer stopped before it)."""
 
 
 def _known_fields(cls, values: dict) -> dict:
@@ -84,6 +102,14 @@ def _num(v) -> float:
 
 def _per_tick(messages: dict[str, list[dict]], topic: str) -> list[dict]:
     return sorted(messages.get(topic, []), key=lambda m: m["k"])
+
+
+def _plan(message: dict) -> LoggedPlan:
+    def rows(key, width):
+        return np.array([[_num(v) for v in r] for r in message[key]], dtype=float).reshape(-1, width)
+
+    return LoggedPlan(t=np.array([_num(v) for v in message["t"]], dtype=float), x=rows("x", 4), u=rows("u", 2),
+                      gear=np.array(message["gear"], dtype=int))
 
 
 def _run(label: str, messages: dict[str, list[dict]], end: dict | None, path: Path) -> LoggedRun:
@@ -145,7 +171,7 @@ def _read(path: Path, validate_crcs: bool) -> LoggedSession:
         scenario = meta["scenario"]
         labels = tuple(json.loads(scenario["runs"]))
         topics = [f"/{label}/{name}" for label in labels for name in ("state", "input", "reference", "errors",
-                                                                       "solver")]
+                                                                       "solver")] + [PLAN_TOPIC]
         messages: dict[str, list[dict]] = {}
         for schema, channel, message in reader.iter_messages(topics=topics, log_time_order=False):
             if schema is None or not schema.name.startswith(SCHEMA_PREFIX):
@@ -155,7 +181,8 @@ def _read(path: Path, validate_crcs: bool) -> LoggedSession:
     runs = tuple(_run(label, messages, meta.get(f"run/{label}"), path) for label in labels
                  if f"/{label}/state" in messages or f"run/{label}" in meta)
     final = json.loads(meta["metrics"]["json"]) if "metrics" in meta else None
+    plan = _plan(messages[PLAN_TOPIC][0]) if messages.get(PLAN_TOPIC) else None
     return LoggedSession(path=path, scenario_name=scenario["name"], seed=int(scenario["seed"]),
                          resolved_yaml=scenario.get("resolved_yaml", ""), goal=_goal(json.loads(meta["goal"]["json"])),
                          vehicle=VehicleParams(**_known_fields(VehicleParams, json.loads(meta["vehicle"]["json"]))),
-                         runs=runs, metrics=final)
+                         runs=runs, metrics=final, plan=plan)

@@ -1,12 +1,12 @@
-"""Fixtures of the control tests: a small disturbed plant for closing the loop (the real one lives in stack.sim).
+"""Fixtures of the control tests: the shipped plant (stack.sim) driven by a few constant disturbances.
 
 Offered as fixtures (``run_loop``, ``Disturbance``) because ``--import-mode=importlib`` allows no imports from
 this folder.
 
-The core model integrated with RK4 at ``substeps`` per control period; steering moves towards the command at
-the rate limit, then gets a constant bias; the delivered speed is scaled; the controller sees the state
-through white measurement noise. The initial offset displaces the trailer axle sideways and turns both bodies
-about it, the adverse way (the heading error carries the reversing trailer further off the path).
+The plant of :mod:`stack.sim.plant` (the one rig model at ``substeps`` per control period, its actuator limits,
+a constant steering bias, a speed scale error and a trailer yaw-rate disturbance); the controller sees the
+state through white measurement noise. The initial offset displaces the trailer axle sideways and turns both
+bodies about it, the adverse way (the heading error carries the reversing trailer further off the path).
 """
 
 from __future__ import annotations
@@ -17,7 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from stack.core.kinematics import rk4_step, state_from_trailer, trailer_axle
+from stack.core.kinematics import state_from_trailer, trailer_axle
+from stack.core.world import FootprintChecker, World
+from stack.sim.plant import Plant, PlantState, TickInput
 from stack.core.reference import Reference, tracking_errors
 from stack.core.vehicle import VehicleParams
 
@@ -77,25 +79,21 @@ def run_loop(controller, ref: Reference, p: VehicleParams, d: Disturbance, durat
     """Close the loop for ``duration`` seconds; ticks listed in ``nan_at`` get a NaN measurement."""
     rng = np.random.default_rng(seed)
     n = int(round(duration / dt))
-    h = dt / substeps
-    x = initial_state(ref, d, p)
-    steer = float(ref.u[0, 1])
-    xs, us, failed, bias, its = [x], [], [], [], []
+    world = World.build((-1e4, -1e4, 1e4, 1e4), [], 1.0)  # events are not asked for here
+    plant = Plant(p, dt, substeps, FootprintChecker.build(world, p))
+    tick = TickInput(d.steer_bias, 1.0 + d.speed_scale, np.array([0.0, 0.0, 0.0, d.trailer_yaw_rate]))
+    state = PlantState(initial_state(ref, d, p), float(ref.u[0, 1]))
+    xs, us, failed, bias, its = [state.x], [], [], [], []
     for k in range(n):
         noise = np.concatenate((rng.normal(0.0, d.position_noise, 2), rng.normal(0.0, d.yaw_noise, 2)))
-        y = x + noise
+        y = state.x + noise
         if k in nan_at:
             y = np.full(4, np.nan)
         out = controller.step(k * dt, y)
         u = np.asarray(out.u, dtype=float)
         assert u.shape == (2,) and np.all(np.isfinite(u)), f"non-finite command {u} at tick {k}"
-        for _ in range(substeps):
-            steer += float(np.clip(u[1] - steer, -p.max_steer_rate * h, p.max_steer_rate * h))
-            delivered = np.array([np.clip(u[0], -p.max_speed, p.max_speed) * (1.0 + d.speed_scale),
-                                  np.clip(steer + d.steer_bias, -p.max_steer, p.max_steer)])
-            x = rk4_step(x, delivered, h, p)
-            x[3] += d.trailer_yaw_rate * h
-        xs.append(x)
+        state = plant.step(state, u, tick)
+        xs.append(state.x)
         us.append(u)
         failed.append(out.diagnostics.failed)
         bias.append(out.diagnostics.bias_estimate)

@@ -64,7 +64,7 @@ def test_bias_estimate_converges_and_removes_the_offset(s_curve, run_loop, Distu
 
 
 def test_iteration_cap_failures_fall_back_to_finite_commands(straight, run_loop, Disturbance):
-    ctrl = NmpcTracker(straight, P, ControllerConfig(solver="ipopt", max_iter=1))
+    ctrl = NmpcTracker(straight, P, ControllerConfig(solver="ipopt", max_iter=1, max_consecutive_failures=1000))
     run = run_loop(ctrl, straight, P, Disturbance(offset=0.2), duration=2.0)
     assert run.failed.all() and ctrl.failures == len(run.failed)
     assert np.all(np.isfinite(run.u))
@@ -99,9 +99,9 @@ def test_clearance_constraints_halve_how_far_an_unmodelled_slip_pushes_the_trail
     checker = FootprintChecker.build(world, P)
     assert checker.clearance(straight.x).min() == pytest.approx(0.15, abs=1e-9)
     clearance = {}
-    for name, kw in (("none", {}), ("linearised", {"distance_field": field}),
-                     ("interpolant", {"distance_field": field, "clearance_model": "interpolant"})):
-        ctrl = NmpcTracker(straight, P, ControllerConfig(solver="ipopt"), **kw)
+    for name, kw in (("none", {}), ("linearised", {"distance_field": field}), ("interpolant", {"distance_field": field})):
+        ctrl = NmpcTracker(straight, P, ControllerConfig(solver="ipopt", clearance_model=name if kw else "linearised"),
+                           **kw)
         run = run_loop(ctrl, straight, P, Disturbance(trailer_yaw_rate=0.03), duration=10.0)
         assert not run.failed.any()
         clearance[name] = float(checker.clearance(run.x).min())
@@ -110,3 +110,22 @@ def test_clearance_constraints_halve_how_far_an_unmodelled_slip_pushes_the_trail
     assert clearance["none"] < -0.2, clearance
     assert clearance["linearised"] > clearance["none"] + 0.08, clearance
     assert clearance["interpolant"] > clearance["none"] + 0.08, clearance
+
+
+def test_after_max_consecutive_failures_the_tracker_stops_the_rig_and_says_it_gave_up(straight):
+    ctrl = NmpcTracker(straight, P, ControllerConfig(solver="ipopt", max_iter=1, max_consecutive_failures=3))
+    outs = [ctrl.step(0.1 * k, straight.state_at(0.1 * k) + np.array([0.0, 0.2, 0.0, 0.0])) for k in range(4)]
+    assert all(o.diagnostics.failed for o in outs)
+    assert [o.diagnostics.abort for o in outs] == [False, False, True, True]
+    assert outs[2].u[0] == 0.0 and "gave up" in outs[2].diagnostics.status
+    assert outs[1].u[0] != 0.0, "before giving up it drives the shifted previous solution"
+
+
+def test_a_good_solve_resets_the_failure_count(s_curve):
+    ctrl = NmpcTracker(s_curve, P, ControllerConfig(solver="ipopt", max_consecutive_failures=2))
+    x0 = s_curve.x[0]
+    ctrl.step(0.0, x0)
+    assert ctrl.step(0.1, np.full(4, np.nan)).diagnostics.failed
+    assert not ctrl.step(0.2, s_curve.state_at(0.2)).diagnostics.failed
+    out = ctrl.step(0.3, np.full(4, np.nan))
+    assert out.diagnostics.failed and not out.diagnostics.abort

@@ -1,15 +1,20 @@
 import numpy as np
 import pytest
 
-from stack.control.discs import disc_centres, disc_cover, linearise_clearance
-from stack.control.ocp import build_tracking_ocp, discrete_model
+import casadi as ca
+
+from stack.control.discs import disc_cover, linearise_clearance
+from stack.control.ocp import build_tracking_ocp
 from stack.core.config import ControllerConfig
 from stack.core.footprint import car_polygon, trailer_polygon
 from stack.core.geometry import box_polygon
 from stack.core.grid import distance_field, rasterise
-from stack.core.kinematics import rk4_step
+from stack.core.kinematics import casadi_math
+from stack.core.rig import advance_np
 from stack.core.vehicle import VehicleParams
-from stack.core.world import World
+from stack.core.world import FootprintChecker, World
+from stack.optim.blocks import stage_model
+from stack.sim.plant import Plant, PlantState, TickInput
 
 
 @pytest.fixture
@@ -20,26 +25,51 @@ def states():
     return x
 
 
-def test_generic_disc_centres_match_the_core_cover(states):
-    # The OCP places discs through disc_centres (any math namespace); the tracker's numpy side through
+def test_symbolic_disc_centres_match_the_numpy_cover(states):
+    # The OCP places discs through centres_xy on CasADi symbols; the tracker's numpy side through
     # DiscCover.centres. They must agree, or the affine models would be linearised at the wrong points.
     p = VehicleParams()
     cover = disc_cover(p, 8, 6)
-    xs, ys = disc_centres(states[:, 0], states[:, 1], states[:, 2], states[:, 3], cover, p)
-    np.testing.assert_allclose(np.stack((np.stack(xs, -1), np.stack(ys, -1)), -1), cover.centres(states, p),
-                               atol=1e-12)
+    x = ca.SX.sym("x", 4)
+    xs, ys = cover.centres_xy(x[0], x[1], x[2], x[3], p, casadi_math())
+    f = ca.Function("c", [x], [ca.horzcat(ca.vertcat(*xs), ca.vertcat(*ys))])
+    for s in states[:10]:
+        np.testing.assert_allclose(np.asarray(f(s)), cover.centres(s, p), atol=1e-12)
 
 
-def test_prediction_model_is_the_core_model_integrated_the_same_way(states):
+def test_the_stage_model_is_the_rig_model_integrated_the_same_way(states):
     p = VehicleParams()
-    F = discrete_model(p, 0.1, 2)
-    u = np.array([-1.2, 0.3])
+    F = stage_model(p, 0.1, 2)
     for x in states[:10]:
-        expected = rk4_step(rk4_step(x, u, 0.05, p), u, 0.05, p)
-        np.testing.assert_allclose(np.asarray(F(x, u[0], u[1], 0.0, 1.0)).ravel(), expected, atol=1e-12)
-    # Bias adds to the steer and the gain scales the speed.
-    expected = rk4_step(rk4_step(states[0], np.array([-1.1, 0.35]), 0.05, p), np.array([-1.1, 0.35]), 0.05, p)
-    np.testing.assert_allclose(np.asarray(F(states[0], -1.0, 0.3, 0.05, 1.1)).ravel(), expected, atol=1e-12)
+        expected, _ = advance_np(x, 0.1, np.array([-1.2, 0.15]), 0.1, 2, p)
+        np.testing.assert_allclose(np.asarray(F(x, 0.1, -1.2, 0.15, 0.0, 1.0)).ravel(), expected, atol=1e-12)
+    # Bias adds to the wheel angle and the gain scales the speed.
+    expected, _ = advance_np(states[0], 0.1, np.array([-1.0, 0.15]), 0.1, 2, p, speed_gain=1.1, wheel_offset=0.05)
+    np.testing.assert_allclose(np.asarray(F(states[0], 0.1, -1.0, 0.15, 0.05, 1.1)).ravel(), expected, atol=1e-12)
+
+
+@pytest.mark.parametrize("substeps", [2, 10])
+def test_with_every_disturbance_off_the_ocp_predicts_the_plants_next_state_to_1e9(states, substeps):
+    """The OCP's first stage, fed what the plant did, satisfies its continuity rows to 1e-9."""
+    p = VehicleParams()
+    cfg = ControllerConfig(horizon=4, substeps=substeps)
+    ocp = build_tracking_ocp(p, cfg)
+    g = ca.Function("g", [ocp.w, ocp.p], [ocp.g])
+    world = World.build((-100, -100, 100, 100), [], 1.0)
+    plant = Plant(p, cfg.dt, substeps, FootprintChecker.build(world, p))
+    calm = TickInput(0.0, 1.0, np.zeros(4))
+    lay = ocp.layout
+    rng = np.random.default_rng(5)
+    for x in states[:10]:
+        steer, rate, v = rng.uniform(-0.5, 0.5), rng.uniform(-0.6, 0.6), rng.uniform(-1.5, 1.5)
+        nxt = plant.step(PlantState(x, steer), np.array([v, steer + cfg.dt * rate]), calm)
+        w = np.zeros(lay.n_w)
+        w[lay.z[0]] = [*x, steer]
+        w[lay.u[0]] = [v, rate]
+        w[lay.z[1]] = [*nxt.x, nxt.steer]
+        p_vec = ocp.params.pack(x0=x, steer0=steer, bias=0.0, gain=1.0, x_ref=0.0, u_ref=0.0)
+        gap = np.asarray(g(w, p_vec)).ravel()[lay.g_dyn[:2]]
+        assert np.abs(gap).max() < 1e-9
 
 
 @pytest.mark.parametrize("n_car,n_trailer", [(1, 1), (4, 3), (6, 5)])

@@ -17,7 +17,8 @@ from stack.core.inverse import (
     virtual_for_steer,
     virtual_steer_bounds,
 )
-from stack.core.kinematics import rates, rk4_step, trailer_speed
+from stack.core.kinematics import rates, trailer_speed
+from stack.core.rig import hold
 from stack.core.vehicle import VehicleParams
 
 # Table II rig with Table III's limits, given in radians as the paper states them.
@@ -129,7 +130,7 @@ def test_fig4_actual_virtual_steer_follows_the_desired_profile():
         t = k * dt
         u = np.array([-1.0, steer_for_virtual(x[2] - x[3], desired(t), TABLE_II)])
         at_update.append(actual_virtual_steer(x, u, TABLE_II) - desired(t))
-        x = rk4_step(x, u, dt, TABLE_II)
+        x = hold(x, u, dt, TABLE_II)
         end_of_hold.append(max(abs(actual_virtual_steer(x, u, TABLE_II) - desired(t + dt)),
                                abs(actual_virtual_steer(x, u, TABLE_II) - desired(t))))
         steers.append(u[1])

@@ -7,16 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from stack.core.kinematics import (
-    derivative,
-    rates,
-    rk4_step,
-    rollout,
-    state_from_trailer,
-    symbolic_rhs,
-    trailer_axle,
-    trailer_speed,
-)
+from stack.core.kinematics import rates, state_from_trailer, trailer_axle, trailer_speed
+from stack.core.rig import hold, hold_rollout
 from stack.core.vehicle import VehicleParams
 
 P = VehicleParams()  # the paper's Table II / Table V rig
@@ -61,7 +53,7 @@ def test_integrated_trailer_position_matches_the_hitch_geometry():
         t = k * dt
         u = np.array([-1.0 + 1.6 * math.sin(0.2 * t), 0.6 * math.sin(0.35 * t + 0.5)])
         z = _rk4_augmented(z, u, dt, P)
-        x_lib = rk4_step(x_lib, u, dt, P)
+        x_lib = hold(x_lib, u, dt, P)
         worst_geom = max(worst_geom, float(np.abs(z[4:] - trailer_axle(z[:4], P)).max()))
         worst_lib = max(worst_lib, float(np.abs(z[:4] - x_lib).max()))
         max_hitch = max(max_hitch, abs(z[2] - z[3]))
@@ -75,7 +67,7 @@ def test_integrated_trailer_position_matches_the_hitch_geometry():
 def test_straight_line_with_zero_steer_and_zero_hitch(v_r, yaw):
     x0 = state_from_trailer(3.0, 4.0, yaw, 0.0, P)
     dt, steps = 0.1, 50
-    traj = rollout(x0, np.array([v_r, 0.0]), dt, steps, P)
+    traj = hold_rollout(x0, np.array([v_r, 0.0]), dt, steps, P)
     t = np.arange(steps + 1) * dt
     np.testing.assert_allclose(traj[:, 0], x0[0] + v_r * t * math.cos(yaw), atol=1e-12)
     np.testing.assert_allclose(traj[:, 1], x0[1] + v_r * t * math.sin(yaw), atol=1e-12)
@@ -92,7 +84,7 @@ def test_straight_line_with_zero_steer_and_zero_hitch(v_r, yaw):
 def test_steady_turn_forward(delta_f):
     v_r, dt, steps = 1.0, 0.01, 8000  # 80 s, about 30 hitch time constants (L_T / v_r)
     x0 = state_from_trailer(0.0, 0.0, 0.2, 0.0, P)
-    traj = rollout(x0, np.array([v_r, delta_f]), dt, steps, P)
+    traj = hold_rollout(x0, np.array([v_r, delta_f]), dt, steps, P)
     t = np.arange(steps + 1) * dt
 
     # Eq. (3): car yaw rate v / L tan(delta).
@@ -119,7 +111,7 @@ def test_reverse_steady_turn_is_unstable():
     delta_f = 0.3
     steady = _steady_hitch(delta_f, P)
     x0 = np.array([0.0, 0.0, steady + 1e-3, 0.0])
-    traj = rollout(x0, np.array([-1.0, delta_f]), 0.01, 1000, P)
+    traj = hold_rollout(x0, np.array([-1.0, delta_f]), 0.01, 1000, P)
     hitch = traj[:, 2] - traj[:, 3]
     # The linearised growth rate is |v| / L_T (cos h + L_H k sin h), about 0.36 /s: some 36x in 10 s.
     assert abs(hitch[-1] - steady) > 10 * 1e-3
@@ -133,21 +125,3 @@ def test_state_from_trailer_places_the_trailer_axle():
         x = state_from_trailer(xt, yt, yaw, hitch, P)
         np.testing.assert_allclose(trailer_axle(x, P), [xt, yt], atol=1e-12)
         assert x[3] == pytest.approx(yaw) and x[2] - x[3] == pytest.approx(hitch)
-
-
-def test_derivative_is_vectorised_over_leading_axes():
-    rng = np.random.default_rng(2)
-    x = rng.normal(size=(3, 5, 4))
-    u = rng.normal(size=(3, 5, 2))
-    d = derivative(x, u, P)
-    assert d.shape == (3, 5, 4)
-    np.testing.assert_allclose(d[2, 4], derivative(x[2, 4], u[2, 4], P), rtol=1e-15)
-
-
-def test_symbolic_rhs_equals_numpy():
-    f = symbolic_rhs(P).f
-    rng = np.random.default_rng(3)
-    for _ in range(50):
-        x = rng.uniform([-20, -20, -4, -4], [20, 20, 4, 4])
-        u = rng.uniform([-2, -0.75], [2, 0.75])
-        np.testing.assert_allclose(np.array(f(x, u)).ravel(), derivative(x, u, P), rtol=1e-12, atol=1e-12)

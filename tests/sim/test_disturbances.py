@@ -22,14 +22,14 @@ ARRAYS = ("steer_noise", "yaw_rate_noise", "process_noise", "measurement_noise")
 
 def test_the_same_seed_gives_the_same_realisation_and_another_seed_another():
     cfg = DisturbanceConfig()
-    a, b, c = (realise(cfg, 200, 0.1, np.random.default_rng(s)) for s in (5, 5, 6))
+    a, b, c = (realise(cfg, 200, 0.1, np.random.SeedSequence(s)) for s in (5, 5, 6))
     for name in ARRAYS:
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
         assert not np.array_equal(getattr(a, name), getattr(c, name))
 
 
 def test_with_everything_off_nothing_happens():
-    r = realise(NONE, 50, 0.1, np.random.default_rng(0))
+    r = realise(NONE, 50, 0.1, np.random.SeedSequence(0))
     for name in ARRAYS:
         assert not np.any(getattr(r, name))
     assert r.steer_bias == 0.0 and r.speed_scale == 1.0 and r.push_tick == -1
@@ -41,7 +41,7 @@ def test_with_everything_off_nothing_happens():
                                           ("yaw_rate_noise", "trailer_yaw_rate_noise", 0.02),
                                           ("measurement_noise", "measurement_noise_position", 0.03)])
 def test_each_noise_has_its_configured_spread(name, key, std):
-    r = realise(dataclasses.replace(NONE, **{key: std}), 20000, 0.1, np.random.default_rng(1))
+    r = realise(dataclasses.replace(NONE, **{key: std}), 20000, 0.1, np.random.SeedSequence(1))
     values = np.asarray(getattr(r, name))
     if values.ndim == 2:
         values = values[:, :2]  # position columns
@@ -51,7 +51,7 @@ def test_each_noise_has_its_configured_spread(name, key, std):
 
 def test_the_initial_offset_moves_the_trailer_sideways_and_turns_both_bodies():
     r = realise(dataclasses.replace(NONE, initial_offset=0.2, initial_yaw_offset=math.radians(3.0)), 10, 0.1,
-                np.random.default_rng(0))
+                np.random.SeedSequence(0))
     x0 = state_from_trailer(0.0, 0.0, 0.0, math.radians(5.0), P)  # trailer heading +x
     x = r.initial_state(x0, P)
     np.testing.assert_allclose(trailer_axle(x, P), [0.0, 0.2], atol=1e-12)  # left of the trailer is +y
@@ -61,6 +61,30 @@ def test_the_initial_offset_moves_the_trailer_sideways_and_turns_both_bodies():
 
 def test_the_push_lands_on_its_tick():
     r = realise(dataclasses.replace(NONE, push=Push(time=2.0, dx=0.1, dy=-0.2, dyaw=math.radians(4.0))), 100, 0.1,
-                np.random.default_rng(0))
+                np.random.SeedSequence(0))
     assert r.push_tick == 20
     np.testing.assert_allclose(r.push, [0.1, -0.2, math.radians(4.0)])
+
+
+@pytest.mark.parametrize("key", ["steer_noise", "trailer_yaw_rate_noise", "process_noise_position",
+                                 "measurement_noise_position"])
+def test_switching_one_kind_off_leaves_every_other_stream_as_it_was(key):
+    """Each kind has its own child generator: zeroing one must not shift the others (it used to)."""
+    cfg = DisturbanceConfig()
+    full = realise(cfg, 300, 0.1, np.random.SeedSequence(11))
+    cut = realise(dataclasses.replace(cfg, **{key: 0.0}), 300, 0.1, np.random.SeedSequence(11))
+    changed = {"steer_noise": "steer_noise", "trailer_yaw_rate_noise": "yaw_rate_noise",
+               "process_noise_position": "process_noise", "measurement_noise_position": "measurement_noise"}[key]
+    for name in ARRAYS:
+        a, b = np.asarray(getattr(full, name)), np.asarray(getattr(cut, name))
+        if name == changed:
+            assert not np.array_equal(a, b)
+        else:
+            np.testing.assert_array_equal(a, b)
+
+
+def test_a_longer_run_draws_the_same_first_ticks():
+    a = realise(DisturbanceConfig(), 50, 0.1, np.random.SeedSequence(3))
+    b = realise(DisturbanceConfig(), 80, 0.1, np.random.SeedSequence(3))
+    for name in ARRAYS:
+        np.testing.assert_array_equal(np.asarray(getattr(a, name)), np.asarray(getattr(b, name))[:50])

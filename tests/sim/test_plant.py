@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
 from stack.core.geometry import box_polygon
-from stack.core.kinematics import rk4_step, state_from_trailer
+from stack.core.kinematics import state_from_trailer
+from stack.core.rig import hold
 from stack.core.vehicle import VehicleParams
 from stack.core.world import FootprintChecker, World
 from stack.sim.plant import Plant, PlantState, TickInput
@@ -34,7 +36,7 @@ def test_with_the_actuator_settled_it_integrates_the_core_model():
         s = pl.step(s, u, CALM)
     x = x0
     for _ in range(50):
-        x = rk4_step(x, u, 0.01, P)
+        x = hold(x, u, 0.01, P)
     np.testing.assert_allclose(s.x, x, atol=1e-12)
 
 
@@ -54,10 +56,10 @@ def test_the_steering_slews_at_its_rate_limit_and_stops_at_its_angle_limit():
 def test_speed_is_clipped_then_scaled_and_the_bias_reaches_the_wheels():
     pl = plant()
     tick = TickInput(steer_offset=math.radians(1.5), speed_scale=1.05, rate=np.zeros(4))
-    speed, steer_end, wheel = pl.delivered(PlantState(start(), 0.1), np.array([-9.0, 0.1]), tick)
+    speed, wheel = pl.delivered(PlantState(start(), 0.1), np.array([-9.0, 0.1]), tick)
     assert speed == pytest.approx(-P.max_speed * 1.05)
-    assert steer_end == pytest.approx(0.1)
     assert wheel == pytest.approx(0.1 + math.radians(1.5))
+    assert pl.step(PlantState(start(), 0.1), np.array([-9.0, 0.1]), tick).steer == pytest.approx(0.1)
 
 
 def test_a_trailer_yaw_rate_disturbance_turns_the_trailer_only():
@@ -76,3 +78,11 @@ def test_events_jackknife_left_map_and_collision():
     assert pl.event(PlantState(near_edge, 0.0)) == "left_map"
     in_box = state_from_trailer(-5.5, 0.0, 0.0, 0.0, P)
     assert pl.event(PlantState(in_box, 0.0)) == "collision"
+
+
+def test_a_steer_lag_makes_the_actuator_trail_its_command():
+    ideal, lagging = plant(), dataclasses.replace(plant(), steer_lag=0.1)
+    small = 0.5 * P.max_steer_rate * 0.1  # reachable within one period
+    assert ideal.step(PlantState(start(), 0.0), np.array([-1.0, small]), CALM).steer == pytest.approx(small)
+    trailing = lagging.step(PlantState(start(), 0.0), np.array([-1.0, small]), CALM).steer
+    assert 0.0 < trailing < small

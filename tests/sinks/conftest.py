@@ -15,7 +15,8 @@ import pytest
 
 from stack.core.config import Goal
 from stack.core.grid import inflate, rasterise
-from stack.core.kinematics import rk4_step, rollout, trailer_axle
+from stack.core.kinematics import trailer_axle
+from stack.core.rig import hold, hold_rollout
 from stack.core.plan import ExploredTree, Plan, PlanStats
 from stack.core.records import Diagnostics, RunContext, RunResult, StepRecord
 from stack.core.reference import Reference, tracking_errors
@@ -48,9 +49,9 @@ def _plan(p: VehicleParams, ticks: int) -> Plan:
     u[:-1, 0] = -1.0
     u[:-1, 1] = 0.25 * np.sin(np.linspace(0.0, np.pi, ticks - 1))
     for k in range(ticks - 1):
-        x[k + 1] = rk4_step(x[k], u[k], DT, p)
+        x[k + 1] = hold(x[k], u[k], DT, p)
     steer = np.linspace(-0.6, 0.6, 5)[:, None] * np.array([0.0, 1.0]) + np.array([-1.0, 0.0])
-    prim = rollout(x[0], steer, DT, 10, p)  # [S, P, 4]
+    prim = hold_rollout(x[0], steer, DT, 10, p)  # [S, P, 4]
     tree = ExploredTree(trailer_xy=np.swapaxes(trailer_axle(prim, p), 0, 1),
                         rear_xy=np.swapaxes(prim[..., :2], 0, 1), collided=np.array([False, False, True, False, True]))
     gear = np.where(u[:, 0] < 0, -1, 0)
@@ -71,7 +72,7 @@ def _run(label: str, plan: Plan, ticks: int, world: World, p: VehicleParams, rng
         e_ct, e_yaw = tracking_errors(ref, x, p)
         if with_horizon:
             xr, _ = ref.window(t, HORIZON, DT)
-            pred = rollout(x, u_cmd, DT, HORIZON, p)
+            pred = hold_rollout(x, u_cmd, DT, HORIZON, p)
             diag = Diagnostics(solve_ms=float(rng.uniform(5, 40)), iterations=int(rng.integers(3, 20)),
                                status="ok" if k % 7 else "Maximum_Iterations_Exceeded", failed=(k % 7 == 0),
                                predicted=pred, reference=xr, bias_estimate=0.001 * k)
@@ -80,7 +81,7 @@ def _run(label: str, plan: Plan, ticks: int, world: World, p: VehicleParams, rng
         records.append(StepRecord(run=label, k=k, t=t, x=x.copy(), x_measured=x + rng.normal(0, 0.01, 4),
                                   u_command=u_cmd, u_applied=u_app, x_reference=ref.state_at(t), e_ct=float(e_ct[0]),
                                   e_yaw=float(e_yaw[0]), clearance=float(checker.clearance(x)), diagnostics=diag))
-        x = rk4_step(x, u_app, DT, p) + rng.normal(0, 0.002, 4)
+        x = hold(x, u_app, DT, p) + rng.normal(0, 0.002, 4)
     stack = lambda f: np.array([f(r) for r in records])  # noqa: E731
     result = RunResult(run=label, t=stack(lambda r: r.t), x=stack(lambda r: r.x),
                        x_measured=stack(lambda r: r.x_measured),
@@ -107,7 +108,7 @@ def make_session(seed: int = 3, ticks: dict | None = None) -> Session:
     for label in ticks:
         records[label], results[label] = _run(label, plan, ticks[label], world, p, rng, label == "closed_loop")
     context = RunContext(scenario_name="synthetic", seed=seed, resolved_yaml="version: 1\nname: synthetic\n",
-                         world=world, vehicle=p, grid=grid, inflated=inflate(grid, p.inflation_radius), plan=plan,
+                         world=world, vehicle=p, rig=p, grid=grid, inflated=inflate(grid, p.inflation_radius), plan=plan,
                          explored=plan.explored, goal=goal, runs=tuple(ticks))
     metrics = {"schema": 1, "scenario": "synthetic", "seed": seed,
                "runs": {label: result_metrics(results[label], goal, p) for label in ticks}}

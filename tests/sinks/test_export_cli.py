@@ -1,27 +1,77 @@
-"""stack-metrics: metrics recomputed from the MCAP log alone agree with the in-memory runs and with metrics.json."""
+"""stack-metrics: metrics recomputed from the MCAP log alone agree with the in-memory runs and with metrics.json.
+
+The synthetic sessions of conftest get a resolved scenario that reads back (their map, rig and goal, and a model
+error), and their per-tick errors are redone as the live loop computes them: against the reference of the
+believed rig, with the true rig's geometry.
+"""
 
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import json
 import math
 
 import numpy as np
 import pytest
+from mcap.reader import make_reader
+from mcap.writer import CompressionType, Writer
 
+from stack.core.config import ControllerConfig, DisturbanceConfig, ModelError, PlannerConfig, SimConfig, StartPose
 from stack.core.goal import goal_errors
+from stack.core.kinematics import trailer_axle
+from stack.core.reference import Reference, tracking_errors
+from stack.core.rig import actual_vehicle
+from stack.core.world import FootprintChecker
 from stack.export_cli import main
-from stack.metrics import result_metrics
+from stack.metrics import result_metrics, tick_errors
+from stack.scenario import MapSpec, Obstacle, Scenario, dump
 from stack.sinks.files import write_json
+from stack.sinks.mcap_read import read_session
 from stack.sinks.mcap_sink import McapSink
+
+NO_MODEL_ERROR = ModelError(wheelbase=0.0, hitch_offset=0.0, trailer_wheelbase=0.0, steer_lag=0.0)
+BIG_MODEL_ERROR = ModelError(wheelbase=0.1, hitch_offset=0.2, trailer_wheelbase=0.3, steer_lag=0.0)
+"""Large enough that errors computed with the believed rig's geometry differ visibly from the true rig's."""
+
+
+def scenario_of(context, model_error: ModelError) -> Scenario:
+    """A scenario with the synthetic session's map, rig, start and goal."""
+    world, p, x0 = context.world, context.vehicle, context.plan.x[0]
+    tx, ty = trailer_axle(x0, p)
+    obstacles = tuple(Obstacle("polygon", tuple(map(tuple, o.tolist()))) for o in world.obstacles)
+    return Scenario(name=context.scenario_name, vehicle=p, map=MapSpec(world.bounds, world.resolution, obstacles),
+                    start=StartPose(float(tx), float(ty), float(x0[3]), float(x0[2] - x0[3])), goal=context.goal,
+                    planner=PlannerConfig(), controller=ControllerConfig(),
+                    disturbances=DisturbanceConfig(model_error=model_error), sim=SimConfig())
+
+
+def live(session, model_error: ModelError):
+    """The session with a readable resolved scenario, its errors redone tick by tick as stack.loop does."""
+    ctx = session.context
+    sc = scenario_of(ctx, model_error)
+    actual = actual_vehicle(ctx.vehicle, model_error)
+    ref = Reference.from_samples(ctx.plan.t, ctx.plan.x, ctx.plan.u, ctx.vehicle)
+    checker = FootprintChecker.build(sc.world, actual)
+    records, results, runs = {}, {}, {}
+    for label, recs in session.records.items():
+        redone = []
+        for r in recs:
+            e_ct, e_yaw = tracking_errors(ref, r.x, actual)
+            redone.append(dataclasses.replace(r, e_ct=float(e_ct[0]), e_yaw=float(e_yaw[0]),
+                                              clearance=float(checker.clearance(r.x))))
+        records[label] = redone
+        results[label] = dataclasses.replace(session.results[label], **{
+            k: np.array([getattr(r, k) for r in redone]) for k in ("e_ct", "e_yaw", "clearance")})
+        runs[label] = result_metrics(results[label], ctx.goal, actual)  # as the pipeline: the simulated rig
+    return dataclasses.replace(session, context=dataclasses.replace(ctx, resolved_yaml=dump(sc)), records=records,
+                               results=results, metrics={**session.metrics, "runs": runs})
 
 
 def metrics_json(session) -> dict:
-    """metrics.json as the pipeline writes it: result_metrics of the in-memory RunResults."""
-    ctx = session.context
-    return {"scenario": ctx.scenario_name, "runs": {label: result_metrics(r, ctx.goal, ctx.vehicle)
-                                                    for label, r in session.results.items()}}
+    """metrics.json as the pipeline writes it: result_metrics of the in-memory RunResults (see :func:`live`)."""
+    return {"scenario": session.context.scenario_name, "runs": session.metrics["runs"]}
 
 
 def write_run(folder, session, drive) -> None:
@@ -33,7 +83,8 @@ def write_run(folder, session, drive) -> None:
 @pytest.fixture(scope="module")
 def logs(tmp_path_factory, make_session, drive):
     base = tmp_path_factory.mktemp("logs")
-    sessions = {"a": make_session(seed=3), "b": make_session(seed=4, ticks={"open_loop": 25, "closed_loop": 30})}
+    sessions = {"a": live(make_session(seed=3), BIG_MODEL_ERROR),
+                "b": live(make_session(seed=4, ticks={"open_loop": 25, "closed_loop": 30}), NO_MODEL_ERROR)}
     for name, s in sessions.items():
         write_run(base / "synthetic" / name, s, drive)
     return base, sessions
@@ -51,13 +102,19 @@ def test_json_rows_match_an_independent_computation(logs, capsys):
     assert code == 0, err
     rows = {r["run"]: r for r in json.loads(out)}
     s = sessions["a"]
+    rig = actual_vehicle(s.context.vehicle, BIG_MODEL_ERROR)
     for label, res in s.results.items():
         row = rows[label]
         assert (row["ticks"], row["outcome"], row["seed"]) == (len(res.t), res.outcome, 3)
         assert math.isclose(row["rms_cross_track_m"], float(np.sqrt(np.mean(res.e_ct**2))), rel_tol=1e-12)
         assert math.isclose(row["max_yaw_error_deg"], float(np.degrees(np.abs(res.e_yaw).max())), rel_tol=1e-12)
-        pos, _ = goal_errors(res.x[-1], s.context.goal, s.context.vehicle)
+        pos, _ = goal_errors(res.x[-1], s.context.goal, rig)
         assert math.isclose(row["final_position_error_m"], float(pos), rel_tol=1e-12)
+        travel = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(trailer_axle(res.x, rig), axis=0), axis=1))))
+        settled = res.e_ct[travel >= 3.0]
+        assert 0 < len(settled) < len(res.e_ct)
+        assert math.isclose(row["rms_cross_track_settled_m"], float(np.sqrt(np.mean(settled**2))), rel_tol=1e-12)
+        assert math.isclose(row["max_cross_track_settled_m"], float(np.abs(settled).max()), rel_tol=1e-12)
         assert math.isclose(row["min_clearance_m"], float(res.clearance.min()), rel_tol=1e-12)
         assert row["solver_failures"] == int(res.failed.sum())
         if label == "closed_loop":  # open-loop replay does not solve anything
@@ -122,3 +179,103 @@ def test_bad_paths_fail_with_exit_2(logs, tmp_path, capsys):
     code, _, err = run_cli(capsys, str(tmp_path / "missing"), str(junk))
     assert code == 2
     assert "missing" in err and "junk.mcap" in err
+
+
+def rewrite_errors(src, dst, change) -> None:
+    """Copy an MCAP record by record with the mcap writer, passing every per-tick Errors message through ``change``."""
+    with open(src, "rb") as f, open(dst, "wb") as out:
+        reader = make_reader(f, validate_crcs=True)
+        summary = reader.get_summary()
+        w = Writer(out, compression=CompressionType.ZSTD)
+        w.start(profile="", library="test rewrite")
+        schemas = {sid: w.register_schema(s.name, s.encoding, s.data) for sid, s in summary.schemas.items()}
+        channels = {cid: w.register_channel(c.topic, c.message_encoding, schemas[c.schema_id], dict(c.metadata))
+                    for cid, c in summary.channels.items()}
+        for m in reader.iter_metadata():
+            w.add_metadata(m.name, dict(m.metadata))
+        for _, channel, msg in reader.iter_messages(log_time_order=False):
+            data = msg.data
+            if channel.topic.endswith("/errors"):
+                data = json.dumps(change(json.loads(data))).encode()
+            w.add_message(channels[channel.id], log_time=msg.log_time, data=data, publish_time=msg.publish_time,
+                          sequence=msg.sequence)
+        w.finish()
+
+
+def falsify(m: dict) -> dict:
+    """A wrong error computation: offsets that change every error metric."""
+    return {**m, "e_ct": m["e_ct"] + 0.3, "e_yaw": -2.0 * m["e_yaw"] + 0.01, "clearance": m["clearance"] - 1.5}
+
+
+@pytest.fixture(scope="module")
+def altered(logs, tmp_path_factory):
+    """Run a's log with a falsified error channel, in a folder of its own next to a's metrics.json."""
+    base, _ = logs
+    folder = tmp_path_factory.mktemp("altered")
+    rewrite_errors(base / "synthetic" / "a" / "recording.mcap", folder / "recording.mcap", falsify)
+    (folder / "metrics.json").write_bytes((base / "synthetic" / "a" / "metrics.json").read_bytes())
+    return folder
+
+
+def test_an_altered_error_channel_gives_the_same_metrics(logs, altered, capsys):
+    base, sessions = logs
+    logged = {r.result.run: r.result for r in read_session(altered / "recording.mcap").runs}
+    for label, res in sessions["a"].results.items():  # the copy does carry the falsified errors
+        np.testing.assert_allclose(logged[label].e_ct, res.e_ct + 0.3, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(logged[label].clearance, res.clearance - 1.5, rtol=0, atol=1e-12)
+    rows = []
+    for path in (base / "synthetic" / "a" / "recording.mcap", altered / "recording.mcap"):
+        code, out, err = run_cli(capsys, str(path), "--json")
+        assert code == 0, err
+        rows.append([{k: v for k, v in r.items() if k != "path"} for r in json.loads(out)])
+    assert rows[0] == rows[1]
+    assert {"rms_cross_track_settled_m", "max_cross_track_settled_m"} <= set(rows[0][0])
+
+
+def test_check_passes_on_the_original_and_on_the_altered_copy(logs, altered, capsys):
+    base, _ = logs
+    for folder in (base / "synthetic" / "a", altered):
+        code, _, err = run_cli(capsys, str(folder), "--check")
+        assert code == 0, err
+        assert "mismatch" not in err
+
+
+def test_check_catches_a_wrong_error_computation_in_the_live_path(altered, tmp_path, capsys):
+    """metrics.json computed from the falsified per-tick errors (as a broken live loop would write it) fails."""
+    folder = tmp_path / "run"
+    folder.mkdir()
+    log = folder / "recording.mcap"
+    log.write_bytes((altered / "recording.mcap").read_bytes())
+    session = read_session(log)
+    rig = actual_vehicle(session.vehicle, BIG_MODEL_ERROR)
+    write_json(folder / "metrics.json", {"runs": {r.result.run: result_metrics(r.result, session.goal, rig)
+                                                  for r in session.runs}})
+    code, _, err = run_cli(capsys, str(log), "--check")
+    assert code == 1
+    for key in ("rms_cross_track_m", "max_yaw_error_deg", "min_clearance_m", "rms_cross_track_settled_m"):
+        assert f"closed_loop vs {folder / 'metrics.json'}: {key}:" in err
+        assert f"open_loop vs {folder / 'metrics.json'}: {key}:" in err
+
+
+def test_errors_take_the_true_rigs_geometry(logs, capsys):
+    """Session a has a large model error: with the believed rig's geometry the errors would differ."""
+    base, sessions = logs
+    code, out, err = run_cli(capsys, str(base / "synthetic" / "a"), "--json")
+    assert code == 0, err
+    rows = {r["run"]: r for r in json.loads(out)}
+    ctx = sessions["a"].context
+    for label, res in sessions["a"].results.items():
+        e_ct, _, clearance = tick_errors(ctx.plan.t, ctx.plan.x, ctx.plan.u, res.x, ctx.world, ctx.vehicle,
+                                         ctx.vehicle)
+        assert np.abs(res.e_ct - e_ct).max() > 0.01 and np.abs(res.clearance - clearance).max() > 1e-3
+        assert not math.isclose(rows[label]["rms_cross_track_m"], float(np.sqrt(np.mean(e_ct**2))), rel_tol=1e-3)
+        assert math.isclose(rows[label]["rms_cross_track_m"], float(np.sqrt(np.mean(res.e_ct**2))), rel_tol=1e-12)
+
+
+def test_a_log_whose_scenario_does_not_read_back_fails_with_exit_2(make_session, drive, tmp_path, capsys):
+    path = tmp_path / "recording.mcap"
+    drive([McapSink(path)], make_session(seed=5))  # its resolved YAML is a stub without a map
+    code, out, err = run_cli(capsys, str(path), "--json")
+    assert code == 2
+    assert "resolved scenario" in err and "map" in err
+    assert json.loads(out) == []

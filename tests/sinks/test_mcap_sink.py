@@ -138,6 +138,12 @@ def test_metadata_holds_scenario_goal_vehicle_and_metrics(mcap_path, session):
     assert logged.metrics == session.metrics
 
 
+def test_the_plan_reads_back_exactly(mcap_path, session):
+    plan, want = read_session(mcap_path).plan, session.context.plan
+    for name in ("t", "x", "u", "gear"):
+        np.testing.assert_array_equal(getattr(plan, name), getattr(want, name))
+
+
 def test_rerun_mcap_check_passes_and_catches_truncation(mcap_path, tmp_path):
     ok = subprocess.run([RERUN_CLI, "mcap", "check", str(mcap_path)], capture_output=True, text=True, timeout=120)
     assert ok.returncode == 0, ok.stdout + ok.stderr
