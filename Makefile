@@ -24,7 +24,7 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python bench/planner.py
 	$(BIN)/python bench/nmpc.py
-	$(BIN)/python bench/sweep.py
+	$(BIN)/python bench/sweep.py --runs 30
 
 # 1,000 mutated scenarios through the reader and through stack-run itself (long: outside `make test`).
 fuzz: $(STAMP)

@@ -31,6 +31,19 @@ DESCRIPTIONS = {
 }
 
 
+def git_commit() -> str:
+    """The commit the benchmark ran on ('unknown' outside a git checkout), with '+dirty' for local changes."""
+    import subprocess
+
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
+                               text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return head.stdout.strip() + ("+dirty" if dirty else "")
+
+
 def bench_one(sc, seed: int, solver: str) -> dict:
     """One closed loop of ``sc`` with ``solver``: its per-tick solve times and its tracking metrics."""
     sc = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, solver=solver))
@@ -108,7 +121,8 @@ def main() -> int:
                       f"{r['outcome']}, RMS {r['rms_cross_track_m']:.3f} m", file=sys.stderr)
     summary = {k: summarise(v) for k, v in runs.items()}
     meta = {"when": time.strftime("%Y-%m-%d %H:%M"), "machine": f"{platform.machine()}, {platform.python_version()}",
-            "command": "make bench (python bench/nmpc.py)", "seeds": args.seeds}
+            "command": " ".join(["python bench/nmpc.py", *sys.argv[1:]]), "commit": git_commit(), "seeds": args.seeds,
+            "quiet": "not checked: run it alone (nothing else on the machine) for times that mean anything"}
     slim = [{k: v for k, v in r.items() if k not in ("solve_ms", "iterations")} for rs in runs.values() for r in rs]
     (out / "nmpc.json").write_text(json.dumps({"meta": meta, "summary": summary, "runs": slim}, indent=2) + "\n")
     (out / "nmpc.md").write_text(markdown(summary, meta))

@@ -1,7 +1,7 @@
 """``stack-run SCENARIO``: plan one scenario, replay and track it, and write its run folder.
 
 The only place that knows about folders, printing and exit codes. Exit codes: 0 completed, 2 invalid
-input, 3 no plan found, 4 a closed-loop run ended in collision or jackknife (with --strict), 130
+input, 3 no plan found, 4 a closed-loop run ended in collision, jackknife or controller failure (with --strict), 130
 interrupted (Ctrl-C or SIGTERM).
 """
 
@@ -26,7 +26,8 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("scenario", help="scenario YAML file (format v1, see docs/scenarios.md)")
     ap.add_argument("--out", metavar="DIR", help="run folder (default logs/<name>/<timestamp>/); must be new or empty")
     ap.add_argument("--seed", type=int, default=0, help="disturbance seed (default 0)")
-    ap.add_argument("--strict", action="store_true", help="exit 4 when the closed loop collides or jackknifes")
+    ap.add_argument("--strict", action="store_true",
+                    help="exit 4 when the closed loop collides, jackknifes or its controller gives up")
     ap.add_argument("--debug", action="store_true", help="show tracebacks")
     return ap
 
@@ -109,7 +110,7 @@ def run(args, interrupt: "_Interrupt") -> int:
     _print_runs(metrics)
     print(f"done in {time.perf_counter() - started:.1f} s: {folder}")
     cl = metrics["runs"].get("closed_loop", {})
-    if args.strict and (cl.get("collision") or cl.get("jackknife")):
+    if args.strict and (cl.get("collision") or cl.get("jackknife") or cl.get("outcome") == "controller_failure"):
         return EXIT_UNSAFE
     return EXIT_OK
 

@@ -339,24 +339,29 @@ def _yaml_message(e: yaml.YAMLError) -> str:
     return str(e).splitlines()[0] if str(e) else type(e).__name__
 
 
-def load(path: str | Path) -> Scenario:
-    """Read and validate a scenario file."""
+def read_yaml_file(path: str | Path, error: type[ScenarioError], what: str) -> Any:
+    """The parsed YAML document of ``path``, or ``error`` naming the file: missing, a folder, too large, not
+    UTF-8 or not YAML (aliases and duplicate keys refused). ``what`` names the kind of file in the messages."""
     path = Path(path)
     src = str(path)
     if not path.exists():
-        raise ScenarioError(src, "", "no such file")
+        raise error(src, "", "no such file")
     if path.is_dir():
-        raise ScenarioError(src, "", "is a directory; give a scenario .yaml file")
+        raise error(src, "", f"is a directory; give a {what} .yaml file")
     if path.stat().st_size > MAX_FILE_BYTES:
-        raise ScenarioError(src, "", f"larger than {MAX_FILE_BYTES} bytes; not a scenario file")
+        raise error(src, "", f"larger than {MAX_FILE_BYTES} bytes; not a {what} file")
     try:
-        text = path.read_text(encoding="utf-8")
-        data = yaml.load(text, Loader=_NoAliasLoader)  # noqa: S506 - a SafeLoader subclass
+        return yaml.load(path.read_text(encoding="utf-8"), Loader=_NoAliasLoader)  # noqa: S506 - a SafeLoader
     except UnicodeDecodeError:
-        raise ScenarioError(src, "", "is not UTF-8 text") from None
+        raise error(src, "", "is not UTF-8 text") from None
     except yaml.YAMLError as e:
-        raise ScenarioError(src, "", f"is not valid YAML: {_yaml_message(e)}") from None
-    return parse(data, src, default_name=path.stem)
+        raise error(src, "", f"is not valid YAML: {_yaml_message(e)}") from None
+
+
+def load(path: str | Path) -> Scenario:
+    """Read and validate a scenario file."""
+    path = Path(path)
+    return parse(read_yaml_file(path, ScenarioError, "scenario"), str(path), default_name=path.stem)
 
 
 def _dataclass_to_dict(obj) -> dict:

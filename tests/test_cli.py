@@ -167,3 +167,15 @@ def test_out_must_be_new_or_empty(tmp_path, capsys, keep_sigterm):
     assert cli.main([str(ROOT / "scenarios" / "perpendicular.yaml"), "--out", str(busy)]) == 2
     assert "not an empty folder" in capsys.readouterr().err
     assert sorted(p.name for p in busy.iterdir()) == ["something"]
+
+
+def test_a_tracker_that_gives_up_ends_the_run_as_controller_failure_and_strict_exits_4(tmp_path):
+    # One IPOPT iteration per step never converges; after two failed solves in a row the tracker stops the rig.
+    text = (ROOT / "tests" / "data" / "minimal.yaml").read_text(encoding="utf-8")
+    scenario = tmp_path / "hopeless_solver.yaml"
+    scenario.write_text(text + "controller: {max_iter: 1, max_consecutive_failures: 2}\n", encoding="utf-8")
+    proc = stack_run(scenario, "--out", tmp_path / "run", "--strict")
+    assert proc.returncode == 4, proc.stderr
+    closed = json.loads((tmp_path / "run" / "metrics.json").read_text(encoding="utf-8"))["runs"]["closed_loop"]
+    assert closed["outcome"] == "controller_failure"
+    assert closed["ticks"] == 2 and closed["solver_failures"] == 2

@@ -23,7 +23,7 @@ class CsvSink:
         self._vehicle = None
 
     def begin(self, context: RunContext) -> None:
-        self._vehicle = context.vehicle
+        self._vehicle = context.rig  # the runs are the simulated rig's
 
     def step(self, r: StepRecord) -> None:
         f = self._files.get(r.run)

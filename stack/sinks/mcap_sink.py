@@ -230,7 +230,7 @@ class McapSink:
 
     def begin(self, context: RunContext) -> None:
         """Write the scenario metadata and the static scene at time 0."""
-        self._vehicle = context.vehicle
+        self._vehicle = context.rig  # the runs are drawn as the simulated rig; the plan as the believed one
         w = self._writer
         w.add_metadata("scenario", {"name": context.scenario_name, "seed": str(context.seed),
                                     "runs": json.dumps(list(context.runs)), "resolved_yaml": context.resolved_yaml})

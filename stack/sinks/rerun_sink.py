@@ -171,7 +171,7 @@ class RerunSink:
     def begin(self, context: RunContext) -> None:
         """Log the static scene: map, obstacles, explored tree, plan, goal and the plan's series."""
         rec, p = self._rec, context.vehicle
-        self._vehicle = p
+        self._vehicle = context.rig  # the runs are drawn as the simulated rig; the plan as the believed one
         rec.send_recording_name(f"{context.scenario_name} (seed {context.seed})")
         rec.log("/scenario", rr.TextDocument(context.resolved_yaml, media_type=rr.MediaType.TEXT), static=True)
         rec.log("/world", rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)

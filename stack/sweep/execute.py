@@ -71,10 +71,10 @@ def cached(key: Any, build: Callable[[], Any]) -> Any:
     return value
 
 
-def reusing_tracker(reference, vehicle, cfg, field) -> NmpcTracker:
-    """The pipeline's tracker, on this worker's cached problem for ``(vehicle, cfg)``."""
+def reusing_tracker(reference, vehicle, cfg, world) -> NmpcTracker:
+    """The pipeline's tracker, on this worker's cached problem for ``(vehicle, cfg)``; ``world`` a MapContext."""
     problem = cached((vehicle, cfg), lambda: build_tracker_problem(vehicle, cfg))
-    return NmpcTracker(reference, vehicle, cfg, field, problem=problem)
+    return NmpcTracker(reference, vehicle, cfg, world.field, problem=problem)
 
 
 def _run(sc: Scenario, seed: int, folder: Path | None) -> Outcome | None:

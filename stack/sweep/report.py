@@ -109,7 +109,8 @@ def spread(values) -> Spread | None:
 
 
 def outcome(row: dict, label: str) -> str:
-    """What became of one controller's run: 'success', 'no plan', 'error', 'collision', 'jackknife' or 'missed goal'."""
+    """What became of one controller's run: 'success', 'no plan', 'error', 'collision', 'jackknife',
+    'controller failure' (the tracker gave up) or 'missed goal'."""
     if row.get("status") != "ok":
         return "error"
     if not row.get("plan.found"):
@@ -120,6 +121,8 @@ def outcome(row: dict, label: str) -> str:
         return "collision"
     if row.get(f"{label}.jackknife"):
         return "jackknife"
+    if row.get(f"{label}.outcome") == "controller_failure":
+        return "controller failure"
     return "missed goal"
 
 

@@ -129,3 +129,16 @@ def test_a_good_solve_resets_the_failure_count(s_curve):
     assert not ctrl.step(0.2, s_curve.state_at(0.2)).diagnostics.failed
     out = ctrl.step(0.3, np.full(4, np.nan))
     assert out.diagnostics.failed and not out.diagnostics.abort
+
+
+def test_ipopt_with_the_gauss_newton_hessian_reaches_the_same_commands(s_curve):
+    from stack.core.config import IpoptConfig
+
+    exact = NmpcTracker(s_curve, P, ControllerConfig(solver="ipopt"))
+    gauss = NmpcTracker(s_curve, P, ControllerConfig(solver="ipopt", ipopt=IpoptConfig(hessian="gauss-newton")))
+    offset = np.array([0.0, 0.15, 0.0, 0.0])
+    for k in range(5):
+        a, b = (c.step(0.1 * k, s_curve.state_at(0.1 * k) + offset) for c in (exact, gauss))
+        assert not a.diagnostics.failed and not b.diagnostics.failed
+        # Both converge to the same optimum (to IPOPT's acceptable tolerance): commands agree to a few mrad.
+        np.testing.assert_allclose(a.u, b.u, atol=5e-3)

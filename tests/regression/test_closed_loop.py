@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from stack.core.config import DisturbanceConfig
+from stack.core.config import DisturbanceConfig, ModelError
 from stack.pipeline import run_scenario
 from stack.scenario import load
 
@@ -72,7 +72,7 @@ def test_a_steering_bias_alone_defeats_the_replay_but_not_the_tracker():
     only_bias = DisturbanceConfig(steer_bias=math.radians(1.5), steer_noise=0.0, speed_scale_error=0.0,
                                   trailer_yaw_rate_noise=0.0, process_noise_position=0.0, process_noise_yaw=0.0,
                                   initial_offset=0.0, initial_yaw_offset=0.0, measurement_noise_position=0.0,
-                                  measurement_noise_yaw=0.0)
+                                  measurement_noise_yaw=0.0, model_error=ModelError(0.0, 0.0, 0.0, 0.0))
     out = run_scenario(dataclasses.replace(sc, disturbances=only_bias), 0, [])
     ol, cl = out.metrics["runs"]["open_loop"], out.metrics["runs"]["closed_loop"]
     assert ol["jackknife"] or ol["collision"] or ol["max_cross_track_m"] > 0.5, ol

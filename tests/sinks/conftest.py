@@ -108,8 +108,8 @@ def make_session(seed: int = 3, ticks: dict | None = None) -> Session:
     for label in ticks:
         records[label], results[label] = _run(label, plan, ticks[label], world, p, rng, label == "closed_loop")
     context = RunContext(scenario_name="synthetic", seed=seed, resolved_yaml="version: 1\nname: synthetic\n",
-                         world=world, vehicle=p, rig=p, grid=grid, inflated=inflate(grid, p.inflation_radius), plan=plan,
-                         explored=plan.explored, goal=goal, runs=tuple(ticks))
+                         world=world, vehicle=p, rig=p, grid=grid, inflated=inflate(grid, p.inflation_radius),
+                         plan=plan, explored=plan.explored, goal=goal, runs=tuple(ticks))
     metrics = {"schema": 1, "scenario": "synthetic", "seed": seed,
                "runs": {label: result_metrics(results[label], goal, p) for label in ticks}}
     return Session(context, records, results, metrics)
