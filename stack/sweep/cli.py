@@ -123,69 +123,77 @@ def _finish(folder: Path, spec: SweepSpec, runs: tuple[Run, ...], meta: dict) ->
     return summary
 
 
-def run(args) -> int:
-    """Everything after argument parsing; returns the exit code."""
+def _check_worker_options(args) -> None:
     if args.workers is not None and args.workers < 1:
         raise ArgumentError(f"--workers must be >= 1, got {args.workers}")
     if args.scheduler and args.workers is not None:
         raise ArgumentError("--workers does not apply to --scheduler (the cluster has its own workers)")
-    spec = load_sweep(args.sweep)
-    base = load(spec.scenario)
-    runs = expand(spec, base)
-    folder = _folder(args, spec)
-    _write_inputs(folder, spec, base, runs)
-    records = read_records(folder / RESULTS)
-    keys = {r.key for r in runs}
-    done = records.done() & keys
-    todo = [r for r in runs if r.key not in done]
+
+
+def _print_plan(folder: Path, spec: SweepSpec, base, runs: tuple[Run, ...], records, done: set, todo: list,
+                resume: bool) -> None:
+    """Where the sweep goes, how many runs it has and how many are left; warns of records it no longer has."""
     print(f"sweep folder: {folder}")
     print(f"{spec.name}: {len(runs)} runs of {base.name} ({_axes_text(spec)})"
-          + (f"; {len(done)} already recorded, {len(todo)} to run" if args.resume else ""))
-    stale = len(set(records.by_key) - keys)
+          + (f"; {len(done)} already recorded, {len(todo)} to run" if resume else ""))
+    stale = len(set(records.by_key) - {r.key for r in runs})
     if stale:
         print(f"  {stale} recorded runs are not part of this sweep any more (the sweep or its scenario changed); "
               "they are left in the file and out of the table")
-    started = time.perf_counter()
-    complete = True
-    description = "nothing to run"
-    if todo:
-        failed = sum(not success(r["metrics"], "closed_loop") for k, r in records.by_key.items() if k in done)
-        errors = 0
-        # Absolute: the workers write these folders, and a Dask worker's working directory need not be ours.
-        root = (folder / "runs").resolve()
-        tasks = (Task(r, f"{spec.source} run {r.index}", _run_folder(root, r) if args.full_logs else None)
-                 for r in todo)
-        from tqdm import tqdm
 
-        with _executor(args) as pool, ResultWriter(folder / RESULTS) as writer, \
-                tqdm(total=len(runs), initial=len(done), unit="run", desc=spec.name, disable=None,
-                     dynamic_ncols=True) as bar:
-            description = pool.description
-            bar.write(f"running on a {description}")
 
-            def on_record(rec: dict) -> None:
-                nonlocal failed, errors
-                writer.append(rec)
-                if rec["status"] != "ok":
-                    errors += 1
-                elif not success(rec["metrics"], "closed_loop"):
-                    failed += 1
-                bar.set_postfix({"closed-loop failed": failed, "errors": errors}, refresh=False)
-                bar.update(1)
+def _tasks(args, spec: SweepSpec, folder: Path, todo: list[Run]):
+    """One task per run still to do, with its stack-run folder when --full-logs asks for one."""
+    # Absolute: the workers write these folders, and a Dask worker's working directory need not be ours.
+    root = (folder / "runs").resolve()
+    return (Task(r, f"{spec.source} run {r.index}", _run_folder(root, r) if args.full_logs else None)
+            for r in todo)
 
-            def on_interrupt(n: int) -> None:
-                bar.write(f"interrupted: waiting for the {n} runs in progress (Ctrl-C again to abandon them)")
 
-            def on_abandon() -> None:
-                bar.write("interrupted again: abandoning the runs in progress (--resume runs them again)")
-                pool.abandon()
+def _run_todo(args, spec: SweepSpec, folder: Path, runs: tuple[Run, ...], records, done: set,
+              todo: list[Run]) -> tuple[bool, str]:
+    """Run what is left, appending each record as it arrives; returns (complete, executor description)."""
+    failed = sum(not success(r["metrics"], "closed_loop") for k, r in records.by_key.items() if k in done)
+    errors = 0
+    tasks = _tasks(args, spec, folder, todo)
+    from tqdm import tqdm
 
-            complete = run_all(tasks, pool.executor, pool.slots, on_record, on_interrupt, on_abandon=on_abandon)
-    wall = time.perf_counter() - started
-    meta = {"name": spec.name, "sweep": f"`{spec.source}`", "scenario": f"`{spec.scenario}` ({base.name})",
+    with _executor(args) as pool, ResultWriter(folder / RESULTS) as writer, \
+            tqdm(total=len(runs), initial=len(done), unit="run", desc=spec.name, disable=None,
+                 dynamic_ncols=True) as bar:
+        description = pool.description
+        bar.write(f"running on a {description}")
+
+        def on_record(rec: dict) -> None:
+            nonlocal failed, errors
+            writer.append(rec)
+            if rec["status"] != "ok":
+                errors += 1
+            elif not success(rec["metrics"], "closed_loop"):
+                failed += 1
+            bar.set_postfix({"closed-loop failed": failed, "errors": errors}, refresh=False)
+            bar.update(1)
+
+        def on_interrupt(n: int) -> None:
+            bar.write(f"interrupted: waiting for the {n} runs in progress (Ctrl-C again to abandon them)")
+
+        def on_abandon() -> None:
+            bar.write("interrupted again: abandoning the runs in progress (--resume runs them again)")
+            pool.abandon()
+
+        complete = run_all(tasks, pool.executor, pool.slots, on_record, on_interrupt, on_abandon=on_abandon)
+    return complete, description
+
+
+def _report_meta(spec: SweepSpec, base, description: str, wall: float, n_run: int, complete: bool) -> dict:
+    """The report's header: what was swept, when, on what and how long this session took."""
+    return {"name": spec.name, "sweep": f"`{spec.source}`", "scenario": f"`{spec.scenario}` ({base.name})",
             "axes": _axes_text(spec), "when": time.strftime("%Y-%m-%d %H:%M"), "executor": description,
-            "wall": f"{wall:.1f} s for {len(todo)} runs this session" + ("" if complete else " (interrupted)")}
-    summary = _finish(folder, spec, runs, meta)
+            "wall": f"{wall:.1f} s for {n_run} runs this session" + ("" if complete else " (interrupted)")}
+
+
+def _print_outcome(summary: report.Summary, folder: Path, wall: float, complete: bool) -> int:
+    """The success rates and where the report is; returns the exit code they amount to."""
     print(f"plan found {summary.plan_found.text()}")
     for label, rate in summary.success.items():
         print(f"{label.replace('_', ' ')} success {rate.text()}")
@@ -198,6 +206,27 @@ def run(args) -> int:
               file=sys.stderr)
         return EXIT_RUN_ERRORS
     return EXIT_OK
+
+
+def run(args) -> int:
+    """Everything after argument parsing; returns the exit code."""
+    _check_worker_options(args)
+    spec = load_sweep(args.sweep)
+    base = load(spec.scenario)
+    runs = expand(spec, base)
+    folder = _folder(args, spec)
+    _write_inputs(folder, spec, base, runs)
+    records = read_records(folder / RESULTS)
+    done = records.done() & {r.key for r in runs}
+    todo = [r for r in runs if r.key not in done]
+    _print_plan(folder, spec, base, runs, records, done, todo, args.resume)
+    started = time.perf_counter()
+    complete, description = True, "nothing to run"
+    if todo:
+        complete, description = _run_todo(args, spec, folder, runs, records, done, todo)
+    wall = time.perf_counter() - started
+    summary = _finish(folder, spec, runs, _report_meta(spec, base, description, wall, len(todo), complete))
+    return _print_outcome(summary, folder, wall, complete)
 
 
 def _raise_interrupt(signum, frame):

@@ -11,20 +11,18 @@ from __future__ import annotations
 import math
 import re
 import zlib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from stack.scenario import ScenarioError
 # The scenario module's YAML conventions (no aliases, duplicate keys rejected, one-line messages) apply to
 # sweep files too; reusing them keeps one YAML dialect in the project.
-from stack.scenario import _NoAliasLoader, _Reader as _ScenarioReader, _suggest, _yaml_message
+from stack.scenario import _Reader as _ScenarioReader, _suggest, read_yaml_file
 
 FORMAT_VERSION = 1
-MAX_FILE_BYTES = 1_000_000
 MAX_RUNS = 1_000_000
 """A sweep larger than this is almost surely a typo in a grid (and its expansion would exhaust memory)."""
 SEED = "seed"
@@ -144,81 +142,120 @@ def _random_points(r: _Reader, kind: str, params: Any, n: int, paths: tuple[str,
     return tuple(zip(*cols))
 
 
-def _axis(r: _Reader, name: Any, value: Any, sample_seed: int) -> Axis:
+def _axis_paths(r: _Reader, name: Any) -> tuple[str, tuple[str, ...]]:
+    """The axis' key path for messages and the parameter paths its (possibly compound) name lists."""
     if not isinstance(name, str):
         r.fail("axes", f"axis keys must be strings, got {name!r}")
     key = f"axes.{name}"
     paths = tuple(r.path(p, key) for p in name.split(","))
     if len(set(paths)) != len(paths):
         r.fail(key, "names a path twice")
-    if isinstance(value, list):
-        if not value:
-            r.fail(key, "needs at least one value")
-        if len(paths) == 1:
-            points = tuple((freeze(v),) for v in value)
-        else:
-            points = []
-            for i, v in enumerate(value):
-                if not isinstance(v, list) or len(v) != len(paths):
-                    r.fail(f"{key}[{i}]", f"expected a list of {len(paths)} values (one per path), got {v!r}")
-                points.append(tuple(freeze(x) for x in v))
-            points = tuple(points)
-    elif isinstance(value, dict):
-        kinds = [k for k in value if k in SPEC_KINDS]
-        extra = [k for k in value if k not in SPEC_KINDS + ("samples",)]
-        if extra:
-            r.fail(f"{key}.{extra[0]}", f"unknown key{_suggest(str(extra[0]), SPEC_KINDS + ('samples',))}; "
-                                        f"allowed: {', '.join(SPEC_KINDS)}, samples")
-        if len(kinds) != 1:
-            r.fail(key, f"expected a list of values or exactly one of {', '.join(SPEC_KINDS)}")
-        kind = kinds[0]
-        if kind in ("linspace", "range"):
-            if len(paths) > 1:
-                r.fail(key, f"{kind} sets one path; give a compound axis its points as a list of lists")
-            if "samples" in value:
-                r.fail(f"{key}.samples", f"only random axes (uniform, normal) take samples; {kind} fixes its count")
-            if kind == "linspace":
-                a, b, n = r.numbers(value[kind], f"{key}.linspace", 3)
-                n = r.number(n, f"{key}.linspace[2]", integer=True)
-                if n < 1:
-                    r.fail(f"{key}.linspace[2]", f"the number of points must be >= 1, got {n}")
-                points = tuple((round(float(v), GRID_DECIMALS),) for v in np.linspace(a, b, n))
-            else:
-                raw = value[kind]
-                if not isinstance(raw, list) or len(raw) not in (2, 3):
-                    r.fail(f"{key}.range", f"expected [start, stop] or [start, stop, step] (integers, stop "
-                                           f"excluded), got {raw!r}")
-                args = r.numbers(raw, f"{key}.range", len(raw), integer=True)
-                if len(args) == 3 and args[2] == 0:
-                    r.fail(f"{key}.range[2]", "step must not be 0")
-                points = tuple((v,) for v in range(*args))
-                if not points:
-                    r.fail(f"{key}.range", f"range({', '.join(map(str, args))}) is empty")
-                if len(points) > MAX_RUNS:
-                    r.fail(f"{key}.range", f"gives {len(points)} values, more than the limit of {MAX_RUNS}")
-        else:
-            if "samples" not in value:
-                r.fail(f"{key}.samples", f"is required with {kind}: how many values to draw")
-            n = r.number(value["samples"], f"{key}.samples", integer=True)
-            if not 1 <= n <= MAX_RUNS:
-                r.fail(f"{key}.samples", f"must be within [1, {MAX_RUNS}], got {n}")
-            # One stream per axis, keyed by its name: adding or reordering axes leaves each axis' samples alone.
-            rng = np.random.default_rng([sample_seed, zlib.crc32(name.encode("utf-8"))])
-            points = _random_points(r, kind, value[kind], n, paths, key, rng)
-    else:
-        r.fail(key, f"expected a list of values or a mapping with one of {', '.join(SPEC_KINDS)}, got {value!r}")
+    return key, paths
+
+
+def _listed_points(r: _Reader, value: list, paths: tuple[str, ...], key: str) -> tuple[tuple, ...]:
+    """Points written out as a list: plain values for one path, one list of values per point for several."""
+    if not value:
+        r.fail(key, "needs at least one value")
+    if len(paths) == 1:
+        return tuple((freeze(v),) for v in value)
+    points = []
+    for i, v in enumerate(value):
+        if not isinstance(v, list) or len(v) != len(paths):
+            r.fail(f"{key}[{i}]", f"expected a list of {len(paths)} values (one per path), got {v!r}")
+        points.append(tuple(freeze(x) for x in v))
+    return tuple(points)
+
+
+def _spec_kind(r: _Reader, value: dict, key: str) -> str:
+    """Which one of SPEC_KINDS a mapping axis uses (its only other allowed key is ``samples``)."""
+    kinds = [k for k in value if k in SPEC_KINDS]
+    extra = [k for k in value if k not in SPEC_KINDS + ("samples",)]
+    if extra:
+        r.fail(f"{key}.{extra[0]}", f"unknown key{_suggest(str(extra[0]), SPEC_KINDS + ('samples',))}; "
+                                    f"allowed: {', '.join(SPEC_KINDS)}, samples")
+    if len(kinds) != 1:
+        r.fail(key, f"expected a list of values or exactly one of {', '.join(SPEC_KINDS)}")
+    return kinds[0]
+
+
+def _linspace_points(r: _Reader, raw: Any, key: str) -> tuple[tuple, ...]:
+    """``linspace: [a, b, n]``: n evenly spaced points from a to b, both included."""
+    a, b, n = r.numbers(raw, f"{key}.linspace", 3)
+    n = r.number(n, f"{key}.linspace[2]", integer=True)
+    if n < 1:
+        r.fail(f"{key}.linspace[2]", f"the number of points must be >= 1, got {n}")
+    return tuple((round(float(v), GRID_DECIMALS),) for v in np.linspace(a, b, n))
+
+
+def _range_points(r: _Reader, raw: Any, key: str) -> tuple[tuple, ...]:
+    """``range: [start, stop]`` or ``[start, stop, step]``: integers as Python's range gives them."""
+    if not isinstance(raw, list) or len(raw) not in (2, 3):
+        r.fail(f"{key}.range", f"expected [start, stop] or [start, stop, step] (integers, stop "
+                               f"excluded), got {raw!r}")
+    args = r.numbers(raw, f"{key}.range", len(raw), integer=True)
+    if len(args) == 3 and args[2] == 0:
+        r.fail(f"{key}.range[2]", "step must not be 0")
+    points = tuple((v,) for v in range(*args))
+    if not points:
+        r.fail(f"{key}.range", f"range({', '.join(map(str, args))}) is empty")
+    if len(points) > MAX_RUNS:
+        r.fail(f"{key}.range", f"gives {len(points)} values, more than the limit of {MAX_RUNS}")
+    return points
+
+
+def _grid_points(r: _Reader, kind: str, value: dict, paths: tuple[str, ...], key: str) -> tuple[tuple, ...]:
+    """A linspace or range axis: one path, its point count fixed by the grid."""
+    if len(paths) > 1:
+        r.fail(key, f"{kind} sets one path; give a compound axis its points as a list of lists")
+    if "samples" in value:
+        r.fail(f"{key}.samples", f"only random axes (uniform, normal) take samples; {kind} fixes its count")
+    if kind == "linspace":
+        return _linspace_points(r, value[kind], key)
+    return _range_points(r, value[kind], key)
+
+
+def _sampled_points(r: _Reader, kind: str, value: dict, paths: tuple[str, ...], key: str, name: str,
+                    sample_seed: int) -> tuple[tuple, ...]:
+    """A uniform or normal axis: ``samples`` draws from the axis' own random stream."""
+    if "samples" not in value:
+        r.fail(f"{key}.samples", f"is required with {kind}: how many values to draw")
+    n = r.number(value["samples"], f"{key}.samples", integer=True)
+    if not 1 <= n <= MAX_RUNS:
+        r.fail(f"{key}.samples", f"must be within [1, {MAX_RUNS}], got {n}")
+    # One stream per axis, keyed by its name: adding or reordering axes leaves each axis' samples alone.
+    rng = np.random.default_rng([sample_seed, zlib.crc32(name.encode("utf-8"))])
+    return _random_points(r, kind, value[kind], n, paths, key, rng)
+
+
+def _check_seeds(r: _Reader, paths: tuple[str, ...], points: tuple[tuple, ...], key: str) -> None:
+    """Every value an axis gives the seed is an integer >= 0 (a bool is not a seed, though Python calls it int)."""
     for j, p in enumerate(paths):
         if p == SEED:
             for i, pt in enumerate(points):
                 s = pt[j]
                 if isinstance(s, bool) or not isinstance(s, int) or s < 0:
                     r.fail(f"{key}[{i}]", f"seeds must be integers >= 0, got {s!r}")
+
+
+def _axis(r: _Reader, name: Any, value: Any, sample_seed: int) -> Axis:
+    key, paths = _axis_paths(r, name)
+    if isinstance(value, list):
+        points = _listed_points(r, value, paths, key)
+    elif isinstance(value, dict):
+        kind = _spec_kind(r, value, key)
+        if kind in ("linspace", "range"):
+            points = _grid_points(r, kind, value, paths, key)
+        else:
+            points = _sampled_points(r, kind, value, paths, key, name, sample_seed)
+    else:
+        r.fail(key, f"expected a list of values or a mapping with one of {', '.join(SPEC_KINDS)}, got {value!r}")
+    _check_seeds(r, paths, points, key)
     return Axis(name, paths, points)
 
 
-def parse_sweep(data: Any, source: str, folder: Path, default_name: str = "sweep") -> SweepSpec:
-    """Check a parsed sweep document; ``folder`` is where a relative ``scenario`` path starts."""
-    r = _Reader(source)
+def _check_document(r: _Reader, data: Any) -> None:
+    """The document is a mapping of known top-level keys in a format version this stack reads."""
     if data is None:
         r.fail("", "the file is empty; a sweep needs at least scenario and axes")
     if not isinstance(data, dict):
@@ -228,9 +265,18 @@ def parse_sweep(data: Any, source: str, folder: Path, default_name: str = "sweep
             r.fail(str(k), f"unknown key{_suggest(str(k), TOP_KEYS)}; allowed: {', '.join(TOP_KEYS)}")
     if "version" in data and (isinstance(data["version"], bool) or data["version"] != FORMAT_VERSION):
         r.fail("version", f"this stack reads sweep format {FORMAT_VERSION}, got {data['version']!r}")
+
+
+def _sweep_name(r: _Reader, data: dict, default_name: str) -> str:
+    """The sweep name; it names the output folder, so it must be a plain folder name."""
     name = data.get("name", default_name)
     if not isinstance(name, str) or not name or any(c in name for c in "/\\\0") or name.startswith("."):
         r.fail("name", f"expected a plain name usable as a folder name, got {name!r}")
+    return name
+
+
+def _scenario_file(r: _Reader, data: dict, folder: Path) -> Path:
+    """The base scenario file, resolved against the sweep file's folder; it must exist."""
     if "scenario" not in data:
         r.fail("scenario", "is required: the base scenario file, relative to this sweep file")
     if not isinstance(data["scenario"], str) or not data["scenario"]:
@@ -238,16 +284,32 @@ def parse_sweep(data: Any, source: str, folder: Path, default_name: str = "sweep
     scenario = (folder / data["scenario"]).resolve()
     if not scenario.is_file():
         r.fail("scenario", f"no such file: {data['scenario']} (looked for {scenario})")
+    return scenario
+
+
+def _combine(r: _Reader, data: dict) -> str:
     combine = data.get("combine", "product")
     if combine not in COMBINE:
         r.fail("combine", f"expected one of {', '.join(COMBINE)}, got {combine!r}")
+    return combine
+
+
+def _sample_seed(r: _Reader, data: dict) -> int:
     sample_seed = r.number(data.get("sample_seed", 0), "sample_seed", integer=True)
     if sample_seed < 0:
         r.fail("sample_seed", f"must be >= 0, got {sample_seed}")
+    return sample_seed
+
+
+def _axes(r: _Reader, data: dict, sample_seed: int) -> tuple[Axis, ...]:
     raw_axes = data.get("axes") or {}
     if not isinstance(raw_axes, dict):
         r.fail("axes", "expected a mapping from key path to values, e.g. {start.x: [10, 12, 14], seed: {range: [0, 20]}}")
-    axes = tuple(_axis(r, k, v, sample_seed) for k, v in raw_axes.items())
+    return tuple(_axis(r, k, v, sample_seed) for k, v in raw_axes.items())
+
+
+def _overrides(r: _Reader, data: dict) -> tuple[tuple[str, Any], ...]:
+    """The fixed (path, value) settings, values frozen; a seed override must be a valid seed."""
     raw_over = data.get("overrides") or {}
     if not isinstance(raw_over, dict):
         r.fail("overrides", "expected a mapping from key path to value, e.g. {sim.settle_time: 4}")
@@ -259,46 +321,61 @@ def parse_sweep(data: Any, source: str, folder: Path, default_name: str = "sweep
         if p == SEED and (isinstance(v, bool) or not isinstance(v, int) or v < 0):
             r.fail(f"overrides.{k}", f"the seed must be an integer >= 0, got {v!r}")
         overrides.append((p, freeze(v)))
+    return tuple(overrides)
+
+
+def _check_each_path_set_once(r: _Reader, overrides: tuple[tuple[str, Any], ...], axes: tuple[Axis, ...]) -> None:
+    """No path is set by two overrides or axes: which one would win is not something a file should leave open."""
     seen: dict[str, str] = {}
     for where, paths in [(f"overrides.{p}", (p,)) for p, _ in overrides] + [(f"axes.{a.name}", a.paths) for a in axes]:
         for p in paths:
             if p in seen:
                 r.fail(where, f"sets '{p}', which {seen[p]} already sets")
             seen[p] = where
-    spec = SweepSpec(name, source, scenario, combine, axes, tuple(overrides), None, sample_seed)
+
+
+def _check_zip_lengths(r: _Reader, combine: str, axes: tuple[Axis, ...]) -> None:
     if combine == "zip" and axes:
         n0 = len(axes[0].values)
         for a in axes[1:]:
             if len(a.values) != n0:
                 r.fail(f"axes.{a.name}", f"has {len(a.values)} values but axes.{axes[0].name} has {n0}; "
                                          "with combine: zip every axis needs the same number")
+
+
+def _checked_run_count(r: _Reader, data: dict, spec: SweepSpec) -> int | None:
+    """The run count the file declares (None when it declares none), checked against what its axes make."""
     n = spec.n_runs
     if n > MAX_RUNS:
         r.fail("axes", f"the axes make {n} runs, more than the limit of {MAX_RUNS}")
-    runs = None
-    if "runs" in data:
-        runs = r.number(data["runs"], "runs", integer=True)
-        if runs != n:
-            how = " x ".join(str(len(a.values)) for a in axes) if combine == "product" else f"zip of {n}"
-            r.fail("runs", f"the file declares {runs} runs but its axes make {n} ({how or 'no axes'}); "
-                           "fix the axes or the count")
-    return SweepSpec(name, source, scenario, combine, axes, tuple(overrides), runs, sample_seed)
+    if "runs" not in data:
+        return None
+    runs = r.number(data["runs"], "runs", integer=True)
+    if runs != n:
+        how = " x ".join(str(len(a.values)) for a in spec.axes) if spec.combine == "product" else f"zip of {n}"
+        r.fail("runs", f"the file declares {runs} runs but its axes make {n} ({how or 'no axes'}); "
+                       "fix the axes or the count")
+    return runs
+
+
+def parse_sweep(data: Any, source: str, folder: Path, default_name: str = "sweep") -> SweepSpec:
+    """Check a parsed sweep document; ``folder`` is where a relative ``scenario`` path starts."""
+    r = _Reader(source)
+    _check_document(r, data)
+    name = _sweep_name(r, data, default_name)
+    scenario = _scenario_file(r, data, folder)
+    combine = _combine(r, data)
+    sample_seed = _sample_seed(r, data)
+    axes = _axes(r, data, sample_seed)
+    overrides = _overrides(r, data)
+    _check_each_path_set_once(r, overrides, axes)
+    _check_zip_lengths(r, combine, axes)
+    spec = SweepSpec(name, source, scenario, combine, axes, overrides, None, sample_seed)
+    return replace(spec, runs=_checked_run_count(r, data, spec))
 
 
 def load_sweep(path: str | Path) -> SweepSpec:
     """Read and check a sweep file."""
     path = Path(path)
-    src = str(path)
-    if not path.exists():
-        raise SweepError(src, "", "no such file")
-    if path.is_dir():
-        raise SweepError(src, "", "is a directory; give a sweep .yaml file")
-    if path.stat().st_size > MAX_FILE_BYTES:
-        raise SweepError(src, "", f"larger than {MAX_FILE_BYTES} bytes; not a sweep file")
-    try:
-        data = yaml.load(path.read_text(encoding="utf-8"), Loader=_NoAliasLoader)  # noqa: S506 - a SafeLoader
-    except UnicodeDecodeError:
-        raise SweepError(src, "", "is not UTF-8 text") from None
-    except yaml.YAMLError as e:
-        raise SweepError(src, "", f"is not valid YAML: {_yaml_message(e)}") from None
-    return parse_sweep(data, src, path.resolve().parent, default_name=path.stem)
+    data = read_yaml_file(path, SweepError, "sweep")
+    return parse_sweep(data, str(path), path.resolve().parent, default_name=path.stem)
