@@ -107,6 +107,11 @@ def run(args, interrupt: "_Interrupt") -> int:
           f"{pm['length_m']:.1f} m, goal error {pm['goal_position_error_m']:.3f} m / "
           f"{pm['goal_yaw_error_deg']:.2f} deg, min clearance {pm['min_clearance_m']:.2f} m, "
           f"max |hitch| {pm['max_abs_hitch_deg']:.1f} deg")
+    if pm.get("refined"):
+        print(f"refined in {pm['refine_time_s']:.2f} s ({pm['refine_iterations']} iterations): max steer rate "
+              f"{pm['max_steer_rate_deg_s']:.1f} deg/s")
+    elif pm.get("refine_reason") != "not asked for":
+        print(f"not refined ({pm.get('refine_reason')}): the search path is the plan, with its steering jumps")
     _print_runs(metrics)
     print(f"done in {time.perf_counter() - started:.1f} s: {folder}")
     cl = metrics["runs"].get("closed_loop", {})

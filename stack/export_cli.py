@@ -5,8 +5,9 @@ run and controller. ``--check`` compares the recomputed numbers with the ``metri
 without one, with the metrics the log recorded) and fails when they disagree.
 
 The per-tick cross-track error, yaw error and clearance are not taken from the log's error channel: they are
-recomputed from the logged true states, the logged plan and the map and model error of the logged resolved
-scenario, so ``--check`` also catches a wrong error computation in the live loop.
+recomputed from the logged true states, the logged plans (the initial one until a run's first replan, then each
+plan it adopted from its adoption tick on) and the map and model error of the logged resolved scenario, so
+``--check`` also catches a wrong error computation in the live loop. ``replans`` counts the plans a run adopted.
 
 A CLI: the only place here that prints and returns exit codes.
 """
@@ -27,7 +28,7 @@ import yaml
 from stack.core.records import RunResult
 from stack.core.rig import actual_vehicle
 from stack.core.vehicle import VehicleParams
-from stack.metrics import result_metrics, tick_errors
+from stack.metrics import PlanSegment, result_metrics, tick_errors
 from stack.scenario import Scenario, ScenarioError, parse
 from stack.sinks.files import json_ready
 from stack.sinks.mcap_read import PLAN_TOPIC, LogFormatError, LoggedRun, LoggedSession, read_session
@@ -52,25 +53,38 @@ def simulated_rig(session: LoggedSession, scenario: Scenario) -> VehicleParams:
     return actual_vehicle(session.vehicle, scenario.disturbances.model_error)
 
 
-def recomputed_result(session: LoggedSession, run: LoggedRun, scenario: Scenario) -> RunResult:
-    """The logged run with ``e_ct``, ``e_yaw`` and ``clearance`` recomputed as the live loop computes them.
-
-    From the logged true states against the logged plan (reference built with the believed rig, the logged
-    ``vehicle``), with the simulated rig's geometry (:func:`simulated_rig`) and the scenario's map.
-    """
+def plan_segments(session: LoggedSession, run: LoggedRun) -> list[PlanSegment]:
+    """The plans a logged run tracked, in order: the initial plan, then each replan from the tick that adopted it."""
     plan = session.plan
     if plan is None:
         raise LogFormatError(f"{session.path}: no {PLAN_TOPIC} message, so the errors cannot be recomputed")
-    e_ct, e_yaw, clearance = tick_errors(plan.t, plan.x, plan.u, run.result.x, scenario.world, session.vehicle,
-                                         simulated_rig(session, scenario))
+    segments = [PlanSegment(float(plan.t[0]) if len(plan.t) else 0.0, plan.t, plan.x, plan.u)]
+    for i, r in enumerate(run.replans):
+        if len(r.t) == 0:
+            raise LogFormatError(f"{session.path}: run {run.result.run}: replan {i + 1} has no samples")
+        segments.append(PlanSegment(float(r.t[0]), r.t, r.x, r.u))
+    return segments
+
+
+def recomputed_result(session: LoggedSession, run: LoggedRun, scenario: Scenario) -> RunResult:
+    """The logged run with ``e_ct``, ``e_yaw`` and ``clearance`` recomputed as the live loop computes them.
+
+    From the logged true states against the logged plans, piecewise (:func:`plan_segments`; references built with
+    the believed rig, the logged ``vehicle``), with the simulated rig's geometry (:func:`simulated_rig`) and the
+    scenario's map.
+    """
+    e_ct, e_yaw, clearance = tick_errors(run.result.t, run.result.x, plan_segments(session, run), scenario.world,
+                                         session.vehicle, simulated_rig(session, scenario))
     return dataclasses.replace(run.result, e_ct=e_ct, e_yaw=e_yaw, clearance=clearance)
 
 
 def logged_run_metrics(session: LoggedSession, run: LoggedRun, scenario: Scenario) -> dict:
     """The metrics of one logged run: the recomputed arrays go through the one definition that also writes
     metrics.json (:func:`stack.metrics.result_metrics`, with the simulated rig, as the pipeline calls it), so
-    the two cannot drift apart."""
-    return result_metrics(recomputed_result(session, run, scenario), session.goal, simulated_rig(session, scenario))
+    the two cannot drift apart; then ``replans``, the number of plans the run adopted (as the pipeline adds it)."""
+    result = recomputed_result(session, run, scenario)
+    return {**result_metrics(result, session.goal, simulated_rig(session, scenario)),
+            "replans": int(len(run.replans))}
 
 
 def session_rows(session: LoggedSession) -> list[dict]:

@@ -1,6 +1,6 @@
 """The closed loop: the only place where planning, control, sim and sinks meet.
 
-Each tick: measure -> controller.step -> disturb -> plant.step -> StepRecord -> every sink.
+Each tick: measure -> (replan?) -> controller.step -> disturb -> plant.step -> StepRecord -> every sink.
 """
 
 from __future__ import annotations
@@ -11,11 +11,11 @@ from typing import Callable, Iterable
 
 import numpy as np
 
-from stack.core.config import Goal, SimConfig
+from stack.core.config import Goal, ReplanConfig, SimConfig
 from stack.core.goal import in_goal
-from stack.core.records import Controller, RunResult, Sink, StepRecord
+from stack.core.plan import Plan
+from stack.core.records import Controller, Diagnostics, RunResult, Sink, StepRecord
 from stack.core.reference import Reference, tracking_errors
-from stack.core.world import FootprintChecker
 from stack.sim.disturbances import Realisation
 from stack.sim.plant import Plant, PlantState, TickInput
 
@@ -35,11 +35,58 @@ class LoopSetup:
     sim: SimConfig
     """Stop rules."""
 
-    @property
-    def max_ticks(self) -> int:
-        """Ticks until the time limit: the plan's duration plus the settle time, capped."""
-        horizon = min(self.reference.duration + self.sim.settle_time, self.sim.time_limit)
-        return int(np.ceil(horizon / self.plant.period)) + 1
+    def max_ticks(self, reference: Reference) -> int:
+        """Ticks until the time limit: the reference's end plus the settle time, capped."""
+        horizon = min(reference.duration + self.sim.settle_time, self.sim.time_limit)
+        return min(int(np.ceil(horizon / self.plant.period)) + 1, self.realisation.ticks)
+
+
+@dataclass(frozen=True, slots=True)
+class Replanning:
+    """How a run plans again: when (``cfg``) and how (``plan_from``, the planner from a measured state)."""
+
+    cfg: ReplanConfig
+    """Triggers and budget."""
+    plan_from: Callable[[np.ndarray], Plan | None]
+    """A new plan starting at the measured state ``[4]`` (its times from 0), or None when there is none."""
+    believed: object
+    """stack.core.vehicle.VehicleParams the controller's references use."""
+
+
+class _ReplanState:
+    """The replanning bookkeeping of one run: the triggers' memory and the budget spent."""
+
+    def __init__(self, replanning: Replanning | None):
+        self.replanning = replanning
+        self.slack_ticks = 0
+        self.last = -np.inf
+        self.attempts = 0
+        self.times: list[float] = []
+        """When a new plan was adopted."""
+
+    def due(self, t: float, reference: Reference, measured: np.ndarray, last: Diagnostics | None) -> bool:
+        """Whether to replan now: drifted too far, or the tracker kept missing its clearance margin."""
+        r = self.replanning
+        if r is None or not r.cfg.enabled or not np.all(np.isfinite(measured)):
+            return False
+        cfg = r.cfg
+        self.slack_ticks = self.slack_ticks + 1 if last is not None and last.clearance_slack > cfg.max_clearance_slack \
+            else 0
+        if self.attempts >= cfg.max_replans or t - self.last < cfg.min_interval or t >= reference.duration:
+            return False
+        e_ct, e_yaw = tracking_errors(reference, measured, r.believed)
+        drifted = abs(e_ct[0]) > cfg.max_cross_track or abs(e_yaw[0]) > cfg.max_yaw_error
+        return drifted or self.slack_ticks >= cfg.slack_ticks
+
+    def attempt(self, t: float, measured: np.ndarray) -> Plan | None:
+        """Plan from ``measured``; counts against the budget whether or not a plan comes back."""
+        self.attempts += 1
+        self.last = t
+        self.slack_ticks = 0
+        plan = self.replanning.plan_from(measured)
+        if plan is not None:
+            self.times.append(t)
+        return plan
 
 
 def _tick_input(real: Realisation, k: int) -> TickInput:
@@ -48,67 +95,96 @@ def _tick_input(real: Realisation, k: int) -> TickInput:
     return TickInput(real.steer_bias + real.steer_noise[k], real.speed_scale, rate)
 
 
+def _pushed(state: PlantState, real: Realisation, k: int) -> PlantState:
+    """The state after the one-off push, if it lands on tick ``k``."""
+    if k != real.push_tick:
+        return state
+    x = state.x.copy()
+    x[0:2] += real.push[0:2]
+    x[3] += real.push[2]
+    return PlantState(x, state.steer)
+
+
+def _checked(u, diag: Diagnostics, last_u: np.ndarray) -> tuple[np.ndarray, Diagnostics]:
+    """The command as sent: never NaN to the plant (stop where we are and say so)."""
+    u = np.asarray(u, dtype=float)
+    if u.shape != (2,) or not np.all(np.isfinite(u)):
+        return np.array([0.0, last_u[1]]), dataclasses.replace(diag, status="non-finite command replaced",
+                                                               failed=True)
+    return u, diag
+
+
+def _end(setup: LoopSetup, reference: Reference, state: PlantState, t: float, u: np.ndarray,
+         diag: Diagnostics) -> str | None:
+    """Why the run ends at this tick, or None."""
+    event = setup.plant.event(state) or ("controller_failure" if diag.abort else None)
+    if event is not None:
+        return event
+    # At a standstill or creeping: a tracker holding the last reference point answers measurement noise with
+    # centimetre-per-second corrections and would never command exactly zero.
+    if t >= reference.duration - 1e-9 and in_goal(state.x, setup.goal, setup.plant.params) \
+            and abs(u[0]) <= setup.sim.stop_speed:
+        return "goal"
+    return None
+
+
+def _retarget(controller: Controller, plan: Plan, t: float, believed) -> Reference:
+    """The new plan as the controller's reference from time ``t``."""
+    reference = Reference.of_plan(plan, believed, t0=t)
+    controller.retarget(reference)
+    return reference
+
+
 def run(label: str, setup: LoopSetup, controller: Controller, sinks: Iterable[Sink],
-        stop: Callable[[], bool] = lambda: False) -> RunResult:
+        stop: Callable[[], bool] = lambda: False, replanning: Replanning | None = None) -> RunResult:
     """Drive one run to the goal, a failure or the time limit, streaming every tick to the sinks.
 
     ``stop`` is asked before every tick; when it says so (or a ``KeyboardInterrupt`` arrives) the run ends
-    with outcome 'interrupted', every sink having seen every finished tick.
+    with outcome 'interrupted', every sink having seen every finished tick. With ``replanning`` (and a
+    controller that can ``retarget``) the loop plans again from the measured state when a trigger fires.
     """
     sinks = list(sinks)
-    ref, plant, real = setup.reference, setup.plant, setup.realisation
-    checker: FootprintChecker = plant.checker
-    p = plant.params
-    dt = plant.period
-    state = PlantState(real.initial_state(ref.x[0], p), float(ref.u[0, 1]))
+    reference, plant, real = setup.reference, setup.plant, setup.realisation
+    p, dt = plant.params, plant.period
+    state = PlantState(real.initial_state(reference.x[0], p), reference.initial_steer)
     rows: list[StepRecord] = []
-    outcome = "time_limit"
-    last_u = np.array([0.0, state.steer])
+    outcome, last_u, last_diag = "time_limit", np.array([0.0, state.steer]), None
+    replans = _ReplanState(replanning)
+    k = 0
     try:
-        for k in range(min(setup.max_ticks, real.ticks)):
+        while k < setup.max_ticks(reference):
             if stop():
                 outcome = "interrupted"
                 break
             t = k * dt
-            if k == real.push_tick:
-                x = state.x.copy()
-                x[0:2] += real.push[0:2]
-                x[3] += real.push[2]
-                state = PlantState(x, state.steer)
+            state = _pushed(state, real, k)
             measured = state.x + real.measurement_noise[k]
+            new_plan = replans.attempt(t, measured) if replans.due(t, reference, measured, last_diag) else None
+            if new_plan is not None:
+                reference = _retarget(controller, new_plan, t, replanning.believed)
             out = controller.step(t, measured)
-            u, diag = np.asarray(out.u, dtype=float), out.diagnostics
-            if u.shape != (2,) or not np.all(np.isfinite(u)):
-                # Never send NaN to the plant: stop where we are and say so.
-                u = np.array([0.0, last_u[1]])
-                diag = dataclasses.replace(diag, status="non-finite command replaced", failed=True)
+            u, diag = _checked(out.u, out.diagnostics, last_u)
             tick = _tick_input(real, k)
             speed, wheel = plant.delivered(state, u, tick)
-            e_ct, e_yaw = tracking_errors(ref, state.x, p)
+            e_ct, e_yaw = tracking_errors(reference, state.x, p)
             rec = StepRecord(label, k, t, state.x.copy(), measured, u.copy(), np.array([speed, wheel]),
-                             ref.state_at(t), float(e_ct[0]), float(e_yaw[0]), float(checker.clearance(state.x)),
-                             diag)
+                             reference.state_at(t), float(e_ct[0]), float(e_yaw[0]),
+                             float(plant.checker.clearance(state.x)), diag, new_plan)
             rows.append(rec)
             for s in sinks:
                 s.step(rec)
-            event = plant.event(state) or ("controller_failure" if diag.abort else None)
-            if event is not None:
-                outcome = event
-                break
-            # At a standstill or creeping: a tracker holding the last reference point answers measurement
-            # noise with centimetre-per-second corrections and would never command exactly zero.
-            if t >= ref.duration - 1e-9 and in_goal(state.x, setup.goal, p) and abs(u[0]) <= setup.sim.stop_speed:
-                outcome = "goal"
+            outcome = _end(setup, reference, state, t, u, diag) or outcome
+            if outcome != "time_limit":
                 break
             state = plant.step(state, u, tick)
-            last_u = u
             state = PlantState(state.x + real.process_noise[k], state.steer)
+            last_u, last_diag, k = u, diag, k + 1
     except KeyboardInterrupt:
         outcome = "interrupted"
-    return _result(label, rows, outcome)
+    return _result(label, rows, outcome, replans.times)
 
 
-def _result(label: str, rows: list[StepRecord], outcome: str) -> RunResult:
+def _result(label: str, rows: list[StepRecord], outcome: str, replan_times: list[float]) -> RunResult:
     def col(f, shape=()):
         return np.array([f(r) for r in rows], dtype=float).reshape((len(rows),) + shape)
 
@@ -117,4 +193,5 @@ def _result(label: str, rows: list[StepRecord], outcome: str) -> RunResult:
         u_command=col(lambda r: r.u_command, (2,)), u_applied=col(lambda r: r.u_applied, (2,)),
         e_ct=col(lambda r: r.e_ct), e_yaw=col(lambda r: r.e_yaw), clearance=col(lambda r: r.clearance),
         solve_ms=col(lambda r: r.diagnostics.solve_ms), iterations=col(lambda r: r.diagnostics.iterations),
-        failed=np.array([r.diagnostics.failed for r in rows], dtype=bool), outcome=outcome)
+        failed=np.array([r.diagnostics.failed for r in rows], dtype=bool), outcome=outcome,
+        replan_times=np.asarray(replan_times, dtype=float))

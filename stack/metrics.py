@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -46,8 +47,27 @@ def plan_metrics(plan: Plan, goal: Goal, vehicle: VehicleParams, checker: Footpr
         "goal_yaw_error_deg": math.degrees(float(yaw)),
         "max_abs_hitch_deg": math.degrees(float(np.abs(hitch).max())),
         "max_abs_steer_deg": math.degrees(float(np.abs(plan.u[:, 1]).max())),
+        "max_steer_rate_deg_s": math.degrees(max_steer_rate(plan)),
         "min_clearance_m": float(checker.clearance(plan.x).min()),
+        **refine_metrics(plan),
     }
+
+
+def max_steer_rate(plan: Plan) -> float:
+    """The fastest steering the plan asks of the actuator [rad/s]: between commands, or of its own steer state."""
+    steer = plan.steer if plan.steer is not None else plan.u[:, 1]
+    return float(np.abs(np.diff(steer)).max() / plan.dt) if len(steer) > 1 else 0.0
+
+
+def refine_metrics(plan: Plan) -> dict:
+    """Whether the plan is the refined trajectory, why not, and what the refinement cost."""
+    r = plan.refine
+    if r is None:
+        return {"refined": False, "refine_reason": "not asked for"}
+    out = {"refined": r.refined, "refine_reason": r.reason, "refine_time_s": r.time_s, "refine_iterations": r.iterations}
+    if plan.search is not None:
+        out["search_duration_s"] = float(plan.search.t[-1])
+    return out
 
 
 def failed_plan_metrics(stats: PlanStats) -> dict:
@@ -57,22 +77,55 @@ def failed_plan_metrics(stats: PlanStats) -> dict:
             "primitives": stats.generated}
 
 
-def tick_errors(plan_t: np.ndarray, plan_x: np.ndarray, plan_u: np.ndarray, x: np.ndarray, world: World,
-                believed: VehicleParams, actual: VehicleParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per tick of the true states ``x[N, 4]``: cross-track error [m], yaw error [rad] and clearance [m].
+@dataclass(frozen=True, slots=True)
+class PlanSegment:
+    """A plan the tracker followed from ``t_start`` until the next segment's start (or the run's end)."""
 
-    As the live loop computes them: the reference is built from the plan with the ``believed`` rig (the one
-    the planner and the tracker use), while the true rig's trailer position and bodies come from the
-    ``actual`` one (the plant's, :func:`stack.core.rig.actual_vehicle`).
+    t_start: float
+    """When the plan was adopted [s] (the initial plan: its first sample time)."""
+    t: np.ndarray
+    """``[N]`` the plan's sample times on the run's clock [s] (a replan's shifted to when it was adopted)."""
+    x: np.ndarray
+    """``[N, 4]`` planned states."""
+    u: np.ndarray
+    """``[N, 2]`` planned inputs."""
+
+
+ADOPTION_TOLERANCE_S = 1e-9
+"""A tick counts as at or after a segment's start when it is at most this much earlier [s] (float round-off)."""
+
+
+def tick_errors(t: np.ndarray, x: np.ndarray, segments, world: World, believed: VehicleParams,
+                actual: VehicleParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per tick of the true states ``x[N, 4]`` at ``t[N]``: cross-track error [m], yaw error [rad], clearance [m].
+
+    As the live loop computes them: piecewise, each tick against the reference of the last
+    :class:`PlanSegment` of ``segments`` (ordered by ``t_start``) adopted at or before it, the first segment also
+    covering any earlier tick. The references are built from the plans with the ``believed`` rig (the one the
+    planner and the tracker use), while the true rig's trailer position and bodies come from the ``actual`` one
+    (the plant's, :func:`stack.core.rig.actual_vehicle`).
     """
     x = np.asarray(x, dtype=float).reshape(-1, 4)
-    reference = Reference.from_samples(plan_t, plan_x, plan_u, believed)
+    t = np.asarray(t, dtype=float).reshape(-1)
+    segments = list(segments)
+    if not segments or len(t) != len(x):
+        raise ValueError(f"tick_errors needs a plan segment and one time per state ({len(t)} times, {len(x)} states)")
+    starts = np.array([s.t_start for s in segments], dtype=float)
+    if np.any(np.diff(starts) < 0):
+        raise ValueError(f"plan segments out of order: starts {starts.tolist()}")
+    which = np.maximum(np.searchsorted(starts, t + ADOPTION_TOLERANCE_S, side="right") - 1, 0)
     checker = FootprintChecker.build(world, actual)
     e_ct, e_yaw, clearance = np.empty(len(x)), np.empty(len(x)), np.empty(len(x))
+    for i, seg in enumerate(segments):
+        ticks = np.flatnonzero(which == i)
+        if len(ticks) == 0:
+            continue
+        reference = Reference.from_samples(seg.t, seg.x, seg.u, believed)
+        for j in range(0, len(ticks), _TICK_BLOCK):
+            block = ticks[j:j + _TICK_BLOCK]
+            e_ct[block], e_yaw[block] = tracking_errors(reference, x[block], actual)
     for i in range(0, len(x), _TICK_BLOCK):
-        block = slice(i, i + _TICK_BLOCK)
-        e_ct[block], e_yaw[block] = tracking_errors(reference, x[block], actual)
-        clearance[block] = checker.clearance(x[block])
+        clearance[i:i + _TICK_BLOCK] = checker.clearance(x[i:i + _TICK_BLOCK])
     return e_ct, e_yaw, clearance
 
 

@@ -13,14 +13,16 @@ from typing import Callable, Iterable
 import numpy as np
 
 from stack.control import NmpcTracker, OpenLoopReplay
-from stack.core.config import ControllerConfig
+from stack.core.angles import wrap_angle
+from stack.core.config import ControllerConfig, StartPose
+from stack.core.kinematics import trailer_axle
 from stack.core.map_context import MapContext
 from stack.core.plan import Plan, PlanningFailed
 from stack.core.records import Controller, RunContext, RunResult, Sink
 from stack.core.reference import Reference
 from stack.core.rig import actual_vehicle
 from stack.core.vehicle import VehicleParams
-from stack.loop import LoopSetup, run
+from stack.loop import LoopSetup, Replanning, run
 from stack.metrics import failed_plan_metrics, plan_metrics, result_metrics
 from stack.planning import clearance_cap
 from stack.planning import plan as run_planner
@@ -69,9 +71,34 @@ def _loop_setup(sc: Scenario, world: MapContext, rig: VehicleParams, reference: 
     """The plant of the simulated rig and the disturbances both runs meet."""
     period = sc.controller.dt
     plant = Plant(rig, period, sc.sim.substeps, world.checker_for(rig), sc.disturbances.model_error.steer_lag)
-    ticks = int(np.ceil(min(reference.duration + sc.sim.settle_time, sc.sim.time_limit) / period)) + 2
+    # Room for replans to lengthen the run (each kind's samples do not depend on how many are drawn).
+    ticks = int(np.ceil(min(3.0 * (reference.duration + sc.sim.settle_time), sc.sim.time_limit) / period)) + 2
     realisation = realise(sc.disturbances, ticks, period, np.random.SeedSequence(seed))
     return LoopSetup(reference, plant, realisation, sc.goal, sc.sim)
+
+
+def start_from_state(x: np.ndarray, vehicle: VehicleParams) -> StartPose | None:
+    """The planner's start pose of a rig state (None where the hitch is beyond what a plan may start from)."""
+    hitch = float(wrap_angle(x[2] - x[3]))
+    if abs(hitch) > vehicle.max_hitch:
+        return None
+    tx, ty = trailer_axle(np.asarray(x, dtype=float), vehicle)
+    return StartPose(float(tx), float(ty), float(wrap_angle(x[3])), hitch)
+
+
+def _replanning(sc: Scenario, world: MapContext, vehicle: VehicleParams, clock) -> Replanning:
+    """The closed loop's replanning: the scenario's planner (refinement included) from the measured state."""
+
+    def plan_from(measured: np.ndarray) -> Plan | None:
+        start = start_from_state(measured, vehicle)
+        if start is None:
+            return None
+        try:
+            return run_planner(world, vehicle, start, sc.goal, sc.planner, clock)
+        except PlanningFailed:
+            return None
+
+    return Replanning(sc.controller.replan, plan_from, vehicle)
 
 
 def run_scenario(sc: Scenario, seed: int, sinks: Iterable[Sink], progress: Callable[[str], None] = lambda s: None,
@@ -103,7 +130,7 @@ def run_scenario(sc: Scenario, seed: int, sinks: Iterable[Sink], progress: Calla
         return Outcome(metrics, None, e, {}, False, world, rig)
     metrics["plan"] = plan_metrics(plan, sc.goal, vehicle, world.checker)
     begin(plan, plan.explored, RUNS)
-    reference = Reference.from_samples(plan.t, plan.x, plan.u, vehicle)
+    reference = Reference.of_plan(plan, vehicle)
     setup = _loop_setup(sc, world, rig, reference, seed)
     results: dict[str, RunResult] = {}
     metrics["runs"] = {}
@@ -113,8 +140,9 @@ def run_scenario(sc: Scenario, seed: int, sinks: Iterable[Sink], progress: Calla
             controller = OpenLoopReplay(reference)
         else:
             controller = make_tracker(reference, vehicle, sc.controller, world)
-        result = run(label, setup, controller, sinks, stop)
-        m = result_metrics(result, sc.goal, rig)
+        result = run(label, setup, controller, sinks, stop,
+                     _replanning(sc, world, vehicle, clock) if label == "closed_loop" else None)
+        m = {**result_metrics(result, sc.goal, rig), "replans": int(len(result.replan_times))}
         results[label] = result
         metrics["runs"][label] = m
         for s in sinks:

@@ -17,7 +17,7 @@ from stack.core.kinematics import trailer_axle
 from stack.pipeline import Outcome, TrackerFactory, run_scenario
 from stack.scenario import Scenario, ScenarioError, dump
 from stack.sinks.csv_sink import CsvSink
-from stack.sinks.files import PLAN_COLUMNS, plan_table, write_csv, write_json, write_text
+from stack.sinks.files import PLAN_FILE_COLUMNS, plan_table, write_csv, write_json, write_text
 from stack.sinks.mcap_sink import McapSink
 from stack.sinks.rerun_sink import RerunSink, recording_id
 from stack.sinks.summary_plot import write_summary_png
@@ -39,7 +39,9 @@ def new_run_folder(base: Path, name: str, now: _dt.datetime) -> Path:
 def write_outputs(folder: Path, sc: Scenario, out: Outcome) -> None:
     """``plan.csv`` (when there is a plan) and ``summary.png`` of a finished run."""
     if out.plan is not None:
-        write_csv(folder / "plan.csv", PLAN_COLUMNS, plan_table(out.plan, sc.vehicle))
+        write_csv(folder / "plan.csv", PLAN_FILE_COLUMNS, plan_table(out.plan, sc.vehicle))
+        if out.plan.search is not None:
+            write_csv(folder / "plan_search.csv", PLAN_FILE_COLUMNS, plan_table(out.plan.search, sc.vehicle))
     runs = {label: {"t": r.t, "u": r.u_applied, "trailer_xy": trailer_axle(r.x, out.rig), "e_ct": r.e_ct}
             for label, r in out.results.items() if len(r.t)}
     tree = out.plan.explored if out.plan is not None else out.failure.explored

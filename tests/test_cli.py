@@ -22,7 +22,7 @@ from stack.scenario import load
 
 ROOT = Path(__file__).resolve().parents[1]
 BAD = Path(__file__).resolve().parent / "data" / "bad"
-PLAN_HEADER = "t,x_r,y_r,psi1,psi2,x_t,y_t,v_r,delta_f"
+PLAN_HEADER = "t,x_r,y_r,psi1,psi2,x_t,y_t,v_r,delta_f,steer"
 PLAN_KEYS = {"found", "planning_time_s", "expansions", "length_m", "goal_position_error_m", "goal_yaw_error_deg"}
 
 

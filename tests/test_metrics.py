@@ -15,7 +15,7 @@ from stack.core.reference import Reference, tracking_errors
 from stack.core.rig import actual_vehicle, hold
 from stack.core.vehicle import VehicleParams
 from stack.core.world import FootprintChecker, World
-from stack.metrics import SETTLE_TRAVEL_M, path_length, result_metrics, tick_errors, trailer_travel
+from stack.metrics import SETTLE_TRAVEL_M, PlanSegment, path_length, result_metrics, tick_errors, trailer_travel
 from stack.sinks.files import json_ready
 
 P = VehicleParams()
@@ -119,9 +119,17 @@ def rig_with_model_error():
     return DT * np.arange(60), plan_x, plan_u, x, world, actual
 
 
+def ticks_of(x: np.ndarray) -> np.ndarray:
+    return DT * np.arange(len(x))
+
+
+def one_plan(plan_t, plan_x, plan_u) -> list[PlanSegment]:
+    return [PlanSegment(0.0, plan_t, plan_x, plan_u)]
+
+
 def test_tick_errors_match_the_live_loops_per_tick_computation(rig_with_model_error):
     plan_t, plan_x, plan_u, x, world, actual = rig_with_model_error
-    e_ct, e_yaw, clearance = tick_errors(plan_t, plan_x, plan_u, x, world, P, actual)
+    e_ct, e_yaw, clearance = tick_errors(ticks_of(x), x, one_plan(plan_t, plan_x, plan_u), world, P, actual)
     ref = Reference.from_samples(plan_t, plan_x, plan_u, P)  # what stack.loop does each tick
     checker = FootprintChecker.build(world, actual)
     for k, xk in enumerate(x):
@@ -132,12 +140,48 @@ def test_tick_errors_match_the_live_loops_per_tick_computation(rig_with_model_er
 
 def test_tick_errors_use_the_believed_rig_for_the_reference_and_the_true_rig_for_the_state(rig_with_model_error):
     plan_t, plan_x, plan_u, x, world, actual = rig_with_model_error
-    right = np.array(tick_errors(plan_t, plan_x, plan_u, x, world, P, actual))
+    segments = one_plan(plan_t, plan_x, plan_u)
+    right = np.array(tick_errors(ticks_of(x), x, segments, world, P, actual))
     for believed, true in ((P, P), (actual, actual), (actual, P)):
-        wrong = np.array(tick_errors(plan_t, plan_x, plan_u, x, world, believed, true))
+        wrong = np.array(tick_errors(ticks_of(x), x, segments, world, believed, true))
         assert np.abs(wrong[0] - right[0]).max() > 0.01  # cross-track differs by centimetres
 
 
 def test_tick_errors_of_no_ticks_are_empty(rig_with_model_error):
     plan_t, plan_x, plan_u, _, world, actual = rig_with_model_error
-    assert all(a.shape == (0,) for a in tick_errors(plan_t, plan_x, plan_u, np.zeros((0, 4)), world, P, actual))
+    assert all(a.shape == (0,) for a in tick_errors(np.zeros(0), np.zeros((0, 4)), one_plan(plan_t, plan_x, plan_u),
+                                                    world, P, actual))
+
+
+def replan_of(x0: np.ndarray, t0: float, ticks: int = 40) -> PlanSegment:
+    """A plan from ``x0`` steering the other way, adopted at ``t0`` (its times shifted to the run's clock)."""
+    x, u = [x0], np.column_stack((-np.ones(ticks), -0.3 * np.sin(np.linspace(0.0, np.pi, ticks))))
+    for uk in u[:-1]:
+        x.append(hold(x[-1], uk, DT, P))
+    return PlanSegment(t0, t0 + DT * np.arange(ticks), np.array(x), u)
+
+
+def test_tick_errors_are_piecewise_over_the_adopted_plans(rig_with_model_error):
+    """As the live loop after replans: each tick against the last plan adopted at or before it."""
+    plan_t, plan_x, plan_u, x, world, actual = rig_with_model_error
+    t = ticks_of(x)
+    segments = one_plan(plan_t, plan_x, plan_u) + [replan_of(x[10], t[10]), replan_of(x[20], t[20])]
+    e_ct, e_yaw, clearance = tick_errors(t, x, segments, world, P, actual)
+    checker = FootprintChecker.build(world, actual)
+    for k, xk in enumerate(x):
+        seg = segments[0 if k < 10 else 1 if k < 20 else 2]
+        ct, yaw = tracking_errors(Reference.from_samples(seg.t, seg.x, seg.u, P), xk, actual)
+        assert (e_ct[k], e_yaw[k], clearance[k]) == pytest.approx((ct[0], yaw[0], float(checker.clearance(xk))),
+                                                                 rel=1e-12, abs=1e-15)
+    single = tick_errors(t, x, segments[:1], world, P, actual)[0]
+    np.testing.assert_array_equal(single[:10], e_ct[:10])
+    assert np.abs(single[10:] - e_ct[10:]).max() > 0.05
+
+
+def test_tick_errors_reject_segments_out_of_order_or_missing(rig_with_model_error):
+    plan_t, plan_x, plan_u, x, world, actual = rig_with_model_error
+    t = ticks_of(x)
+    with pytest.raises(ValueError, match="out of order"):
+        tick_errors(t, x, [replan_of(x[20], t[20]), replan_of(x[10], t[10])], world, P, actual)
+    with pytest.raises(ValueError, match="segment"):
+        tick_errors(t, x, [], world, P, actual)

@@ -3,8 +3,8 @@
 The plant's steering angle is not measured (the measured state is the 4-vector of the model), so the
 tracker carries the actuator angle as a state of its own problem and assumes the last command it sent is
 the angle in force when the next period starts (the rig model ramps the actuator to its command within a
-period); before the first command it assumes ``initial_steer`` (default: the plan's steer at the first
-step's time). With ``cfg.estimate_bias`` a :class:`ModelErrorObserver` estimates a constant steering bias
+period); before the first command it assumes ``initial_steer`` (default: the plan's actuator angle at
+its start). With ``cfg.estimate_bias`` a :class:`ModelErrorObserver` estimates a constant steering bias
 (and the speed scale error) and the prediction model adds the bias to the wheel angle.
 
 After ``cfg.max_consecutive_failures`` failed solves in a row the tracker gives up: it commands a stop and
@@ -112,7 +112,7 @@ class NmpcTracker:
         self._g = problem.constraints
         self._observer = ModelErrorObserver(vehicle, cfg.observer, cfg.substeps) if cfg.estimate_bias else None
         if initial_steer is None:
-            initial_steer = float(reference.input_at(reference.t[0])[1])
+            initial_steer = reference.initial_steer
         self._steer = float(np.clip(initial_steer, -vehicle.max_steer, vehicle.max_steer))
         self._w: np.ndarray | None = None
         self._lam_x = np.zeros(self._ocp.layout.n_w)
@@ -171,10 +171,22 @@ class NmpcTracker:
         if abort:
             status = f"gave up after {self._failures_in_row} failed solves in a row ({status})"
         self._remember(t, y if valid else None, u)
+        lay = self._ocp.layout
+        slack = float(self._w[lay.s].max()) if lay.s.size else 0.0
         diag = Diagnostics(solve_ms=solve_ms, iterations=int(iterations), status=status, failed=not ok,
-                           predicted=self._w[self._ocp.layout.z[:, :4]].copy(), reference=np.array(x_ref),
-                           bias_estimate=self.bias_estimate, abort=abort)
+                           predicted=self._w[lay.z[:, :4]].copy(), reference=np.array(x_ref),
+                           bias_estimate=self.bias_estimate, abort=abort, clearance_slack=slack)
         return ControlOutput(u, diag)
+
+    def retarget(self, reference: Reference) -> None:
+        """Track ``reference`` from the next step on (a replan); the estimates and the actuator state carry over.
+
+        The next solve starts from a rollout of the new reference, as the first one did.
+        """
+        self._reference = reference
+        self._w = None
+        self._lam_x = np.zeros(self._ocp.layout.n_w)
+        self._lam_g = np.zeros(self._ocp.layout.n_g)
 
     def _observe(self, t: float, y: np.ndarray) -> None:
         """Feed the observer the last tick: the previous measurement, the actuator then, the command, and ``y``."""

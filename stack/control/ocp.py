@@ -130,6 +130,7 @@ class _Stage:
     model: ca.Function
     cover: DiscCover | None
     interpolant: ca.Function | None
+    hitch_limit: float
 
     def view(self, name: str):
         return self.params.view(self.p, name)
@@ -194,8 +195,7 @@ def _declare_stage(b: NlpBuilder, st: _Stage, z_prev, k: int):
     b.rows("dyn", z - ca.vertcat(x_next, steer_cmd), 0.0, 0.0)
     b.residuals(*_input_residuals(st, z, u, k))
     b.residuals(*_tracking_residuals(st, z, k + 1, float(np.sqrt(st.cfg.w_terminal)) if k == n - 1 else 1.0))
-    limit = hitch_limit(veh)
-    b.rows("hitch", z[2] - z[3], -limit, limit)
+    b.rows("hitch", z[2] - z[3], -st.hitch_limit, st.hitch_limit)
     if st.cover is not None:
         _clearance_rows(b, st, z, k)
     return z
@@ -218,7 +218,8 @@ def build_tracking_ocp(vehicle: VehicleParams, cfg: ControllerConfig, cover: Dis
     params = parameter_layout(cfg.horizon, cover.count if use_clearance and interp is None else 0,
                               2 if use_clearance else 0)
     p = ca.SX.sym("p", params.size)
-    st = _Stage(vehicle, cfg, params, p, stage_model(vehicle, cfg.dt, cfg.substeps), cover, interp)
+    st = _Stage(vehicle, cfg, params, p, stage_model(vehicle, cfg.dt, cfg.substeps), cover, interp,
+                hitch_limit(vehicle))
     b = NlpBuilder()
     z = b.variable("z", NZ, -INF, INF)
     b.rows("dyn", z - ca.vertcat(st.view("x0"), st.view("steer0")), 0.0, 0.0)

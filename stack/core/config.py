@@ -51,6 +51,33 @@ class PaperPlannerConfig:
 
 
 @dataclass(frozen=True, slots=True)
+class RefineConfig:
+    """Trajectory refinement after the search: one optimal control problem on the rig model (planner.refine)."""
+
+    enabled: bool = param(True, "refine the search path into a trajectory the rig can drive (else use it as is)")
+    clearance_margin: float = param(0.25, "soft clearance both bodies keep from the map where there is room [m]",
+                                    lo=0.0, hi=2.0)
+    clearance_floor: float = param(0.03, "hard minimum clearance of both bodies' exact footprints [m]", lo=0.0,
+                                   hi=1.0)
+    w_clearance: float = param(200.0, "price per metre of clearance below the margin, per stage", lo=0.0, hi=1e6)
+    clearance_sharpness: float = param(40.0, "soft-min sharpness over a body's discs [1/m]", lo=1.0, hi=1e4)
+    w_steer_rate: float = param(1.0, "weight on steering rate [s^2/rad^2]", lo=0.0, hi=1e6)
+    w_accel: float = param(1.0, "weight on acceleration [s^4/m^2]", lo=0.0, hi=1e6)
+    w_speed: float = param(0.5, "weight on speed away from the search's (progress) [s^2/m^2]", lo=0.0, hi=1e6)
+    w_path: float = param(0.05, "weak pull of the trailer axle towards the search path [1/m^2]", lo=0.0, hi=1e6)
+    goal_position: float = param(0.01, "the refined trailer axle ends this close to the goal [m]", lo=0.001,
+                                 hi=10.0)
+    goal_yaw: float = param(0.2, "and within this trailer heading error", deg=True, lo=0.01, hi=180.0)
+    extra_time: float = param(1.0, "time beyond the search path's duration, to slow down and stop [s]", lo=0.0,
+                              hi=60.0)
+    substeps: int = param(2, "RK4 steps per period of the refinement's rig model", lo=1, hi=100)
+    check_substeps: int = param(10, "RK4 steps per period of the replay that checks the result", lo=1, hi=1000)
+    car_discs: int = param(8, "discs covering the car body in the clearance rows", lo=1, hi=50)
+    trailer_discs: int = param(6, "discs covering the trailer body in the clearance rows", lo=1, hi=50)
+    max_iter: int = param(300, "IPOPT iteration cap", lo=1, hi=100000)
+
+
+@dataclass(frozen=True, slots=True)
 class PlannerConfig:
     """Which planner runs, its budget, and the tunables of the default Hybrid A* (all in one place)."""
 
@@ -91,6 +118,7 @@ class PlannerConfig:
     car_discs: int = param(4, "discs covering the car body in the search's clearance pre-check", lo=1, hi=50)
     trailer_discs: int = param(3, "discs covering the trailer body in the search's clearance pre-check", lo=1, hi=50)
     paper: PaperPlannerConfig = param(PaperPlannerConfig(), "the paper's algorithm (algorithm: paper)")
+    refine: RefineConfig = param(RefineConfig(), "trajectory refinement of the search path")
 
 
 @dataclass(frozen=True, slots=True)
@@ -135,6 +163,21 @@ class IpoptConfig:
 
 
 @dataclass(frozen=True, slots=True)
+class ReplanConfig:
+    """When the closed loop plans again from the measured state (the open-loop replay never does)."""
+
+    enabled: bool = param(True, "replan when the rig has drifted from the plan or the tracker cannot keep clear")
+    max_cross_track: float = param(0.5, "replan when the measured trailer is this far from the planned path [m]",
+                                   lo=0.01, hi=100.0)
+    max_yaw_error: float = param(20.0, "or its heading this far from the path's", deg=True, lo=0.1, hi=180.0)
+    max_clearance_slack: float = param(0.15, "or the tracker's prediction misses its clearance margin by this much "
+                                             "[m] for `slack_ticks` ticks in a row", lo=0.0, hi=10.0)
+    slack_ticks: int = param(5, "ticks in a row the clearance slack must persist", lo=1, hi=10000)
+    max_replans: int = param(3, "replans per run at most (the budget)", lo=0, hi=1000)
+    min_interval: float = param(2.0, "seconds between two replans at least", lo=0.0, hi=1e4)
+
+
+@dataclass(frozen=True, slots=True)
 class ControllerConfig:
     """The NMPC tracker (multiple shooting, IPOPT by default)."""
 
@@ -172,6 +215,7 @@ class ControllerConfig:
                                               "the run ends with outcome controller_failure", lo=1, hi=100000)
     observer: ObserverConfig = param(ObserverConfig(), "the model-error observer (with estimate_bias)")
     ipopt: IpoptConfig = param(IpoptConfig(), "IPOPT options")
+    replan: ReplanConfig = param(ReplanConfig(), "replanning in the closed loop")
 
 
 @dataclass(frozen=True, slots=True)

@@ -36,6 +36,20 @@ class PlanStats:
 
 
 @dataclass(frozen=True, slots=True)
+class RefineStats:
+    """How the trajectory refinement went."""
+
+    refined: bool
+    """True when the plan is the refined trajectory; False when it is the search path."""
+    reason: str
+    """'refined', or why the search path was kept."""
+    time_s: float
+    """Wall time of the refinement [s]."""
+    iterations: int
+    """IPOPT iterations."""
+
+
+@dataclass(frozen=True, slots=True)
 class Plan:
     """A planned path sampled at a fixed period; row k's inputs hold from ``t[k]`` to ``t[k+1]``."""
 
@@ -51,6 +65,18 @@ class Plan:
     """The search tree."""
     stats: PlanStats
     """Search statistics."""
+    steer: np.ndarray | None = None
+    """``[N]`` the steering actuator's angle at each sample (a refined plan); None: the search's inputs are wheel
+    angles held over each sample, and the actuator starts at ``u[0, 1]``."""
+    refine: RefineStats | None = None
+    """How the refinement went (None when it was not asked for)."""
+    search: "Plan | None" = None
+    """The search path a refined plan came from."""
+
+    @property
+    def initial_steer(self) -> float:
+        """The actuator angle the plan starts from [rad]."""
+        return float(self.steer[0]) if self.steer is not None else float(self.u[0, 1])
 
     @property
     def dt(self) -> float:

@@ -28,6 +28,8 @@ class Diagnostics:
     """Estimated steering bias [rad] (offset-free tracking), 0 when not estimated."""
     abort: bool = False
     """True when the controller gave up (too many failed solves in a row): the run ends as controller_failure."""
+    clearance_slack: float = 0.0
+    """The largest amount by which the predicted horizon misses its clearance margin [m] (0: it keeps it)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -45,6 +47,14 @@ class Controller(Protocol):
 
     def step(self, t: float, measured: np.ndarray) -> ControlOutput:
         """The command to apply from ``t`` for one control period, given the measured state ``[4]``."""
+        ...
+
+
+class Retargetable(Controller, Protocol):
+    """A controller that can take a new reference mid-run (the loop's replanning needs one)."""
+
+    def retarget(self, reference) -> None:
+        """Track ``reference`` (a stack.core.reference.Reference) from the next step on."""
         ...
 
 
@@ -76,6 +86,8 @@ class StepRecord:
     """Exact footprint clearance of both bodies [m]."""
     diagnostics: Diagnostics
     """The controller's diagnostics for this tick."""
+    replan: object = None
+    """The plan adopted at this tick (a stack.core.plan.Plan, its times from this tick's), None when none was."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -108,6 +120,8 @@ class RunResult:
     """``[N]`` solver failure per tick."""
     outcome: str
     """'goal', 'collision', 'jackknife', 'left_map', 'time_limit', 'controller_failure' or 'interrupted'."""
+    replan_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    """Times at which the loop adopted a new plan [s]."""
 
 
 class Sink(Protocol):

@@ -16,23 +16,32 @@ class Reference:
     """Planned states and inputs against time; beyond the last sample the final state holds at rest."""
 
     t: np.ndarray
-    """``[N]`` sample times [s], uniformly spaced from 0."""
+    """``[N]`` sample times [s], uniformly spaced (from 0, or from when a replan adopted it)."""
     x: np.ndarray
     """``[N, 4]`` planned car states (x_r, y_r, psi1, psi2), yaw angles unwrapped."""
     u: np.ndarray
     """``[N, 2]`` planned inputs (v_r, delta_f), held from t[k] to t[k+1]."""
     trailer_xy: np.ndarray
     """``[N, 2]`` planned trailer axle positions."""
+    initial_steer: float
+    """The steering actuator's angle at the start [rad] (the plan's; ``u[0, 1]`` for a search path)."""
 
     @staticmethod
-    def from_samples(t: np.ndarray, x: np.ndarray, u: np.ndarray, p: VehicleParams) -> "Reference":
+    def from_samples(t: np.ndarray, x: np.ndarray, u: np.ndarray, p: VehicleParams,
+                     initial_steer: float | None = None) -> "Reference":
         """Build from a plan's arrays; unwraps the yaw angles so interpolation is continuous."""
         x = np.array(x, dtype=float)
         x[:, 2:] = np.unwrap(x[:, 2:], axis=0)
         arrays = (np.asarray(t, dtype=float), x, np.asarray(u, dtype=float), trailer_axle(x, p))
         for a in arrays:
             a.setflags(write=False)
-        return Reference(*arrays)
+        steer = float(arrays[2][0, 1]) if initial_steer is None else float(initial_steer)
+        return Reference(*arrays, steer)
+
+    @staticmethod
+    def of_plan(plan, p: VehicleParams, t0: float = 0.0) -> "Reference":
+        """The reference of a :class:`stack.core.plan.Plan` (its actuator start included), its times from ``t0``."""
+        return Reference.from_samples(np.asarray(plan.t) + t0, plan.x, plan.u, p, plan.initial_steer)
 
     @property
     def duration(self) -> float:

@@ -13,11 +13,14 @@ from stack.core.plan import Plan
 from stack.core.vehicle import VehicleParams
 
 PLAN_COLUMNS = ("t", "x_r", "y_r", "psi1", "psi2", "x_t", "y_t", "v_r", "delta_f")
+PLAN_FILE_COLUMNS = PLAN_COLUMNS + ("steer",)
+"""plan.csv: ``delta_f`` is the steer command held from t_k to t_k+1, ``steer`` the actuator's angle at t_k."""
 
 
 def plan_table(plan: Plan, p: VehicleParams) -> np.ndarray:
-    """The plan as rows of :data:`PLAN_COLUMNS`."""
-    return np.column_stack((plan.t, plan.x, trailer_axle(plan.x, p), plan.u))
+    """The plan as rows of :data:`PLAN_FILE_COLUMNS` (a search path's actuator angle is its held wheel angle)."""
+    steer = plan.steer if plan.steer is not None else plan.u[:, 1]
+    return np.column_stack((plan.t, plan.x, trailer_axle(plan.x, p), plan.u, steer))
 
 
 def write_csv(path: Path, columns, rows: np.ndarray) -> None:

@@ -1,4 +1,4 @@
-"""Reading back what :class:`stack.sinks.mcap_sink.McapSink` wrote: runs and plan as arrays, nothing recomputed.
+"""Reading back what :class:`stack.sinks.mcap_sink.McapSink` wrote: runs, plan and replans as arrays, as logged.
 
 The reader is the other half of the writer's format, so it lives beside it; metrics are computed elsewhere
 (``stack-metrics``) from what this returns.
@@ -24,6 +24,8 @@ from stack.sinks.mcap_sink import SCHEMA_PREFIX
 
 PLAN_TOPIC = "/plan/states"
 """Where the writer logs the plan's arrays (one message)."""
+REPLAN = "replan"
+"""``/<run>/replan``: where the writer logs each plan a run adopted mid-run (one message per replan)."""
 UNFINISHED = "interrupted"
 """The outcome given to a run whose ``run/<label>`` record is missing (the writer stopped before end_run)."""
 
@@ -33,31 +35,36 @@ class LogFormatError(ValueError):
 
 
 @dataclass(frozen=True, slots=True)
-class LoggedRun:
-    """One run as logged."""
-
-    result: RunResult
-    """The run's arrays as logged (the error channel's too); ``outcome`` from its ``run/<label>`` record."""
-    x_reference: np.ndarray
-    """``[N, 4]`` the time-indexed reference state per tick."""
-    finished: bool
-    """False when the log ends before the run's end record."""
-    recorded_metrics: dict | None
-    """The metrics the loop passed to ``end_run``, when it got that far."""
-
-
-@dataclass(frozen=True, slots=True)
 class LoggedPlan:
-    """The plan the runs tracked, from ``/plan/states``."""
+    """A plan as logged: the one the runs started on (``/plan/states``), or one a run adopted (``/<run>/replan``)."""
 
     t: np.ndarray
-    """``[N]`` sample times [s]."""
+    """``[N]`` sample times [s]; a replan's on the run's clock, ``t[0]`` the time of the tick that adopted it."""
     x: np.ndarray
     """``[N, 4]`` planned states."""
     u: np.ndarray
     """``[N, 2]`` planned inputs (v_r, delta_f)."""
     gear: np.ndarray
     """``[N]`` gear (-1 reverse, +1 forward, 0 rest)."""
+    steer: np.ndarray | None = None
+    """``[N]`` the steering actuator's angle per sample [rad], None when the plan had none (or the log predates it)."""
+
+
+@dataclass(frozen=True, slots=True)
+class LoggedRun:
+    """One run as logged."""
+
+    result: RunResult
+    """The run's arrays as logged (the error channel's too); ``outcome`` from its ``run/<label>`` record,
+    ``replan_times`` from its replans."""
+    x_reference: np.ndarray
+    """``[N, 4]`` the time-indexed reference state per tick."""
+    finished: bool
+    """False when the log ends before the run's end record."""
+    recorded_metrics: dict | None
+    """The metrics the loop passed to ``end_run``, when it got that far."""
+    replans: tuple[LoggedPlan, ...] = ()
+    """The plans the run adopted mid-run, in the order it adopted them (times on the run's clock)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -108,8 +115,16 @@ def _plan(message: dict) -> LoggedPlan:
     def rows(key, width):
         return np.array([[_num(v) for v in r] for r in message[key]], dtype=float).reshape(-1, width)
 
+    steer = message.get("steer") or None  # empty: the plan had no actuator state; absent: an older log
     return LoggedPlan(t=np.array([_num(v) for v in message["t"]], dtype=float), x=rows("x", 4), u=rows("u", 2),
-                      gear=np.array(message["gear"], dtype=int))
+                      gear=np.array(message["gear"], dtype=int),
+                      steer=None if steer is None else np.array([_num(v) for v in steer], dtype=float))
+
+
+def _replans(messages: dict[str, list[dict]], label: str) -> tuple[LoggedPlan, ...]:
+    """A run's replans in adoption order (a replan's first sample time is the tick that adopted it)."""
+    plans = [_plan(m) for m in messages.get(f"/{label}/{REPLAN}", [])]
+    return tuple(sorted(plans, key=lambda p: p.t[0] if len(p.t) else np.inf))
 
 
 def _run(label: str, messages: dict[str, list[dict]], end: dict | None, path: Path) -> LoggedRun:
@@ -121,6 +136,7 @@ def _run(label: str, messages: dict[str, list[dict]], end: dict | None, path: Pa
     # A tick is written topic by topic; an interrupted writer can leave the last tick on only some of them.
     n = min(len(state), len(inputs), len(ref), len(errors), len(solver))
     keys = ("x_r", "y_r", "psi1", "psi2")
+    replans = _replans(messages, label)
 
     def states(rows, sub=None):
         return np.array([[_num((r[sub] if sub else r)[k]) for k in keys] for r in rows[:n]]).reshape(n, 4)
@@ -137,9 +153,11 @@ def _run(label: str, messages: dict[str, list[dict]], end: dict | None, path: Pa
                        u_command=pairs("command"), u_applied=pairs("applied"), e_ct=col(errors, "e_ct"),
                        e_yaw=col(errors, "e_yaw"), clearance=col(errors, "clearance"),
                        solve_ms=col(solver, "solve_ms"), iterations=col(solver, "iterations", int),
-                       failed=col(solver, "failed", bool), outcome=end["outcome"] if end else UNFINISHED)
+                       failed=col(solver, "failed", bool), outcome=end["outcome"] if end else UNFINISHED,
+                       replan_times=np.array([p.t[0] for p in replans if len(p.t)], dtype=float))
     recorded = json.loads(end["metrics_json"]) if end and "metrics_json" in end else None
-    return LoggedRun(result=result, x_reference=states(ref), finished=end is not None, recorded_metrics=recorded)
+    return LoggedRun(result=result, x_reference=states(ref), finished=end is not None, recorded_metrics=recorded,
+                     replans=replans)
 
 
 # What mcap and its decompressors raise on a damaged or foreign file (CRC failures are ValueErrors).
@@ -171,7 +189,7 @@ def _read(path: Path, validate_crcs: bool) -> LoggedSession:
         scenario = meta["scenario"]
         labels = tuple(json.loads(scenario["runs"]))
         topics = [f"/{label}/{name}" for label in labels for name in ("state", "input", "reference", "errors",
-                                                                       "solver")] + [PLAN_TOPIC]
+                                                                       "solver", REPLAN)] + [PLAN_TOPIC]
         messages: dict[str, list[dict]] = {}
         for schema, channel, message in reader.iter_messages(topics=topics, log_time_order=False):
             if schema is None or not schema.name.startswith(SCHEMA_PREFIX):

@@ -17,6 +17,9 @@ content at 0, so two recordings of the same run are identical)::
     /plan/scene                       foxglove.SceneUpdate: planned car and trailer paths
     /plan/explored                    foxglove.SceneUpdate: the explored primitive tree
     /plan/states                      trailer_stack.Plan: the plan's arrays
+    /<run>/replan                     trailer_stack.Plan at each tick that adopted a new plan: its arrays, times on
+                                      the run's clock (from the adoption tick's time); drawn in /<run>/scene as
+                                      the entity <run>/replan (its trailer path), which the next replan replaces
     /<run>/scene                      foxglove.SceneUpdate per tick: bodies, hitch, trace segment, NMPC horizon
     /<run>/tf/car, /<run>/tf/trailer  foxglove.FrameTransform per tick: map -> <run>/car, map -> <run>/trailer
     /<run>/state                      trailer_stack.State per tick: true and measured state, hitch, trailer axle
@@ -70,12 +73,15 @@ CUSTOM_SCHEMAS = (
     ("Solver", "Controller diagnostics; predicted and reference are [N + 1][4] state rows, empty without a horizon.",
      _TICK + (("solve_ms", "num"), ("iterations", "int"), ("status", "str"), ("failed", "bool"),
               ("bias_estimate", "num"), ("predicted", "rows"), ("reference", "rows"))),
-    ("Plan", "The planned path: times [s], states [N][4], inputs [N][2], gear (-1 reverse, +1 forward, 0 rest).",
-     (("t", "nums"), ("x", "rows"), ("u", "rows"), ("gear", "ints"))),
+    ("Plan", "The planned path: times [s], states [N][4], inputs [N][2], gear (-1 reverse, +1 forward, 0 rest), "
+             "the steering actuator's angle [N] [rad] (empty when the plan has none: a search path). A replan's "
+             "times are on the run's clock, starting at the tick that adopted it.",
+     (("t", "nums"), ("x", "rows"), ("u", "rows"), ("gear", "ints"), ("steer", "nums"))),
 )
 PER_TICK_CUSTOM = ("state", "input", "reference", "errors", "solver")
 """Custom topics written once per tick of each run, ``/<run>/<name>`` with schema ``trailer_stack.<Name>``."""
 
+REPLAN_COLOUR = (0.95, 0.75, 0.1)
 RUN_COLOURS = (("open_loop", (0.92, 0.47, 0.12)), ("closed_loop", (0.16, 0.43, 0.92)))
 OTHER_RUN_COLOUR = (0.6, 0.25, 0.8)
 LINE_STRIP, LINE_LOOP, LINE_LIST = 0, 1, 2
@@ -191,6 +197,12 @@ def _grid(t: float, grid, values: np.ndarray, z: float) -> dict:
             "data": base64.b64encode(np.ascontiguousarray(values, dtype=np.uint8).tobytes()).decode("ascii")}
 
 
+def plan_message(t, plan) -> dict:
+    """The ``trailer_stack.Plan`` message of a plan whose times are ``t`` (its own, or shifted to the run's clock)."""
+    return {"t": _rows(t), "x": _rows(plan.x), "u": _rows(plan.u), "gear": [int(g) for g in np.asarray(plan.gear)],
+            "steer": [] if plan.steer is None else _rows(plan.steer)}
+
+
 def _tree_lines(tree_xy: np.ndarray, rgb, a: float) -> dict:
     """All primitives of one kind as one LINE_LIST: few JSON objects however many primitives were explored.
 
@@ -222,6 +234,7 @@ class McapSink:
         self._channels: dict[str, int] = {}
         self._sequence: dict[int, int] = {}
         self._vehicle = None
+        self._believed = None
         self._last_trailer: dict[str, np.ndarray] = {}
         self._has_horizon: set[str] = set()
         self._closed = False
@@ -230,7 +243,8 @@ class McapSink:
 
     def begin(self, context: RunContext) -> None:
         """Write the scenario metadata and the static scene at time 0."""
-        self._vehicle = context.rig  # the runs are drawn as the simulated rig; the plan as the believed one
+        self._vehicle = context.rig  # the runs are drawn as the simulated rig; the plans as the believed one
+        self._believed = context.vehicle
         w = self._writer
         w.add_metadata("scenario", {"name": context.scenario_name, "seed": str(context.seed),
                                     "runs": json.dumps(list(context.runs)), "resolved_yaml": context.resolved_yaml})
@@ -248,15 +262,16 @@ class McapSink:
         plan = context.plan
         if plan is not None:
             p = context.vehicle
+            lines = [_line(LINE_STRIP, _points(plan.x[:, :2]), (0.8, 0.6, 0.25), 0.05),
+                     _line(LINE_STRIP, _points(trailer_axle(plan.x, p)), (0.12, 0.6, 0.28), 0.05)]
+            if plan.search is not None:  # the Hybrid A* path the plan was refined from, thin and grey
+                lines.append(_line(LINE_STRIP, _points(trailer_axle(plan.search.x, p)), (0.6, 0.6, 0.6), 0.02))
             self._publish("/plan/scene", "foxglove.SceneUpdate", 0.0, {"deletions": [], "entities": [_entity(
-                0.0, "plan", lines=[_line(LINE_STRIP, _points(plan.x[:, :2]), (0.8, 0.6, 0.25), 0.05),
-                                    _line(LINE_STRIP, _points(trailer_axle(plan.x, p)), (0.12, 0.6, 0.28), 0.05)])]})
-            self._publish("/plan/states", SCHEMA_PREFIX + "Plan", 0.0, {
-                "t": _rows(plan.t), "x": _rows(plan.x), "u": _rows(plan.u),
-                "gear": [int(g) for g in np.asarray(plan.gear)]})
+                0.0, "plan", lines=lines)]})
+            self._publish("/plan/states", SCHEMA_PREFIX + "Plan", 0.0, plan_message(plan.t, plan))
 
     def step(self, record: StepRecord) -> None:
-        """Write one tick of one run to every per-tick topic."""
+        """Write one tick of one run to every per-tick topic, and the plan it adopted, if it replanned."""
         p, run, t = self._vehicle, record.run, float(record.t)
         x_arr = np.asarray(record.x, dtype=float)
         # One call per geometry function for everything this tick draws: numpy's per-call cost dominates here.
@@ -290,8 +305,14 @@ class McapSink:
             self._publish(f"/{run}/tf/{body}", "foxglove.FrameTransform", t, {
                 "timestamp": stamp, "parent_frame_id": MAP_FRAME, "child_frame_id": f"{run}/{body}",
                 "translation": pose["position"], "rotation": pose["orientation"]}, run)
-        self._publish(f"/{run}/scene", "foxglove.SceneUpdate", t,
-                      {"deletions": [], "entities": self._run_entities(run, record, x_arr, tr)}, run)
+        entities = self._run_entities(run, record, x_arr, tr)
+        if record.replan is not None:
+            plan = record.replan
+            # As the loop adopts it (Reference.of_plan(plan, believed, t0=t)): its times from this tick's.
+            self._publish(f"/{run}/replan", SCHEMA_PREFIX + "Plan", t, plan_message(np.asarray(plan.t) + t, plan), run)
+            entities.append(_entity(t, f"{run}/replan", lines=[_line(LINE_STRIP, _points(trailer_axle(
+                np.asarray(plan.x, dtype=float), self._believed)), REPLAN_COLOUR, 0.06)]))
+        self._publish(f"/{run}/scene", "foxglove.SceneUpdate", t, {"deletions": [], "entities": entities}, run)
 
     def end_run(self, result: RunResult, metrics: dict) -> None:
         """Record how the run ended and the loop's metrics for it."""

@@ -17,8 +17,11 @@ Entity tree::
                                              trace costs O(1) per tick instead of re-logging the growing polyline
     /world/<run>/horizon, .../reference_window   one row per tick (once the controller has one): NMPC prediction
                                              and the reference window it tracked, as trailer-axle paths
+    /world/<run>/replan                      one row per replan, at the tick that adopted it: the new plan's
+                                             trailer-axle path (the latest row up to the cursor is the plan in use)
     /plots/<panel>/<run>/<signal>            scalar series on ``sim_time``, sent in bulk with ``send_columns``
     /plots/<panel>/plan/<signal>             the plan's series on the same time axis
+    /plots/tracking/<run>/replan             a marker per replan at its tick (value: the cross-track error then)
     /scenario, /metrics                      text documents (resolved scenario YAML, metrics JSON)
 
 Runs share the ``sim_time`` timeline (seconds from the start of each run), so scrubbing shows the open-loop replay
@@ -63,6 +66,7 @@ RUN_COLOURS = (("open_loop", (235, 120, 30)), ("closed_loop", (40, 110, 235)))
 OTHER_RUN_COLOUR = (150, 60, 200)
 PLAN_COLOUR = (40, 40, 40)
 TRAILER_PATH_COLOUR = (30, 150, 70)
+REPLAN_COLOUR = (240, 190, 25)
 GOAL_COLOUR = (220, 0, 200)
 
 
@@ -164,6 +168,9 @@ class RerunSink:
         """Per run, how many of its ticks have had their geometry sent."""
         self._last_trailer: dict[str, np.ndarray] = {}
         self._has_horizon: set[str] = set()
+        self._replanned: set[str] = set()
+        """Runs whose replan entities are styled."""
+        self._believed = None
         self._closed = False
 
     # -- Sink protocol -------------------------------------------------------------------------------------
@@ -171,7 +178,8 @@ class RerunSink:
     def begin(self, context: RunContext) -> None:
         """Log the static scene: map, obstacles, explored tree, plan, goal and the plan's series."""
         rec, p = self._rec, context.vehicle
-        self._vehicle = context.rig  # the runs are drawn as the simulated rig; the plan as the believed one
+        self._vehicle = context.rig  # the runs are drawn as the simulated rig; the plans as the believed one
+        self._believed = p
         rec.send_recording_name(f"{context.scenario_name} (seed {context.seed})")
         rec.log("/scenario", rr.TextDocument(context.resolved_yaml, media_type=rr.MediaType.TEXT), static=True)
         rec.log("/world", rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
@@ -187,7 +195,7 @@ class RerunSink:
                                                    radii=0.05, colors=[GOAL_COLOUR], draw_order=30.0), static=True)
 
     def step(self, record: StepRecord) -> None:
-        """Keep one tick; send the run's pending rows once a batch is full."""
+        """Keep one tick; send the run's pending rows once a batch is full. A replan goes out at once."""
         run, d = record.run, record.diagnostics
         ticks = self._ticks.get(run)
         if ticks is None:
@@ -198,6 +206,8 @@ class RerunSink:
                            float(record.e_ct), float(record.e_yaw), float(d.solve_ms),
                            None if d.predicted is None else np.array(d.predicted, dtype=float),
                            None if d.reference is None else np.array(d.reference, dtype=float)))
+        if record.replan is not None:
+            self._log_replan(run, float(record.t), record.replan, float(record.e_ct))
         if len(ticks) - self._sent[run] >= self._batch_ticks:
             self._send_geometry(run)
 
@@ -278,6 +288,10 @@ class RerunSink:
                                                    draw_order=5.0), static=True)
         rec.log("/world/plan/trailer", rr.LineStrips2D([trailer_axle(plan.x, p)], radii=0.035,
                                                        colors=[TRAILER_PATH_COLOUR], draw_order=5.0), static=True)
+        if plan.search is not None:  # the Hybrid A* path the plan was refined from, thin and grey
+            rec.log("/world/plan/search_trailer", rr.LineStrips2D([trailer_axle(plan.search.x, p)], radii=0.015,
+                                                                  colors=[(150, 150, 150)], draw_order=4.0),
+                    static=True)
         values = {"steer_deg": np.degrees(plan.u[:, 1]), "speed": plan.u[:, 0],
                   "hitch_deg": np.degrees(wrap_angle(plan.x[:, 2] - plan.x[:, 3]))}
         for i, (panel, signal, legend) in enumerate(PLAN_SIGNALS):
@@ -286,6 +300,20 @@ class RerunSink:
                     static=True)
             rec.send_columns(path, indexes=[rr.TimeColumn(TIMELINE, duration=plan.t)],
                              columns=rr.Scalars.columns(scalars=values[signal]))
+
+    def _log_replan(self, run: str, t: float, plan, e_ct: float) -> None:
+        """The plan ``run`` adopted at ``t``: its trailer path in the scene and a marker in the tracking panel."""
+        rec, line, marker = self._rec, f"/world/{run}/replan", f"/plots/tracking/{run}/replan"
+        if run not in self._replanned:
+            self._replanned.add(run)
+            rec.log(line, rr.LineStrips2D.from_fields(radii=[0.05], colors=[REPLAN_COLOUR], draw_order=12.0),
+                    static=True)
+            rec.log(marker, rr.SeriesPoints(names=[f"{run} replan"], colors=[REPLAN_COLOUR], markers=["diamond"],
+                                            marker_sizes=[6.0]), static=True)
+        index = [rr.TimeColumn(TIMELINE, duration=[t])]
+        path = trailer_axle(np.asarray(plan.x, dtype=float), self._believed)
+        rec.send_columns(line, indexes=index, columns=rr.LineStrips2D.columns(strips=[path]))
+        rec.send_columns(marker, indexes=index, columns=rr.Scalars.columns(scalars=[e_ct]))
 
     def _style_run(self, run: str) -> None:
         """Colours, widths and names of a run's entities, logged once as static components.

@@ -58,7 +58,13 @@ def _draw_bodies(ax, plan: Plan, p: VehicleParams, every_s: float = 1.5) -> None
 
 def _draw_inputs(ax_steer, ax_hitch, plan: Plan, p: VehicleParams, runs) -> None:
     lim = math.degrees(p.max_steer)
-    ax_steer.step(plan.t, np.degrees(plan.u[:, 1]), where="post", color="k", lw=1.2, label="delta_f (plan)")
+    if plan.search is not None:
+        ax_steer.step(plan.search.t, np.degrees(plan.search.u[:, 1]), where="post", color="0.6", lw=1.0,
+                      label="delta_f (search path)")
+    if plan.steer is not None:
+        ax_steer.plot(plan.t, np.degrees(plan.steer), color="k", lw=1.2, label="steer (plan, ramped)")
+    else:
+        ax_steer.step(plan.t, np.degrees(plan.u[:, 1]), where="post", color="k", lw=1.2, label="delta_f (plan)")
     for label, run in (runs or {}).items():
         ax_steer.plot(run["t"], np.degrees(run["u"][:, 1]), lw=0.9, label=f"delta_f, {label}")
     for s in (-1, 1):
@@ -117,6 +123,9 @@ def write_summary_png(path: Path, title: str, world: World, grid: OccupancyGrid,
         tr = trailer_axle(plan.x, p)
         ax_tree.plot(tr[:, 0], tr[:, 1], color="k", lw=1.6, label="chosen path")
         _draw_bodies(ax_path, plan, p)
+        if plan.search is not None:
+            st = trailer_axle(plan.search.x, p)
+            ax_path.plot(st[:, 0], st[:, 1], color="0.5", lw=1.0, ls=":", label="trailer axle (search path)")
         ax_path.plot(tr[:, 0], tr[:, 1], color="tab:green", lw=1.4, label="trailer axle (plan)")
         ax_path.plot(plan.x[:, 0], plan.x[:, 1], color="tab:orange", lw=1.4, label="car rear axle (plan)")
         for (label, run), color in zip((runs or {}).items(), ("tab:blue", "tab:purple")):

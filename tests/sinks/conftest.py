@@ -4,10 +4,13 @@ ticks) and the loop's calling sequence, offered as fixtures so that tests need n
 
 Nothing here plans or controls: the "runs" follow the plan with a seeded drift, the closed-loop one carrying a
 predicted horizon and a reference window like the NMPC's, so the sinks see every kind of record they will get.
+With ``replan_at`` the closed-loop run adopts a new plan (steering the other way, from its true state) at that
+tick, as stack.loop does: from then on it follows that plan and its errors are to it.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,14 +45,27 @@ class Session:
     """metrics.json as the pipeline builds it: result_metrics of each run."""
 
 
-def _plan(p: VehicleParams, ticks: int) -> Plan:
+def _rollout(x0: np.ndarray, ticks: int, p: VehicleParams, turn: float) -> tuple[np.ndarray, np.ndarray]:
+    """States and inputs of a reversing arc from ``x0``, steering up to ``turn`` [rad] and back."""
     x = np.empty((ticks, 4))
     u = np.zeros((ticks, 2))
-    x[0] = (8.0, 5.0, 0.0, 0.0)
+    x[0] = x0
     u[:-1, 0] = -1.0
-    u[:-1, 1] = 0.25 * np.sin(np.linspace(0.0, np.pi, ticks - 1))
+    u[:-1, 1] = turn * np.sin(np.linspace(0.0, np.pi, ticks - 1))
     for k in range(ticks - 1):
         x[k + 1] = hold(x[k], u[k], DT, p)
+    return x, u
+
+
+def _replan(x0: np.ndarray, ticks: int, p: VehicleParams, explored: ExploredTree) -> Plan:
+    """A plan from ``x0`` (its times from 0, as a replan's are) that steers the other way, with its actuator angle."""
+    x, u = _rollout(x0, ticks, p, -0.3)
+    return Plan(t=DT * np.arange(ticks), x=x, u=u, gear=np.where(u[:, 0] < 0, -1, 0), explored=explored,
+                stats=PlanStats("synthetic", "found", 1, 1, 0.0), steer=np.concatenate(([u[0, 1]], u[:-1, 1])))
+
+
+def _plan(p: VehicleParams, ticks: int) -> Plan:
+    x, u = _rollout(np.array([8.0, 5.0, 0.0, 0.0]), ticks, p, 0.25)
     steer = np.linspace(-0.6, 0.6, 5)[:, None] * np.array([0.0, 1.0]) + np.array([-1.0, 0.0])
     prim = hold_rollout(x[0], steer, DT, 10, p)  # [S, P, 4]
     tree = ExploredTree(trailer_xy=np.swapaxes(trailer_axle(prim, p), 0, 1),
@@ -60,13 +76,16 @@ def _plan(p: VehicleParams, ticks: int) -> Plan:
 
 
 def _run(label: str, plan: Plan, ticks: int, world: World, p: VehicleParams, rng: np.random.Generator,
-         with_horizon: bool) -> tuple[list[StepRecord], RunResult]:
+         with_horizon: bool, replan_at: int | None = None) -> tuple[list[StepRecord], RunResult]:
     ref = Reference.from_samples(plan.t, plan.x, plan.u, p)
     checker = FootprintChecker.build(world, p)
     records = []
     x = plan.x[0] + np.array([0.0, 0.1, 0.02, 0.02])
     for k in range(ticks):
         t = k * DT
+        new_plan = _replan(x, ticks - k + 5, p, plan.explored) if k == replan_at else None
+        if new_plan is not None:
+            ref = Reference.of_plan(new_plan, p, t0=t)
         u_cmd = ref.input_at(t) + np.array([0.0, 0.02 * np.sin(k)])
         u_app = u_cmd + np.array([0.0, 0.01])
         e_ct, e_yaw = tracking_errors(ref, x, p)
@@ -80,7 +99,8 @@ def _run(label: str, plan: Plan, ticks: int, world: World, p: VehicleParams, rng
             diag = Diagnostics()
         records.append(StepRecord(run=label, k=k, t=t, x=x.copy(), x_measured=x + rng.normal(0, 0.01, 4),
                                   u_command=u_cmd, u_applied=u_app, x_reference=ref.state_at(t), e_ct=float(e_ct[0]),
-                                  e_yaw=float(e_yaw[0]), clearance=float(checker.clearance(x)), diagnostics=diag))
+                                  e_yaw=float(e_yaw[0]), clearance=float(checker.clearance(x)), diagnostics=diag,
+                                  replan=new_plan))
         x = hold(x, u_app, DT, p) + rng.normal(0, 0.002, 4)
     stack = lambda f: np.array([f(r) for r in records])  # noqa: E731
     result = RunResult(run=label, t=stack(lambda r: r.t), x=stack(lambda r: r.x),
@@ -89,29 +109,38 @@ def _run(label: str, plan: Plan, ticks: int, world: World, p: VehicleParams, rng
                        e_ct=stack(lambda r: r.e_ct), e_yaw=stack(lambda r: r.e_yaw),
                        clearance=stack(lambda r: r.clearance), solve_ms=stack(lambda r: r.diagnostics.solve_ms),
                        iterations=stack(lambda r: r.diagnostics.iterations),
-                       failed=stack(lambda r: r.diagnostics.failed), outcome="goal" if with_horizon else "time_limit")
+                       failed=stack(lambda r: r.diagnostics.failed), outcome="goal" if with_horizon else "time_limit",
+                       replan_times=np.array([r.t for r in records if r.replan is not None], dtype=float))
     return records, result
 
 
-def make_session(seed: int = 3, ticks: dict | None = None) -> Session:
-    """A session with an open-loop run of 40 ticks and a closed-loop run of 33 (different, to catch mix-ups)."""
+def make_session(seed: int = 3, ticks: dict | None = None, replan_at: int | None = None) -> Session:
+    """A session with an open-loop run of 40 ticks and a closed-loop run of 33 (different, to catch mix-ups).
+
+    With ``replan_at`` the closed-loop run replans at that tick, and the initial plan carries an actuator angle.
+    """
     ticks = ticks or {"open_loop": 40, "closed_loop": 33}
     p = VehicleParams()
     world = World.build((-12.0, 0.0, 14.0, 10.0), [[(-6, 0.5), (-2, 0.5), (-2, 2.5), (-6, 2.5)],
                                                      [(2, 8), (6, 8), (5, 9.5)]], resolution=0.2)
     grid = rasterise(world)
     plan = _plan(p, 45)
+    if replan_at is not None:
+        plan = dataclasses.replace(plan, steer=np.concatenate(([0.0], plan.u[:-1, 1])))
     end = trailer_axle(plan.x[-1], p)
     goal = Goal(x=float(end[0]), y=float(end[1]), yaw=float(plan.x[-1, 3]))
     rng = np.random.default_rng(seed)
     records, results = {}, {}
     for label in ticks:
-        records[label], results[label] = _run(label, plan, ticks[label], world, p, rng, label == "closed_loop")
+        closed = label == "closed_loop"
+        records[label], results[label] = _run(label, plan, ticks[label], world, p, rng, closed,
+                                              replan_at if closed else None)
     context = RunContext(scenario_name="synthetic", seed=seed, resolved_yaml="version: 1\nname: synthetic\n",
                          world=world, vehicle=p, rig=p, grid=grid, inflated=inflate(grid, p.inflation_radius),
                          plan=plan, explored=plan.explored, goal=goal, runs=tuple(ticks))
     metrics = {"schema": 1, "scenario": "synthetic", "seed": seed,
-               "runs": {label: result_metrics(results[label], goal, p) for label in ticks}}
+               "runs": {label: {**result_metrics(results[label], goal, p),
+                                "replans": len(results[label].replan_times)} for label in ticks}}
     return Session(context, records, results, metrics)
 
 

@@ -2,7 +2,7 @@
 
 The synthetic sessions of conftest get a resolved scenario that reads back (their map, rig and goal, and a model
 error), and their per-tick errors are redone as the live loop computes them: against the reference of the
-believed rig, with the true rig's geometry.
+believed rig (the initial plan's, then from a replan on the adopted plan's), with the true rig's geometry.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from stack.core.reference import Reference, tracking_errors
 from stack.core.rig import actual_vehicle
 from stack.core.world import FootprintChecker
 from stack.export_cli import main
-from stack.metrics import result_metrics, tick_errors
+from stack.metrics import PlanSegment, result_metrics, tick_errors
 from stack.scenario import MapSpec, Obstacle, Scenario, dump
 from stack.sinks.files import write_json
 from stack.sinks.mcap_read import read_session
@@ -48,23 +48,28 @@ def scenario_of(context, model_error: ModelError) -> Scenario:
 
 
 def live(session, model_error: ModelError):
-    """The session with a readable resolved scenario, its errors redone tick by tick as stack.loop does."""
+    """The session with a readable resolved scenario, its errors redone tick by tick as stack.loop does: against
+    the initial plan's reference, from a replan's tick on against ``Reference.of_plan(replan, believed, t0=t)``."""
     ctx = session.context
     sc = scenario_of(ctx, model_error)
     actual = actual_vehicle(ctx.vehicle, model_error)
-    ref = Reference.from_samples(ctx.plan.t, ctx.plan.x, ctx.plan.u, ctx.vehicle)
     checker = FootprintChecker.build(sc.world, actual)
     records, results, runs = {}, {}, {}
     for label, recs in session.records.items():
         redone = []
+        ref = Reference.of_plan(ctx.plan, ctx.vehicle)
         for r in recs:
+            if r.replan is not None:
+                ref = Reference.of_plan(r.replan, ctx.vehicle, t0=r.t)
             e_ct, e_yaw = tracking_errors(ref, r.x, actual)
             redone.append(dataclasses.replace(r, e_ct=float(e_ct[0]), e_yaw=float(e_yaw[0]),
                                               clearance=float(checker.clearance(r.x))))
         records[label] = redone
         results[label] = dataclasses.replace(session.results[label], **{
             k: np.array([getattr(r, k) for r in redone]) for k in ("e_ct", "e_yaw", "clearance")})
-        runs[label] = result_metrics(results[label], ctx.goal, actual)  # as the pipeline: the simulated rig
+        # As the pipeline: the simulated rig, and the number of replans.
+        runs[label] = {**result_metrics(results[label], ctx.goal, actual),
+                       "replans": int(len(results[label].replan_times))}
     return dataclasses.replace(session, context=dataclasses.replace(ctx, resolved_yaml=dump(sc)), records=records,
                                results=results, metrics={**session.metrics, "runs": runs})
 
@@ -181,8 +186,9 @@ def test_bad_paths_fail_with_exit_2(logs, tmp_path, capsys):
     assert "missing" in err and "junk.mcap" in err
 
 
-def rewrite_errors(src, dst, change) -> None:
-    """Copy an MCAP record by record with the mcap writer, passing every per-tick Errors message through ``change``."""
+def rewrite_errors(src, dst, change, suffix: str = "/errors") -> None:
+    """Copy an MCAP record by record with the mcap writer, passing every message of the topics ending in ``suffix``
+    (the per-tick Errors ones by default) through ``change``; a ``change`` that returns None drops the message."""
     with open(src, "rb") as f, open(dst, "wb") as out:
         reader = make_reader(f, validate_crcs=True)
         summary = reader.get_summary()
@@ -195,8 +201,11 @@ def rewrite_errors(src, dst, change) -> None:
             w.add_metadata(m.name, dict(m.metadata))
         for _, channel, msg in reader.iter_messages(log_time_order=False):
             data = msg.data
-            if channel.topic.endswith("/errors"):
-                data = json.dumps(change(json.loads(data))).encode()
+            if channel.topic.endswith(suffix):
+                changed = change(json.loads(data))
+                if changed is None:
+                    continue
+                data = json.dumps(changed).encode()
             w.add_message(channels[channel.id], log_time=msg.log_time, data=data, publish_time=msg.publish_time,
                           sequence=msg.sequence)
         w.finish()
@@ -265,8 +274,8 @@ def test_errors_take_the_true_rigs_geometry(logs, capsys):
     rows = {r["run"]: r for r in json.loads(out)}
     ctx = sessions["a"].context
     for label, res in sessions["a"].results.items():
-        e_ct, _, clearance = tick_errors(ctx.plan.t, ctx.plan.x, ctx.plan.u, res.x, ctx.world, ctx.vehicle,
-                                         ctx.vehicle)
+        e_ct, _, clearance = tick_errors(res.t, res.x, [PlanSegment(0.0, ctx.plan.t, ctx.plan.x, ctx.plan.u)],
+                                         ctx.world, ctx.vehicle, ctx.vehicle)
         assert np.abs(res.e_ct - e_ct).max() > 0.01 and np.abs(res.clearance - clearance).max() > 1e-3
         assert not math.isclose(rows[label]["rms_cross_track_m"], float(np.sqrt(np.mean(e_ct**2))), rel_tol=1e-3)
         assert math.isclose(rows[label]["rms_cross_track_m"], float(np.sqrt(np.mean(res.e_ct**2))), rel_tol=1e-12)
@@ -279,3 +288,86 @@ def test_a_log_whose_scenario_does_not_read_back_fails_with_exit_2(make_session,
     assert code == 2
     assert "resolved scenario" in err and "map" in err
     assert json.loads(out) == []
+
+
+REPLAN_TICK = 12
+
+
+@pytest.fixture(scope="module")
+def replanned(tmp_path_factory, make_session, drive):
+    """A run folder whose closed-loop run adopted a new plan at :data:`REPLAN_TICK`, and its live session."""
+    folder = tmp_path_factory.mktemp("replanned") / "run"
+    session = live(make_session(seed=6, replan_at=REPLAN_TICK), BIG_MODEL_ERROR)
+    write_run(folder, session, drive)
+    return folder, session
+
+
+def adopted(session):
+    """The closed-loop record that replanned."""
+    return next(r for r in session.records["closed_loop"] if r.replan is not None)
+
+
+def test_replans_read_back_on_the_runs_clock(replanned):
+    folder, session = replanned
+    logged = read_session(folder / "recording.mcap")
+    runs = {r.result.run: r for r in logged.runs}
+    rec = adopted(session)
+    assert rec.k == REPLAN_TICK and runs["open_loop"].replans == ()
+    (got,) = runs["closed_loop"].replans
+    np.testing.assert_array_equal(got.t, np.asarray(rec.replan.t) + rec.t)  # as Reference.of_plan(plan, p, t0=t)
+    for name in ("x", "u", "gear", "steer"):
+        np.testing.assert_array_equal(getattr(got, name), getattr(rec.replan, name))
+    np.testing.assert_array_equal(runs["closed_loop"].result.replan_times, [rec.t])
+    assert runs["open_loop"].result.replan_times.shape == (0,)
+    np.testing.assert_array_equal(logged.plan.steer, session.context.plan.steer)
+
+
+def test_errors_after_a_replan_are_to_the_adopted_plan(replanned, capsys):
+    folder, session = replanned
+    code, out, err = run_cli(capsys, str(folder), "--json")
+    assert code == 0, err
+    rows = {r["run"]: r for r in json.loads(out)}
+    assert (rows["closed_loop"]["replans"], rows["open_loop"]["replans"]) == (1, 0)
+    res, ctx = session.results["closed_loop"], session.context
+    rig = actual_vehicle(ctx.vehicle, BIG_MODEL_ERROR)
+    initial = PlanSegment(0.0, ctx.plan.t, ctx.plan.x, ctx.plan.u)
+    rec = adopted(session)
+    replan = PlanSegment(rec.t, np.asarray(rec.replan.t) + rec.t, rec.replan.x, rec.replan.u)
+    world = scenario_of(ctx, BIG_MODEL_ERROR).world
+    e_ct, e_yaw, _ = tick_errors(res.t, res.x, [initial, replan], world, ctx.vehicle, rig)
+    np.testing.assert_allclose(e_ct, res.e_ct, rtol=0, atol=1e-12)  # the live loop's, tick by tick
+    np.testing.assert_allclose(e_yaw, res.e_yaw, rtol=0, atol=1e-12)
+    only_initial, _, _ = tick_errors(res.t, res.x, [initial], world, ctx.vehicle, rig)
+    before = res.t < rec.t
+    np.testing.assert_array_equal(only_initial[before], e_ct[before])
+    assert np.abs(only_initial[~before] - e_ct[~before]).max() > 0.05  # the segment matters
+    assert math.isclose(rows["closed_loop"]["rms_cross_track_m"], float(np.sqrt(np.mean(res.e_ct**2))),
+                        rel_tol=1e-12)
+    assert math.isclose(rows["closed_loop"]["max_yaw_error_deg"], float(np.degrees(np.abs(res.e_yaw).max())),
+                        rel_tol=1e-12)
+
+
+def test_check_passes_on_a_run_that_replanned(replanned, capsys):
+    folder, _ = replanned
+    code, _, err = run_cli(capsys, str(folder), "--check")
+    assert code == 0, err
+    assert "mismatch" not in err
+
+
+def shift_plan(m: dict) -> dict:
+    """The replanned plan moved 0.5 m sideways (in y)."""
+    return {**m, "x": [[r[0], r[1] + 0.5, r[2], r[3]] for r in m["x"]]}
+
+
+@pytest.mark.parametrize("change, key", [(shift_plan, "rms_cross_track_m"), (lambda m: None, "replans")])
+def test_an_altered_replan_fails_the_check(replanned, tmp_path, capsys, change, key):
+    """A replan moved by 0.5 m changes the recomputed errors; a dropped one changes the count."""
+    folder, _ = replanned
+    rewrite_errors(folder / "recording.mcap", tmp_path / "recording.mcap", change, suffix="/replan")
+    (tmp_path / "metrics.json").write_bytes((folder / "metrics.json").read_bytes())
+    code, _, err = run_cli(capsys, str(tmp_path), "--check")
+    assert code == 1
+    assert f"closed_loop vs {tmp_path / 'metrics.json'}: {key}:" in err
+    assert "open_loop" not in err
+    if key == "replans":
+        assert "replans: log 0 != recorded 1" in err

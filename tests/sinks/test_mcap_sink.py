@@ -142,6 +142,57 @@ def test_the_plan_reads_back_exactly(mcap_path, session):
     plan, want = read_session(mcap_path).plan, session.context.plan
     for name in ("t", "x", "u", "gear"):
         np.testing.assert_array_equal(getattr(plan, name), getattr(want, name))
+    assert want.steer is None and plan.steer is None  # a search path has no actuator angle
+    assert messages(mcap_path, "/plan/states")[0]["steer"] == []
+
+
+REPLAN_TICK = 9
+
+
+@pytest.fixture(scope="module")
+def replanned(tmp_path_factory, make_session, drive):
+    """A session whose closed-loop run replans at :data:`REPLAN_TICK` (its plans carry an actuator angle), logged."""
+    session = make_session(seed=6, replan_at=REPLAN_TICK)
+    path = tmp_path_factory.mktemp("replan") / "recording.mcap"
+    drive([McapSink(path)], session)
+    return path, session, session.records["closed_loop"][REPLAN_TICK]
+
+
+def test_a_replan_is_one_plan_message_at_its_tick_on_the_runs_clock(replanned):
+    path, session, rec = replanned
+    assert rec.replan is not None
+    with open(path, "rb") as f:
+        reader = make_reader(f, validate_crcs=True)
+        summary = reader.get_summary()
+        logged = [(schema, m) for schema, _, m in reader.iter_messages(topics=["/closed_loop/replan"])]
+    topics = {c.topic: c for c in summary.channels.values()}
+    assert "/open_loop/replan" not in topics and topics["/closed_loop/replan"].metadata == {"run": "closed_loop"}
+    ((schema, m),) = logged
+    assert schema.name == "trailer_stack.Plan" and m.log_time == m.publish_time == round(rec.t * 1e9)
+    doc = json.loads(m.data)
+    jsonschema.validate(doc, json.loads(schema.data))
+    np.testing.assert_array_equal(doc["t"], np.asarray(rec.replan.t) + rec.t)
+    np.testing.assert_array_equal(doc["x"], rec.replan.x)
+    np.testing.assert_array_equal(doc["u"], rec.replan.u)
+    np.testing.assert_array_equal(doc["gear"], rec.replan.gear)
+    np.testing.assert_array_equal(doc["steer"], rec.replan.steer)
+    (initial,) = messages(path, "/plan/states")
+    np.testing.assert_array_equal(initial["steer"], session.context.plan.steer)
+    np.testing.assert_array_equal(read_session(path).plan.steer, session.context.plan.steer)
+
+
+def test_a_replan_is_drawn_in_the_runs_scene_from_its_tick(replanned):
+    path, session, rec = replanned
+    scenes = messages(path, "/closed_loop/scene")
+    assert len(scenes) == len(session.records["closed_loop"])  # still one scene update per tick
+    drawn = [[e for e in m["entities"] if e["id"] == "closed_loop/replan"] for m in scenes]
+    assert [k for k, d in enumerate(drawn) if d] == [REPLAN_TICK]
+    (entity,) = drawn[REPLAN_TICK]
+    assert entity["lifetime"] == {"sec": 0, "nsec": 0}  # stays until the next replan replaces it
+    (line,) = entity["lines"]
+    xy = np.array([[q["x"], q["y"]] for q in line["points"]])
+    np.testing.assert_allclose(xy, trailer_axle(rec.replan.x, session.context.vehicle), atol=1e-12)
+    assert not any(e["id"].endswith("/replan") for m in messages(path, "/open_loop/scene") for e in m["entities"])
 
 
 def test_rerun_mcap_check_passes_and_catches_truncation(mcap_path, tmp_path):

@@ -164,3 +164,42 @@ def test_close_twice_is_harmless(tmp_path, session, drive):
     drive([sink], session)
     sink.close({})
     assert rerun_cli("rrd", "verify", str(path)).returncode == 0
+
+
+REPLAN_TICK = 9
+
+
+@pytest.fixture(scope="module")
+def replanned_rrd(tmp_path_factory, make_session, drive):
+    """A recording whose closed-loop run replans at :data:`REPLAN_TICK`, with the session it came from."""
+    session = make_session(seed=6, replan_at=REPLAN_TICK)
+    path = tmp_path_factory.mktemp("rrd_replan") / "recording.rrd"
+    sink = RerunSink(path, "synthetic-replan-test", batch_ticks=4)  # the replan falls inside a batch
+    drive([sink], session)
+    yield path, session, session.records["closed_loop"][REPLAN_TICK]
+    del sink
+
+
+def test_a_replan_is_drawn_from_the_tick_that_adopted_it(replanned_rrd):
+    path, session, rec = replanned_rrd
+    assert rec.replan is not None
+    assert rerun_cli("rrd", "verify", str(path)).returncode == 0
+    times, strips = column(path, "/world/closed_loop/replan", "LineStrips2D:strips")
+    np.testing.assert_allclose(times, [rec.t], atol=1e-9)
+    (strip,) = strips[0]
+    np.testing.assert_allclose(strip, trailer_axle(rec.replan.x, session.context.vehicle), atol=1e-5)
+    _, colours = column(path, "/world/closed_loop/replan", "LineStrips2D:colors", is_static=True)
+    assert len(colours) == 1
+    assert chunks(path, "/world/open_loop/replan", False) == []
+    # The per-tick geometry around it is unaffected.
+    car_times, _ = column(path, "/world/closed_loop/car", "LineStrips2D:strips")
+    np.testing.assert_allclose(car_times, session.results["closed_loop"].t, atol=1e-9)
+
+
+def test_a_replan_marks_the_tracking_panel(replanned_rrd):
+    path, _, rec = replanned_rrd
+    times, values = column(path, "/plots/tracking/closed_loop/replan", "Scalars:scalars")
+    np.testing.assert_allclose(times, [rec.t], atol=1e-9)
+    assert values == [[pytest.approx(rec.e_ct, rel=1e-12)]]
+    _, names = column(path, "/plots/tracking/closed_loop/replan", "SeriesPoints:names", is_static=True)
+    assert names == [["closed_loop replan"]]
