@@ -2,8 +2,10 @@
 
     python bench/planner.py [--scenarios DIR] [--paper-budget S] [--out bench/results]
 
-Writes bench/results/planner.json and planner.md. Times are wall-clock on this machine, sequential (one
-plan at a time), so the two algorithms see the same load; medians are reported because machines are noisy.
+Writes bench/results/planner.json and planner.md with the command that ran, the commit and the load
+average before and after. Times are wall-clock on this machine, sequential (one plan at a time), so the two
+algorithms see the same load; medians are reported because machines are noisy. Expansions, lengths and
+goal errors do not depend on the load unless a time budget cuts a search short.
 """
 
 from __future__ import annotations
@@ -19,10 +21,11 @@ from pathlib import Path
 
 import numpy as np
 
+from provenance import command, git_commit, load_average
+from stack.core.map_context import MapContext
 from stack.core.plan import PlanningFailed
-from stack.core.world import FootprintChecker
 from stack.metrics import plan_metrics
-from stack.planning import plan
+from stack.planning import clearance_cap, plan
 from stack.scenario import ScenarioError, load
 
 # Start grids: four aisle positions times three lateral offsets with headings, per shipped scenario.
@@ -39,16 +42,15 @@ def default_grid(sc) -> list[tuple[float, float, float]]:
             for dx in (-2.0, 0.0, 2.0, 4.0) for dy, dyaw in ((0.0, 0.0), (0.5, 5.0), (-0.5, -5.0))]
 
 
-def bench_one(sc, algorithm: str, budget: float) -> list[dict]:
-    checker = FootprintChecker.build(sc.world, sc.vehicle)
+def bench_one(sc, world: MapContext, algorithm: str, budget: float) -> list[dict]:
     cfg = dataclasses.replace(sc.planner, algorithm=algorithm, time_budget=budget)
     rows = []
     for x, y, yaw in GRIDS.get(sc.name) or default_grid(sc):
         start = dataclasses.replace(sc.start, x=x, y=y, yaw=math.radians(yaw), hitch=0.0)
         row = {"scenario": sc.name, "algorithm": algorithm, "start": [x, y, yaw]}
         try:
-            pl = plan(sc.world, sc.vehicle, start, sc.goal, cfg)
-            m = plan_metrics(pl, sc.goal, sc.vehicle, checker)
+            pl = plan(world, sc.vehicle, start, sc.goal, cfg)
+            m = plan_metrics(pl, sc.goal, sc.vehicle, world.checker)
             row.update(found=True, **{k: m[k] for k in ("planning_time_s", "expansions", "length_m", "gear_changes",
                                                         "max_abs_hitch_deg", "min_clearance_m",
                                                         "goal_position_error_m", "goal_yaw_error_deg")})
@@ -93,7 +95,9 @@ def markdown(summary: dict, meta: dict) -> str:
             ("min_clearance_m", "{:.3f}"), ("final_position_error_max_m", "{:.3f}"),
             ("final_yaw_error_max_deg", "{:.2f}"), ("collisions", "{}"), ("hitch_violations", "{}")]
     head = "| scenario | algorithm | " + " | ".join(c for c, _ in cols) + " |"
-    lines = ["# Planner benchmark", "", f"{meta['when']}, {meta['machine']}, command `{meta['command']}`.", "",
+    lines = ["# Planner benchmark", "", f"{meta['when']}, {meta['machine']}, commit {meta['commit']}, load average "
+             f"{meta['load_before']} before and {meta['load_after']} after (1, 5, 15 min).", "",
+             f"Command: `{meta['command']}`", "",
              "Times over all 12 starts (failures count with the time they took); clearance is the exact "
              "footprint clearance of both bodies over the whole path; errors are of the trailer axle to the goal.",
              "", head, "|" + "---|" * (len(cols) + 2)]
@@ -113,18 +117,21 @@ def main() -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rows, summary = [], {}
+    load_before = load_average()
     for path in sorted(Path(args.scenarios).glob("*.yaml")):
         try:
             sc = load(path)
         except ScenarioError as e:
             print(f"skipping {e}", file=sys.stderr)
             continue
+        world = MapContext.build(sc.world, sc.vehicle, clearance_cap(sc.vehicle, sc.planner))
         for algorithm, budget in (("hybrid_astar", args.budget), ("paper", args.paper_budget)):
-            r = bench_one(sc, algorithm, budget)
+            r = bench_one(sc, world, algorithm, budget)
             rows += r
             summary[f"{sc.name}/{algorithm}"] = summarise(r)
     meta = {"when": time.strftime("%Y-%m-%d %H:%M"), "machine": f"{platform.machine()}, {platform.python_version()}",
-            "command": "make bench (python bench/planner.py)"}
+            "command": command(), "argv": sys.argv, "commit": git_commit(), "load_before": load_before,
+            "load_after": load_average()}
     (out / "planner.json").write_text(json.dumps({"meta": meta, "summary": summary, "runs": rows}, indent=2) + "\n")
     (out / "planner.md").write_text(markdown(summary, meta))
     print(markdown(summary, meta))

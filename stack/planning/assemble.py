@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from stack.core.kinematics import trailer_axle
-from stack.core.plan import ExploredTree, Plan, PlanStats
+from stack.core.plan import ExploredTree, Plan, PlanningFailed, PlanStats
 from stack.core.vehicle import VehicleParams
 
 
@@ -39,29 +39,48 @@ class ExploredLog:
         return ExploredTree(pad(self._trailer), pad(self._rear), np.concatenate(self._hit))
 
 
-def assemble_plan(entries, last: int, dt: float, explored: ExploredTree, stats: PlanStats) -> Plan:
-    """Walk parents from ``entries[last]`` and join the branches into one sampled path.
+def join_branches(entries, tip) -> tuple[np.ndarray, np.ndarray]:
+    """The sampled path ``(x[N, 4], u[N, 2])`` from the root of ``entries`` to ``tip``, joined branch by branch.
 
-    Each entry needs ``parent``, ``branch[S, 4]`` (first row the parent's end) and ``inputs`` (one
-    ``(v_r, delta_f)`` held over the branch, or ``[S-1, 2]`` per sample).
+    ``tip`` and each entry need ``state``, ``parent`` (an index into ``entries``, -1 at the root),
+    ``branch[S, 4]`` (first row the parent's end) and ``inputs`` (one ``(v_r, delta_f)`` held over the
+    branch, or ``[S-1, 2]`` per sample); ``tip`` itself need not be in ``entries``. The last row of ``u``
+    is at rest with the last steer.
     """
     chain = []
-    i = last
-    while entries[i].parent >= 0:
-        chain.append(entries[i])
-        i = entries[i].parent
+    node = tip
+    while node.parent >= 0:
+        chain.append(node)
+        node = entries[node.parent]
     chain.reverse()
-    xs = [entries[i].state[None, :]]
+    xs = [node.state[None, :]]
     us = []
     for e in chain:
-        n = len(e.branch) - 1
         xs.append(e.branch[1:])
-        us.append(np.broadcast_to(e.inputs, (n, 2)))
+        us.append(np.broadcast_to(e.inputs, (len(e.branch) - 1, 2)))
     x = np.concatenate(xs)
-    last_u = us[-1][-1] if us else np.zeros(2)
-    u = np.concatenate(us + [np.array([[0.0, last_u[1]]])]) if us else np.zeros((1, 2))
+    if not us:
+        return x, np.zeros((1, 2))
+    return x, np.concatenate(us + [np.array([[0.0, us[-1][-1][1]]])])
+
+
+def assemble_plan(path: tuple[np.ndarray, np.ndarray], dt: float, explored: ExploredTree, stats: PlanStats) -> Plan:
+    """The read-only :class:`Plan` of a joined ``path = (x[N, 4], u[N, 2])`` sampled at ``dt``."""
+    x, u = path
     gear = np.sign(u[:, 0]).astype(np.int8)
     t = np.arange(len(x)) * dt
     for a in (t, x, u, gear):
         a.setflags(write=False)
     return Plan(t, x, u, gear, explored, stats)
+
+
+def conclude(algorithm: str, end, dt: float, log: ExploredLog, elapsed: float) -> Plan:
+    """The :class:`Plan` of a search that found a path; raises :class:`PlanningFailed` with the reason otherwise.
+
+    ``end`` needs ``path`` (None when nothing was found), ``reason`` and ``expansions`` (a
+    :class:`stack.planning.search.SearchEnd`); ``elapsed`` is the planning time [s].
+    """
+    stats = PlanStats(algorithm, end.reason, end.expansions, log.count, elapsed)
+    if end.path is None:
+        raise PlanningFailed(stats, log.tree())
+    return assemble_plan(end.path, dt, log.tree(), stats)

@@ -1,15 +1,16 @@
 """Cost-to-go estimates for the trailer: an obstacle-aware 2-D distance and a pose lower bound.
 
 The 2-D part is Dijkstra from the goal over the grid cells where the trailer axle can be (clearance of
-at least a fraction of the trailer half width), 8-connected, at the map's resolution, computed once per
-goal. It knows walls and gaps that a Euclidean distance does not; the pose bound knows the trailer's
-minimum turning radius, which the grid does not: the length of the shortest reverse Dubins curve of
-the trailer when only reverse gear is allowed, else the distance and the heading change at that radius.
-The search uses the maximum of the two.
+at least :func:`prune_radius`, which no state the search accepts lacks), 8-connected, at the map's
+resolution, computed once per goal. It knows walls and gaps that a Euclidean distance does not; the pose
+bound knows the trailer's minimum turning radius, which the grid does not: the length of the shortest
+reverse Dubins curve of the trailer when only reverse gear is allowed, else the distance and the heading
+change at that radius. The search uses the maximum of the two.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,7 +18,10 @@ from scipy import sparse
 from scipy.sparse.csgraph import dijkstra
 
 from stack.core.angles import wrap_angle
+from stack.core.cells import cell_lookup
+from stack.core.config import PlannerConfig
 from stack.core.grid import DistanceField
+from stack.core.vehicle import VehicleParams
 from stack.planning.dubins import dubins_length
 
 _NEIGHBOURS = ((0, 1, 1.0), (1, 0, 1.0), (1, 1, np.sqrt(2.0)), (1, -1, np.sqrt(2.0)))
@@ -42,12 +46,7 @@ class Heuristic:
 
     def __call__(self, xy: np.ndarray, yaw: np.ndarray) -> np.ndarray:
         """Estimated remaining trailer travel [m] for poses ``xy[..., 2]``, ``yaw[...]``."""
-        ix = np.floor((xy[..., 0] - self.origin[0]) / self.resolution).astype(np.int64)
-        iy = np.floor((xy[..., 1] - self.origin[1]) / self.resolution).astype(np.int64)
-        ny, nx = self.cost2d.shape
-        inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
-        h2d = np.full(ix.shape, np.inf)
-        h2d[inside] = self.cost2d[iy[inside], ix[inside]]
+        h2d = cell_lookup(self.cost2d, self.origin, self.resolution, xy, np.inf)
         euclid = np.hypot(xy[..., 0] - self.goal[0], xy[..., 1] - self.goal[1])
         if self.reverse_only:
             gx, gy, gyaw = self.goal
@@ -55,6 +54,26 @@ class Heuristic:
         else:
             pose = np.maximum(euclid, self.min_radius * np.abs(wrap_angle(yaw - self.goal[2])))
         return np.maximum(h2d, pose)
+
+
+def trailer_inscribed_radius(p: VehicleParams) -> float:
+    """The largest disc centred on the trailer axle inside the trailer body [m]."""
+    return min(0.5 * p.trailer_width, p.trailer_rear, p.trailer_front)
+
+
+def prune_radius(p: VehicleParams, cfg: PlannerConfig, resolution: float) -> float:
+    """The axle clearance [m] below which the 2-D heuristic drops a cell of a distance field at ``resolution``.
+
+    ``cfg.heuristic_clearance`` of the trailer's inscribed radius ``r`` about its axle, but never more than
+    the field can promise at a state the search accepts. Such a state keeps the trailer body, and so that
+    disc, ``safety_margin`` clear of the obstacles and the map edge: its axle is at least ``r + margin``
+    from them. The heuristic reads the field at the centre of the axle's cell, up to ``resolution / sqrt 2``
+    away, where the field is the distance to the nearest occupied cell centre (inside an obstacle or beyond
+    the edge) less half a cell: at least ``r + margin - (1/2 + 1/sqrt 2) * resolution``.
+    """
+    r = trailer_inscribed_radius(p)
+    grid_bound = r + cfg.safety_margin - (0.5 + math.sqrt(0.5)) * resolution
+    return max(0.0, min(cfg.heuristic_clearance * r, grid_bound))
 
 
 def grid_dijkstra(passable: np.ndarray, goal_cell: tuple[int, int], resolution: float) -> np.ndarray:

@@ -1,162 +1,123 @@
 """Hybrid A* over trailer-centred states: cost-to-come plus an obstacle-aware cost-to-go, a closed set,
 virtual-steer reverse primitives (optionally forward ones), hard safety checks and goal connections.
 
-The search loop knows only the queue, the closed set and the stop test; primitives, heuristics, safety
-and the goal connection live in their own modules.
+This module only sets the search up and answers the loop's questions (:class:`HybridSpace`); the loop
+(:mod:`~stack.planning.search`), the node type (:mod:`~stack.planning.node`), the expansion
+(:mod:`~stack.planning.expansion`), the cost (:mod:`~stack.planning.cost`), the goal test
+(:mod:`~stack.planning.goal_test`), the analytic expansion (:mod:`~stack.planning.shot`), the heuristics
+and the safety checks live in modules of their own.
 """
 
 from __future__ import annotations
 
-import heapq
 import math
 import time
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, Iterator
 
 import numpy as np
 
-from stack.core.angles import wrap_angle
-from stack.core.config import Goal, GoalTolerance, PlannerConfig, StartPose
+from stack.core.config import Goal, PlannerConfig, StartPose
 from stack.core.footprint import self_overlap, trailer_polygon
-from stack.core.goal import in_goal
-from stack.core.grid import distance_field, rasterise
 from stack.core.kinematics import state_from_trailer, trailer_axle
-from stack.core.plan import Plan, PlanningFailed, PlanStats
+from stack.core.map_context import MapContext
+from stack.core.plan import Plan
 from stack.core.vehicle import VehicleParams
-from stack.core.world import FootprintChecker, World
-from stack.planning.assemble import ExploredLog, assemble_plan
-from stack.planning.heuristic import build_heuristic
-from stack.planning.primitives import forward_rollout, reverse_rollout, virtual_steer_set
+from stack.core.world import FootprintChecker
+from stack.planning.assemble import ExploredLog, conclude, join_branches
+from stack.planning.cost import cost_to_come, priority
+from stack.planning.expansion import expand
+from stack.planning.goal_test import GoalTest, precise_goal
+from stack.planning.heuristic import Heuristic, build_heuristic, prune_radius
+from stack.planning.node import Node, cell_key
 from stack.planning.safety import SafetyChecker
-from stack.planning.shot import goal_shot, shot_radii
+from stack.planning.search import Budget, Path, SearchEnd, best_first
+from stack.planning.shot import goal_shot, shot_due, shot_radii
 
 
 @dataclass(frozen=True, slots=True)
-class Node:
-    """A search node: the state at the end of the branch that reached it."""
+class HybridSpace:
+    """Hybrid A*'s answers to the search loop: cells, goal connection, expansion with cost, goal test."""
 
-    state: np.ndarray
-    """(x_r, y_r, psi1, psi2) at the node."""
-    parent: int
-    """Index of the parent node, -1 at the start."""
-    g: float
-    """Cost to come [m-equivalent]."""
-    steer: float
-    """Steering parameter of the branch (virtual steer in reverse, front steer forward) [rad]."""
-    gear: int
-    """-1 reverse, +1 forward, 0 at the start."""
-    branch: np.ndarray
-    """``[S + 1, 4]`` states of the branch, row 0 the parent's state."""
-    inputs: np.ndarray
-    """``[S, 2]`` inputs held over each sample of the branch."""
+    cfg: PlannerConfig
+    """The planner's tunables."""
+    vehicle: VehicleParams
+    """The rig."""
+    safety: SafetyChecker
+    """The vetoes every branch and connection passes."""
+    heuristic: Heuristic
+    """Cost-to-go towards the goal."""
+    goal: GoalTest
+    """The tightened goal and the fine re-check."""
+    radii: tuple[float, ...]
+    """Turning radii of the goal connections [m]."""
+    log: ExploredLog
+    """Where every simulated branch is recorded (local to this search)."""
+
+    def key(self, node: Node) -> tuple[int, int, int, int]:
+        """The node's closed-set cell."""
+        return cell_key(node.state, self.cfg, self.vehicle)
+
+    def connect(self, nodes: list[Node], idx: int, expansions: int) -> Path | None:
+        """A reverse Dubins connection from ``nodes[idx]`` to the goal when one is due, if it is safe."""
+        node, p, g = nodes[idx], self.vehicle, self.goal.goal
+        tr = trailer_axle(node.state, p)
+        if not shot_due(expansions, math.hypot(tr[0] - g.x, tr[1] - g.y), self.cfg):
+            return None
+        shot = goal_shot(node.state, g, self.radii, self.cfg.speed, self.cfg.sample_dt, self.safety, p)
+        if shot is None:
+            return None
+        self.log.add(shot[0][None], np.zeros(1, dtype=bool), p)
+        path = join_branches(nodes, Node(shot[0][-1], idx, node.g, 0.0, -1, shot[0], shot[1]))
+        return path if self.goal.accept(path) else None
+
+    def children(self, nodes: list[Node], idx: int) -> Iterator[tuple[Node, float]]:
+        """The admissible branches of ``nodes[idx]`` with a finite cost-to-go, each with its priority."""
+        node = nodes[idx]
+        for b in expand(node.state, self.cfg, self.vehicle, self.safety, self.log):
+            ends = b.x[:, -1]
+            h = self.heuristic(trailer_axle(ends, self.vehicle), ends[:, 3])
+            g = cost_to_come(node.g, node.gear, node.steer, b.steer, b.gear, self.cfg)
+            for k in np.nonzero(np.isfinite(h))[0]:
+                child = Node(b.x[k, -1], idx, float(g[k]), float(b.steer[k]), int(b.gear[k]), b.x[k], b.u[k])
+                yield child, priority(float(g[k]), float(h[k]), self.cfg)
+
+    def arrive(self, nodes: list[Node], child: Node) -> Path | None:
+        """The path to ``child`` when its trailer is in the goal and the path passes the fine re-check."""
+        if not self.goal.reached(child.state):
+            return None
+        path = join_branches(nodes, child)
+        return path if self.goal.accept(path) else None
 
 
-def _cell(x: np.ndarray, cfg: PlannerConfig, p: VehicleParams) -> tuple[int, int, int, int]:
-    t = trailer_axle(x, p)
-    return (int(math.floor(t[0] / cfg.xy_resolution)), int(math.floor(t[1] / cfg.xy_resolution)),
-            int(math.floor(wrap_angle(x[3]) / cfg.yaw_resolution)),
-            int(math.floor(wrap_angle(x[2] - x[3]) / cfg.hitch_resolution)))
+def invalid_ends(checker: FootprintChecker, x0: np.ndarray, hitch: float, goal: Goal,
+                 p: VehicleParams) -> str | None:
+    """Why the problem has no solution before any search ('start_in_collision', 'goal_in_collision'), or None."""
+    if checker.clearance(x0) < 0.0 or self_overlap(x0, p) or abs(hitch) > p.max_hitch:
+        return "start_in_collision"
+    if checker.polygon_clearance(trailer_polygon(state_from_trailer(goal.x, goal.y, goal.yaw, 0.0, p), p)) < 0.0:
+        return "goal_in_collision"
+    return None
 
 
-def _precise(goal: Goal, cfg: PlannerConfig) -> Goal:
-    tol = GoalTolerance(min(goal.tolerance.position, cfg.goal_position), min(goal.tolerance.yaw, cfg.goal_yaw))
-    return Goal(goal.x, goal.y, goal.yaw, tol)
-
-
-def plan_hybrid_astar(world: World, vehicle: VehicleParams, start: StartPose, goal: Goal, cfg: PlannerConfig,
+def plan_hybrid_astar(world: MapContext, vehicle: VehicleParams, start: StartPose, goal: Goal, cfg: PlannerConfig,
                       clock: Callable[[], float] = time.perf_counter) -> Plan:
     """Plan a reverse (optionally also forward) path; raises :class:`PlanningFailed` with the reason."""
     t0 = clock()
-    p = vehicle
-    log = ExploredLog()
-    expansions = 0
-
-    def fail(reason: str):
-        raise PlanningFailed(PlanStats("hybrid_astar", reason, expansions, log.count, clock() - t0), log.tree())
-
-    footprint = FootprintChecker.build(world, p)
-    safety = SafetyChecker.build(footprint, cfg.safety_margin)
+    p, log = vehicle, ExploredLog()
+    safety = SafetyChecker.build(world, cfg)
     x0 = state_from_trailer(start.x, start.y, start.yaw, start.hitch, p)
-    if footprint.clearance(x0) < 0.0 or self_overlap(x0, p) or abs(start.hitch) > p.max_hitch:
-        fail("start_in_collision")
-    goal_body = trailer_polygon(state_from_trailer(goal.x, goal.y, goal.yaw, 0.0, p), p)
-    if footprint.polygon_clearance(goal_body) < 0.0:
-        fail("goal_in_collision")
-    precise = _precise(goal, cfg)
-    min_radius = p.trailer_wheelbase / math.tan(p.max_virtual_steer)
-    radii = shot_radii(p, cfg.shot_steer_fraction)
-    heuristic = build_heuristic(distance_field(rasterise(world)), (goal.x, goal.y, goal.yaw),
-                                cfg.heuristic_clearance * 0.5 * p.trailer_width, min_radius, not cfg.allow_forward)
-    dt = cfg.sample_dt
-    steps = max(1, int(round(cfg.step_length / (cfg.speed * dt))))
-
-    nodes = [Node(x0, -1, 0.0, 0.0, 0, x0[None], np.zeros((0, 2)))]
+    reason = invalid_ends(world.checker, x0, start.hitch, goal, p)
+    if reason is not None:
+        return conclude("hybrid_astar", SearchEnd(None, reason, 0), cfg.sample_dt, log, clock() - t0)
+    heuristic = build_heuristic(world.field, (goal.x, goal.y, goal.yaw), prune_radius(p, cfg, world.field.resolution),
+                                p.trailer_wheelbase / math.tan(p.max_virtual_steer), not cfg.allow_forward)
     h0 = float(heuristic(trailer_axle(x0, p)[None], np.array([x0[3]]))[0])
     if not math.isfinite(h0):
-        fail("unreachable")
-    queue = [(cfg.heuristic_weight * h0, 0)]
-    best_g = {_cell(x0, cfg, p): 0.0}
-    closed: set = set()
-
-    def finish(last: int) -> Plan | None:
-        """The plan ending at node ``last`` if it passes the fine re-check."""
-        plan = assemble_plan(nodes, last, dt, log.tree(),
-                             PlanStats("hybrid_astar", "found", expansions, log.count, clock() - t0))
-        return plan if safety.recheck(plan.x, plan.u, dt, cfg.recheck_substeps) else None
-
-    while queue:
-        if expansions >= cfg.max_expansions or clock() - t0 > cfg.time_budget:
-            fail("budget")
-        _, idx = heapq.heappop(queue)
-        node = nodes[idx]
-        key = _cell(node.state, cfg, p)
-        if key in closed:
-            continue
-        closed.add(key)
-        expansions += 1
-        x = node.state
-        tr = trailer_axle(x, p)
-        if math.hypot(tr[0] - goal.x, tr[1] - goal.y) < cfg.shot_radius or expansions % cfg.shot_every == 1:
-            shot = goal_shot(x, precise, radii, cfg.speed, dt, safety, p)
-            if shot is not None:
-                log.add(shot[0][None], np.zeros(1, dtype=bool), p)
-                nodes.append(Node(shot[0][-1], idx, node.g, 0.0, -1, shot[0], shot[1]))
-                plan = finish(len(nodes) - 1)
-                if plan is not None:
-                    return plan
-                nodes.pop()
-        rolls = [reverse_rollout(x, virtual_steer_set(x[2] - x[3], cfg.primitives, p), cfg.speed, dt, steps, p)]
-        if cfg.allow_forward:
-            rolls.append(forward_rollout(x, cfg.primitives, cfg.speed, dt, steps, p))
-        for roll in rolls:
-            if len(roll.steer) == 0:
-                continue
-            ok = roll.feasible.copy()
-            ok[ok] = safety.safe(roll.x[ok][:, 1:])
-            log.add(roll.x, ~ok, p)
-            if not ok.any():
-                continue
-            ends = roll.x[ok, -1]
-            h = heuristic(trailer_axle(ends, p), ends[:, 3])
-            for j, k in enumerate(np.nonzero(ok)[0]):
-                if not math.isfinite(h[j]):
-                    continue
-                gear = int(roll.gear[k])
-                g = node.g + cfg.step_length * (cfg.forward_penalty if gear > 0 else 1.0)
-                g += cfg.steer_penalty * abs(roll.steer[k]) * cfg.step_length
-                if node.gear == gear:
-                    g += cfg.steer_change_penalty * abs(roll.steer[k] - node.steer)
-                elif node.gear != 0:
-                    g += cfg.gear_change_penalty
-                child = Node(roll.x[k, -1], idx, g, float(roll.steer[k]), gear, roll.x[k], roll.u[k])
-                ckey = _cell(child.state, cfg, p)
-                if ckey in closed or best_g.get(ckey, math.inf) <= g:
-                    continue
-                best_g[ckey] = g
-                nodes.append(child)
-                if in_goal(child.state, precise, p):
-                    plan = finish(len(nodes) - 1)
-                    if plan is not None:
-                        return plan
-                heapq.heappush(queue, (g + cfg.heuristic_weight * float(h[j]), len(nodes) - 1))
-    fail("unreachable")
+        return conclude("hybrid_astar", SearchEnd(None, "unreachable", 0), cfg.sample_dt, log, clock() - t0)
+    space = HybridSpace(cfg, p, safety, heuristic,
+                        GoalTest(precise_goal(goal, cfg), safety, cfg.sample_dt, cfg.recheck_substeps, p),
+                        shot_radii(p, cfg.shot_steer_fraction), log)
+    root = Node(x0, -1, 0.0, 0.0, 0, x0[None], np.zeros((0, 2)))
+    end = best_first(space, root, priority(0.0, h0, cfg), Budget(cfg.max_expansions, cfg.time_budget, clock, t0))
+    return conclude("hybrid_astar", end, cfg.sample_dt, log, clock() - t0)

@@ -4,29 +4,32 @@ Three reverse primitives per node at the extremes and the middle of the admissib
 (eqs. 15-17), each a constant ``(v_r, delta_f)`` from eqs. (9)-(10) at its start held for ``T`` seconds;
 the cost of eqs. (12)-(14) ranks a priority queue (greedy: the trailer-pose distance plus a small
 per-action term, no closed set); branches are checked with the centre-line test on the inflated map.
-The search ends when a branch ends inside the goal tolerance.
+The search ends when a branch ends inside the goal tolerance. The loop is the shared
+:func:`stack.planning.search.best_first`, to which :class:`PaperSpace` gives no closed set and no goal
+connection.
 """
 
 from __future__ import annotations
 
-import heapq
 import time
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, Iterator
 
 import numpy as np
 
 from stack.core.angles import wrap_angle
-from stack.core.config import Goal, PlannerConfig, StartPose
+from stack.core.config import Goal, PaperPlannerConfig, PlannerConfig, StartPose
 from stack.core.footprint import centreline_points
 from stack.core.goal import in_goal
-from stack.core.grid import centreline_collides, inflate, rasterise
+from stack.core.grid import OccupancyGrid, centreline_collides
 from stack.core.inverse import admissible_virtual_steer, rear_speed_for_trailer_speed, steer_for_virtual
-from stack.core.kinematics import rollout, state_from_trailer, trailer_axle
-from stack.core.plan import Plan, PlanningFailed, PlanStats
+from stack.core.kinematics import state_from_trailer, trailer_axle
+from stack.core.rig import hold_rollout
+from stack.core.map_context import MapContext
+from stack.core.plan import Plan
 from stack.core.vehicle import VehicleParams
-from stack.core.world import World
-from stack.planning.assemble import ExploredLog, assemble_plan
+from stack.planning.assemble import ExploredLog, conclude, join_branches
+from stack.planning.search import Budget, Path, SearchEnd, best_first
 
 
 @dataclass(frozen=True, slots=True)
@@ -65,41 +68,65 @@ def primitive_inputs(x: np.ndarray, trailer_speed: float, p: VehicleParams) -> n
     return np.stack((v_r, steer_for_virtual(hitch, delta_t, p)), axis=-1)
 
 
-def plan_paper(world: World, vehicle: VehicleParams, start: StartPose, goal: Goal, cfg: PlannerConfig,
+@dataclass(frozen=True, slots=True)
+class PaperSpace:
+    """The paper's answers to the search loop: no closed set, no goal connection, three primitives per node."""
+
+    goal: Goal
+    """The scenario's goal region."""
+    cfg: PaperPlannerConfig
+    """The paper's tunables."""
+    vehicle: VehicleParams
+    """The rig."""
+    inflated: OccupancyGrid
+    """The inflated map of the centre-line test."""
+    steps: int
+    """Samples per primitive."""
+    dt: float
+    """Sampling period [s]."""
+    log: ExploredLog
+    """Where every simulated branch is recorded (local to this search)."""
+
+    def key(self, node: QueueEntry) -> None:
+        """None: the paper's search has no closed set."""
+        return None
+
+    def connect(self, nodes: list[QueueEntry], idx: int, expansions: int) -> None:
+        """None: the paper's search has no analytic expansion."""
+        return None
+
+    def children(self, nodes: list[QueueEntry], idx: int) -> Iterator[tuple[QueueEntry, float]]:
+        """The primitives of ``nodes[idx]`` that pass the centre-line test, each ranked by eqs. (12)-(14)."""
+        node, p, pc = nodes[idx], self.vehicle, self.cfg
+        u = primitive_inputs(node.state, pc.trailer_speed, p)
+        if u is None:
+            return
+        traj = hold_rollout(node.state, u, self.dt, self.steps, p)  # [steps + 1, 3, 4]
+        hit = centreline_collides(self.inflated, centreline_points(traj[1:], p, pc.centreline_spacing)).any(axis=0)
+        self.log.add(traj.swapaxes(0, 1), hit, p)
+        for k in np.nonzero(~hit)[0]:
+            end = traj[-1, k]
+            child = QueueEntry(end, idx, node.actions + 1, int(k), traj[:, k], u[k])
+            yield child, paper_cost(end, node.actions + 1, self.goal, pc, p)
+
+    def arrive(self, nodes: list[QueueEntry], child: QueueEntry) -> Path | None:
+        """The path to ``child`` when its trailer ends inside the goal tolerance."""
+        return join_branches(nodes, child) if in_goal(child.state, self.goal, self.vehicle) else None
+
+
+def plan_paper(world: MapContext, vehicle: VehicleParams, start: StartPose, goal: Goal, cfg: PlannerConfig,
                clock: Callable[[], float] = time.perf_counter) -> Plan:
     """Plan with the paper's algorithm; raises :class:`PlanningFailed` with the reason."""
     t0 = clock()
     pc = cfg.paper
-    inflated = inflate(rasterise(world), vehicle.inflation_radius)
     steps = max(1, int(round(pc.step_time / cfg.sample_dt)))
     dt = pc.step_time / steps
     log = ExploredLog()
-    expansions = 0
-
-    def stats(reason: str) -> PlanStats:
-        return PlanStats("paper", reason, expansions, log.count, clock() - t0)
-
     x0 = state_from_trailer(start.x, start.y, start.yaw, start.hitch, vehicle)
-    if centreline_collides(inflated, centreline_points(x0, vehicle, pc.centreline_spacing)):
-        raise PlanningFailed(stats("start_in_collision"), log.tree())
-    entries = [QueueEntry(x0, -1, 0, -1, x0[None, :], np.zeros(2))]
-    queue = [(paper_cost(x0, 0, goal, pc, vehicle), 0)]
-    while queue:
-        if expansions >= cfg.max_expansions or clock() - t0 > cfg.time_budget:
-            raise PlanningFailed(stats("budget"), log.tree())
-        _, idx = heapq.heappop(queue)
-        node = entries[idx]
-        expansions += 1
-        u = primitive_inputs(node.state, pc.trailer_speed, vehicle)
-        if u is None:
-            continue
-        traj = rollout(node.state, u, dt, steps, vehicle)  # [steps + 1, 3, 4]
-        hit = centreline_collides(inflated, centreline_points(traj[1:], vehicle, pc.centreline_spacing)).any(axis=0)
-        log.add(traj.swapaxes(0, 1), hit, vehicle)
-        for k in np.nonzero(~hit)[0]:
-            end = traj[-1, k]
-            entries.append(QueueEntry(end, idx, node.actions + 1, int(k), traj[:, k], u[k]))
-            if in_goal(end, goal, vehicle):
-                return assemble_plan(entries, len(entries) - 1, dt, log.tree(), stats("found"))
-            heapq.heappush(queue, (paper_cost(end, node.actions + 1, goal, pc, vehicle), len(entries) - 1))
-    raise PlanningFailed(stats("unreachable"), log.tree())
+    if centreline_collides(world.inflated, centreline_points(x0, vehicle, pc.centreline_spacing)):
+        return conclude("paper", SearchEnd(None, "start_in_collision", 0), dt, log, clock() - t0)
+    space = PaperSpace(goal, pc, vehicle, world.inflated, steps, dt, log)
+    root = QueueEntry(x0, -1, 0, -1, x0[None, :], np.zeros(2))
+    end = best_first(space, root, paper_cost(x0, 0, goal, pc, vehicle),
+                     Budget(cfg.max_expansions, cfg.time_budget, clock, t0))
+    return conclude("paper", end, dt, log, clock() - t0)

@@ -6,9 +6,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stack.core.footprint import DiscCover, disc_cover, fold_angle
-from stack.core.kinematics import rk4_step
-from stack.core.world import ExactClearanceGrid, FootprintChecker, exact_clearance_grid
+from stack.core.config import PlannerConfig
+from stack.core.footprint import DiscCover, disc_cover, hitch_limit
+from stack.core.map_context import MapContext
+from stack.core.rig import hold
+from stack.core.vehicle import VehicleParams
+from stack.core.world import ExactClearanceGrid, FootprintChecker
+
+
+def clearance_cap(p: VehicleParams, cfg: PlannerConfig) -> float:
+    """How far the map's exact clearance grid must measure for the search's disc pre-check [m]."""
+    cover = disc_cover(p, cfg.car_discs, cfg.trailer_discs)
+    return float(cover.radii.max()) + cfg.safety_margin + 0.5
 
 
 @dataclass(frozen=True, slots=True)
@@ -32,12 +41,15 @@ class SafetyChecker:
     """Conservative clearance lookup."""
 
     @staticmethod
-    def build(footprint: FootprintChecker, margin: float) -> "SafetyChecker":
-        p = footprint.params
-        limit = min(p.max_hitch, fold_angle(p) - 1e-6)
-        cover = disc_cover(p)
-        cap = float(cover.radii.max()) + margin + footprint.world.resolution
-        return SafetyChecker(footprint, margin, limit, cover, exact_clearance_grid(footprint.world, cap))
+    def build(world: MapContext, cfg: PlannerConfig) -> "SafetyChecker":
+        """The checks of the believed rig on ``world`` with the planner's margin and disc cover."""
+        p = world.checker.params
+        need = clearance_cap(p, cfg)
+        if world.clearance.cap < need:
+            raise ValueError(f"the map's clearance grid is capped at {world.clearance.cap:.2f} m; the planner "
+                             f"needs {need:.2f} m (build the MapContext with planning.clearance_cap)")
+        return SafetyChecker(world.checker, cfg.safety_margin, hitch_limit(p),
+                             disc_cover(p, cfg.car_discs, cfg.trailer_discs), world.clearance)
 
     def safe(self, x: np.ndarray) -> np.ndarray:
         """Per trajectory ``x[P, S, 4]``: True when every sample keeps the hitch, bodies and map apart."""
@@ -66,7 +78,7 @@ class SafetyChecker:
         pts = [x[:-1]]
         cur = x[:-1].copy()
         for _ in range(substeps - 1):
-            cur = rk4_step(cur, u[:-1], h, p)
+            cur = hold(cur, u[:-1], h, p)
             pts.append(cur)
         dense = np.concatenate(pts + [x[-1:]])
         return bool(self.safe(dense[None])[0]) and bool(self.footprint.clearance(dense).min() >= 0.0)

@@ -12,12 +12,12 @@ import math
 
 import numpy as np
 
-from stack.core.config import Goal
+from stack.core.config import Goal, PlannerConfig
 from stack.core.goal import goal_errors
-from stack.core.inverse import rear_speed_for_trailer_speed, steer_for_virtual
-from stack.core.kinematics import rk4_step, trailer_axle
+from stack.core.kinematics import trailer_axle
 from stack.core.vehicle import VehicleParams
 from stack.planning.dubins import dubins_paths
+from stack.planning.primitives import drive, virtual_command
 from stack.planning.safety import SafetyChecker
 
 
@@ -53,6 +53,13 @@ def shot_radii(p: VehicleParams, fraction: float) -> tuple[float, ...]:
     return tuple(p.trailer_wheelbase / math.tan(s) for s in steers)
 
 
+def shot_due(expansions: int, distance: float, cfg: PlannerConfig) -> bool:
+    """Whether the ``expansions``-th expansion (counting from 1) tries a goal connection from a node whose
+    trailer axle is ``distance`` [m] from the goal: within ``cfg.shot_radius`` always, elsewhere at every
+    ``cfg.shot_every``-th expansion (the 1st, the ``1 + shot_every``-th, ...; every one for ``shot_every`` 1)."""
+    return distance < cfg.shot_radius or (expansions - 1) % cfg.shot_every == 0
+
+
 def goal_shot(x0: np.ndarray, goal: Goal, radii: tuple[float, ...], speed: float, dt: float,
               safety: SafetyChecker, p: VehicleParams, words: int = 2):
     """Try to reach the goal in reverse from ``x0``; returns ``(x[S+1, 4], u[S, 2])`` or None.
@@ -78,21 +85,9 @@ def goal_shot(x0: np.ndarray, goal: Goal, radii: tuple[float, ...], speed: float
     for i, q in enumerate(paths):
         s0 = np.arange(n[i]) * v_t[i] * dt
         delta_t[i, : n[i]] = np.arctan(-_mean_curvature(q, s0, s0 + v_t[i] * dt) * p.trailer_wheelbase)
-    xs = np.empty((len(paths), steps + 1, 4))
-    us = np.zeros((len(paths), steps, 2))
-    x = np.broadcast_to(x0, (len(paths), 4)).copy()
-    xs[:, 0] = x
-    feasible = np.ones(len(paths), dtype=bool)
-    for k in range(steps):
-        moving = k < n
-        hitch = x[:, 2] - x[:, 3]
-        u = np.stack((np.where(moving, rear_speed_for_trailer_speed(-v_t, hitch, delta_t[:, k]), 0.0),
-                      steer_for_virtual(hitch, delta_t[:, k], p)), axis=-1)
-        feasible &= ~moving | (np.abs(u[:, 1]) <= p.max_steer)
-        u[:, 1] = np.clip(u[:, 1], -p.max_steer, p.max_steer)
-        x = rk4_step(x, u, dt, p)
-        us[:, k] = u
-        xs[:, k + 1] = x
+    moving = np.arange(steps)[None, :] < n[:, None]
+    xs, us, feasible = drive(x0, len(paths), steps, dt,
+                             lambda k, x: virtual_command(x, -v_t, delta_t[:, k], moving[:, k], p), p)
     pos, yaw = goal_errors(xs[np.arange(len(paths)), n], goal, p)
     feasible &= (pos <= goal.tolerance.position) & (yaw <= goal.tolerance.yaw)
     for i in np.nonzero(feasible)[0]:  # shortest first

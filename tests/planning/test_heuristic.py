@@ -9,15 +9,25 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stack.core.config import StartPose
+from stack.core.cells import cell_lookup
+from stack.core.config import Goal, GoalTolerance, PlannerConfig, StartPose
 from stack.core.geometry import box_polygon
 from stack.core.grid import distance_field, rasterise
-from stack.core.kinematics import trailer_axle
+from stack.core.kinematics import state_from_trailer, trailer_axle
+from stack.core.map_context import MapContext
 from stack.core.vehicle import VehicleParams
 from stack.core.world import World
+from stack.planning import clearance_cap
 from stack.planning.dubins import dubins_length
-from stack.planning.heuristic import Heuristic, build_heuristic, grid_dijkstra
+from stack.planning.heuristic import (
+    Heuristic,
+    build_heuristic,
+    grid_dijkstra,
+    prune_radius,
+    trailer_inscribed_radius,
+)
 from stack.planning.hybrid_astar import plan_hybrid_astar
+from stack.planning.safety import SafetyChecker
 from stack.scenario import load
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "planning"
@@ -109,7 +119,7 @@ def test_dijkstra_on_the_perpendicular_scenario():
     sc = load(SCENARIOS / "perpendicular.yaml")
     field = distance_field(rasterise(sc.world))
     g = (sc.goal.x, sc.goal.y, sc.goal.yaw)
-    h = build_heuristic(field, g, sc.planner.heuristic_clearance * 0.5 * sc.vehicle.trailer_width, R_MIN, True)
+    h = build_heuristic(field, g, prune_radius(sc.vehicle, sc.planner, field.resolution), R_MIN, True)
     start_xy = np.array([[sc.start.x, sc.start.y]])
     assert math.isfinite(h.cost2d[int((sc.start.y + 8.0) / 0.1), int((sc.start.x + 12.0) / 0.1)])
     assert np.isfinite(h(start_xy, np.array([sc.start.yaw]))[0])
@@ -151,10 +161,11 @@ POSE_BOUND_SLACK = 0.005
 def open_plans():
     sc = load(DATA / "open_space.yaml")
     cfg = dataclasses.replace(sc.planner, max_expansions=400)
+    world = MapContext.build(sc.world, sc.vehicle, clearance_cap(sc.vehicle, cfg))
     out = []
     for x, y, yaw, hitch in OPEN_STARTS:
         start = StartPose(x, y, math.radians(yaw), math.radians(hitch))
-        out.append(plan_hybrid_astar(sc.world, sc.vehicle, start, sc.goal, cfg))
+        out.append(plan_hybrid_astar(world, sc.vehicle, start, sc.goal, cfg))
     return sc, out
 
 
@@ -180,7 +191,7 @@ def test_reverse_dubins_bound_never_exceeds_a_feasible_reverse_path(open_plans):
 def test_combined_heuristic_overestimates_by_no_more_than_the_octile_factor_in_open_space(open_plans):
     sc, plans = open_plans
     field = distance_field(rasterise(sc.world))
-    clearance = sc.planner.heuristic_clearance * 0.5 * sc.vehicle.trailer_width
+    clearance = prune_radius(sc.vehicle, sc.planner, field.resolution)
     for plan in plans:
         tr, remaining = _remaining_trailer_travel(plan, sc.vehicle)
         end = (float(tr[-1, 0]), float(tr[-1, 1]), float(plan.x[-1, 3]))
@@ -189,3 +200,88 @@ def test_combined_heuristic_overestimates_by_no_more_than_the_octile_factor_in_o
         octile = 1.0 / math.cos(math.radians(22.5))
         assert np.all(h <= remaining * max(1.0 + POSE_BOUND_SLACK, octile) + math.sqrt(2) * 0.1), \
             (h - remaining).max()
+
+
+# --- The prune radius: from the trailer's inscribed radius, never dropping a state the search accepts ------
+
+SHORT_REAR = VehicleParams(trailer_rear=0.3)  # the trailer's rear face 0.3 m behind its axle
+
+
+def test_inscribed_radius_is_the_largest_disc_about_the_axle_inside_the_trailer():
+    assert trailer_inscribed_radius(P) == pytest.approx(1.0)  # half width 1.0, rear 1.0, front 2.0
+    assert trailer_inscribed_radius(SHORT_REAR) == pytest.approx(0.3)
+    assert trailer_inscribed_radius(VehicleParams(trailer_width=1.2)) == pytest.approx(0.6)
+    assert trailer_inscribed_radius(VehicleParams(trailer_front=0.5)) == pytest.approx(0.5)
+
+
+@pytest.mark.parametrize("name", ["perpendicular", "parallel"])
+def test_default_rig_keeps_the_same_cells_as_the_old_half_width_radius(name):
+    """0.9 of the 1.0 m radius, capped at r + margin - (1/2 + 1/sqrt 2) * 0.1 m = 0.8993 m: on a 0.1 m grid
+    the field takes no value in [0.8993, 0.9), so the passable cells (and every plan) are today's."""
+    sc = load(SCENARIOS / f"{name}.yaml")
+    field = distance_field(rasterise(sc.world))
+    r = prune_radius(sc.vehicle, sc.planner, field.resolution)
+    assert 0.899 < r <= 0.9
+    np.testing.assert_array_equal(field.distance >= r, field.distance >= 0.9 * 0.5 * sc.vehicle.trailer_width)
+
+
+def test_prune_radius_is_the_fraction_of_r_where_the_grid_allows_it():
+    cfg = PlannerConfig()
+    assert prune_radius(P, cfg, 0.01) == pytest.approx(0.9)  # fine grid: 0.9 * 1.0 m
+    assert prune_radius(SHORT_REAR, cfg, 0.01) == pytest.approx(0.27)
+    assert prune_radius(SHORT_REAR, cfg, 0.1) == pytest.approx(0.32 - 0.05 - 0.1 / math.sqrt(2))
+    assert prune_radius(SHORT_REAR, dataclasses.replace(cfg, heuristic_clearance=0.0), 0.1) == 0.0
+    assert prune_radius(SHORT_REAR, cfg, 0.5) == 0.0  # a grid coarser than the trailer: prune nothing
+
+
+@pytest.mark.parametrize("p", [P, SHORT_REAR, VehicleParams(trailer_width=1.4, trailer_rear=0.5)],
+                         ids=["default", "short_rear", "narrow"])
+@pytest.mark.parametrize("resolution", [0.1, 0.25])
+def test_no_state_the_safety_checks_accept_lies_in_a_pruned_cell(p, resolution):
+    """Random boxes and random rig states: wherever the search's safety checks accept a state, the 2-D
+    heuristic's field at its trailer axle's cell is at least the prune radius."""
+    rng = np.random.default_rng(7)
+    boxes = [box_polygon(*rng.uniform(2.0, 18.0, 2), *rng.uniform(0.3, 3.0, 2), rng.uniform(0, math.pi))
+             for _ in range(8)]
+    world = World.build((0.0, 0.0, 20.0, 20.0), boxes, resolution)
+    cfg = PlannerConfig()
+    safety = SafetyChecker.build(MapContext.build(world, p, clearance_cap(p, cfg)), cfg)
+    n = 20000
+    axle = rng.uniform(0.0, 20.0, (n, 2))
+    yaw, hitch = rng.uniform(-math.pi, math.pi, n), rng.uniform(-0.6, 0.6, n)
+    x = np.stack([state_from_trailer(*a, y, h, p) for a, y, h in zip(axle, yaw, hitch)])
+    ok = safety.safe(x[:, None])
+    assert ok.sum() > 500
+    field = distance_field(rasterise(world))
+    at_axle = cell_lookup(field.distance, field.origin, field.resolution, axle[ok], -np.inf)
+    assert at_axle.min() >= prune_radius(p, cfg, resolution)
+    if p is SHORT_REAR:  # the old radius, 0.9 of the half width, drops some of them
+        assert (at_axle < cfg.heuristic_clearance * 0.5 * p.trailer_width).any()
+
+
+def _wall_behind_the_bay():
+    """An open lot whose lower map edge is 0.5 m behind the goal's trailer axle; the goal faces away from it."""
+    world = World.build((-15.0, -0.5, 15.0, 20.0), [], 0.1)
+    goal = Goal(0.0, 0.0, math.pi / 2, GoalTolerance(0.3, math.radians(5.0)))
+    return world, goal, StartPose(0.0, 8.0, math.pi / 2, 0.0)
+
+
+def test_short_rear_trailer_plans_back_to_a_wall_the_old_radius_walled_off():
+    """The short trailer's rear face stops 0.2 m from the wall behind it: a feasible goal closer to the wall
+    than half the trailer's width. The old radius (0.9 m) cut the goal's cell off from the lot, an infinite
+    cost-to-go at the start and so 'unreachable'; the inscribed radius (0.3 m) keeps the way open."""
+    world, goal, start = _wall_behind_the_bay()
+    p, cfg = SHORT_REAR, PlannerConfig()
+    field = distance_field(rasterise(world))
+    pose = (goal.x, goal.y, goal.yaw)
+    r_min = p.trailer_wheelbase / math.tan(p.max_virtual_steer)
+    starts = np.array([[start.x, start.y]]), np.array([start.yaw])
+    old = build_heuristic(field, pose, cfg.heuristic_clearance * 0.5 * p.trailer_width, r_min, True)
+    new = build_heuristic(field, pose, prune_radius(p, cfg, field.resolution), r_min, True)
+    assert np.isinf(old(*starts)[0]) and np.isfinite(new(*starts)[0])
+    plan = plan_hybrid_astar(MapContext.build(world, p, clearance_cap(p, cfg)), p, start, goal, cfg)
+    assert plan.stats.reason == "found"
+    final = plan.x[-1]
+    assert float(trailer_axle(final, p)[1]) == pytest.approx(0.0, abs=0.1)
+    clearance = MapContext.build(world, p, clearance_cap(p, cfg)).checker.clearance(plan.x)
+    assert clearance.min() >= cfg.safety_margin and clearance[-1] < 0.5 * p.trailer_width

@@ -15,10 +15,12 @@ import yaml
 from stack.core.config import Goal, StartPose
 from stack.core.footprint import self_overlap
 from stack.core.goal import goal_errors
-from stack.core.kinematics import rk4_step, state_from_trailer
+from stack.core.kinematics import state_from_trailer
+from stack.core.map_context import MapContext
 from stack.core.plan import PlanningFailed
+from stack.core.rig import hold
 from stack.core.world import FootprintChecker
-from stack.planning import plan
+from stack.planning import clearance_cap, plan
 from stack.planning.hybrid_astar import plan_hybrid_astar
 from stack.planning.safety import SafetyChecker
 from stack.scenario import load, parse
@@ -29,18 +31,29 @@ SHIPPED = ("perpendicular", "parallel")
 POS_TOL, YAW_TOL = 0.10, math.radians(2.0)  # the issue's precision target for the final trailer pose
 
 
+def _map(sc, cfg=None) -> MapContext:
+    """The scenario's map context, as the pipeline builds it once per scenario."""
+    return MapContext.build(sc.world, sc.vehicle, clearance_cap(sc.vehicle, cfg or sc.planner))
+
+
 def _plan(sc, **cfg):
-    return plan_hybrid_astar(sc.world, sc.vehicle, sc.start, sc.goal, dataclasses.replace(sc.planner, **cfg))
+    return plan_hybrid_astar(_map(sc), sc.vehicle, sc.start, sc.goal, dataclasses.replace(sc.planner, **cfg))
+
+
+def _search_only(cfg):
+    """The config without the trajectory refinement that ``plan`` runs after the search: this module is about
+    the search's own path (a refined plan drives the actuator model and ends with a stop, so it has other laws)."""
+    return dataclasses.replace(cfg, refine=dataclasses.replace(cfg.refine, enabled=False))
 
 
 @pytest.fixture(scope="module")
 def shipped():
-    """Each shipped scenario with its default-config plan (through the public dispatcher)."""
+    """Each shipped scenario with its default-config search path (through the public dispatcher)."""
     out = {}
     for name in SHIPPED:
         sc = load(SCENARIOS / f"{name}.yaml")
         assert sc.planner.algorithm == "hybrid_astar"  # the default, not set by the file
-        out[name] = (sc, plan(sc.world, sc.vehicle, sc.start, sc.goal, sc.planner))
+        out[name] = (sc, plan(_map(sc), sc.vehicle, sc.start, sc.goal, _search_only(sc.planner)))
     return out
 
 
@@ -49,7 +62,7 @@ def _replay_error(p, vehicle) -> float:
     x = p.x[0].copy()
     worst = 0.0
     for k in range(len(p.t) - 1):
-        x = rk4_step(x, p.u[k], p.dt, vehicle)
+        x = hold(x, p.u[k], p.dt, vehicle)
         worst = max(worst, float(np.abs(x - p.x[k + 1]).max()))
     return worst
 
@@ -73,7 +86,7 @@ def assert_plan_is_sound(sc, p, cfg=None):
     assert np.all(np.abs(p.x[:, 2] - p.x[:, 3]) <= v.max_hitch)
     assert not self_overlap(p.x, v).any()
     # ... and between samples, at the planner's own re-check step and at a finer one.
-    safety = SafetyChecker.build(footprint, cfg.safety_margin)
+    safety = SafetyChecker.build(_map(sc, cfg), cfg)
     assert safety.recheck(p.x, p.u, p.dt, cfg.recheck_substeps)
     assert safety.recheck(p.x, p.u, p.dt, 20)
     # Inputs within the actuator's steering and speed limits.
@@ -114,12 +127,45 @@ def test_returned_path_keeps_the_search_margin(shipped, name):
 def test_planning_is_deterministic(shipped):
     for name in SHIPPED:
         sc, first = shipped[name]
-        again = plan(sc.world, sc.vehicle, sc.start, sc.goal, sc.planner)
+        again = plan(_map(sc), sc.vehicle, sc.start, sc.goal, _search_only(sc.planner))
         for field in ("t", "x", "u", "gear"):
             np.testing.assert_array_equal(getattr(again, field), getattr(first, field), err_msg=field)
         for field in ("trailer_xy", "rear_xy", "collided"):
             np.testing.assert_array_equal(getattr(again.explored, field), getattr(first.explored, field))
         assert (again.stats.expansions, again.stats.generated) == (first.stats.expansions, first.stats.generated)
+
+
+# --- Goal connections -------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("every, calls", [(1, 6), (2, 3), (4, 2)])
+def test_shot_every_sets_how_often_the_search_tries_a_goal_connection(monkeypatch, every, calls):
+    """Outside shot_radius the search shoots at expansions 1, 1 + N, 1 + 2N, ...; with N = 1 at every one
+    (the old ``expansions % shot_every == 1`` never fired for 1). A spy that never connects counts them."""
+    import stack.planning.hybrid_astar as hybrid
+
+    tried = []
+
+    def never(x0, *args, **kwargs):
+        tried.append(np.array(x0))
+        return None
+
+    monkeypatch.setattr(hybrid, "goal_shot", never)
+    sc = load(SCENARIOS / "perpendicular.yaml")
+    with pytest.raises(PlanningFailed) as e:
+        _plan(sc, shot_every=every, shot_radius=0.0, max_expansions=6)
+    assert e.value.reason == "budget" and e.value.stats.expansions == 6
+    assert len(tried) == calls
+
+
+def test_shot_every_one_connects_at_the_first_expansion():
+    """With shot_radius 0 only shot_every can fire. From a start in the aisle 19 m from the bay (a start of
+    bench/planner.py's grid) the start's own connection succeeds, so the plan is that connection alone."""
+    sc = load(SCENARIOS / "perpendicular.yaml")
+    sc = dataclasses.replace(sc, start=StartPose(17.0, 3.5, 0.0, 0.0))
+    cfg = dataclasses.replace(sc.planner, shot_every=1, shot_radius=0.0)
+    p = plan_hybrid_astar(_map(sc), sc.vehicle, sc.start, sc.goal, cfg)
+    assert_plan_is_sound(sc, p, cfg)
+    assert p.stats.expansions == 1 and p.stats.generated == 1  # the start's connection, nothing else
 
 
 # --- Narrow bays ------------------------------------------------------------------------------------------
@@ -150,7 +196,7 @@ def test_narrow_bay_stays_reachable(width):
     # The node budget is the limit under test; the time budget is lifted so that a loaded machine (these
     # take up to ~30 s here) cannot turn the result into a timing test.
     cfg = dataclasses.replace(sc.planner, max_expansions=3000, time_budget=600.0)
-    p = plan_hybrid_astar(sc.world, sc.vehicle, sc.start, sc.goal, cfg)
+    p = plan_hybrid_astar(_map(sc), sc.vehicle, sc.start, sc.goal, cfg)
     assert_plan_is_sound(sc, p, cfg)
 
 
@@ -188,7 +234,7 @@ def test_time_budget_fails_with_budget_on_an_injected_clock():
     ticks = itertools.count()
     cfg = dataclasses.replace(sc.planner, time_budget=5.0)
     with pytest.raises(PlanningFailed) as e:
-        plan_hybrid_astar(sc.world, sc.vehicle, sc.start, sc.goal, cfg, clock=lambda: float(next(ticks)))
+        plan_hybrid_astar(_map(sc), sc.vehicle, sc.start, sc.goal, cfg, clock=lambda: float(next(ticks)))
     assert e.value.reason == "budget"
     assert e.value.stats.expansions <= 5  # well below the node budget: the clock stopped it
     assert e.value.stats.planning_time_s > 5.0
@@ -203,7 +249,7 @@ def test_time_budget_fails_with_budget_on_an_injected_clock():
 def test_start_in_collision(start):
     sc = load(SCENARIOS / "perpendicular.yaml")
     with pytest.raises(PlanningFailed) as e:
-        plan_hybrid_astar(sc.world, sc.vehicle, start, sc.goal, sc.planner)
+        plan_hybrid_astar(_map(sc), sc.vehicle, start, sc.goal, sc.planner)
     assert e.value.reason == "start_in_collision" and e.value.stats.expansions == 0
 
 
@@ -215,7 +261,7 @@ def test_start_in_collision(start):
 def test_goal_in_collision(goal):
     sc = load(SCENARIOS / "perpendicular.yaml")
     with pytest.raises(PlanningFailed) as e:
-        plan_hybrid_astar(sc.world, sc.vehicle, sc.start, goal, sc.planner)
+        plan_hybrid_astar(_map(sc), sc.vehicle, sc.start, goal, sc.planner)
     assert e.value.reason == "goal_in_collision" and e.value.stats.expansions == 0
 
 
@@ -232,7 +278,7 @@ def test_forward_gear_reaches_a_goal_ahead():
     with pytest.raises(PlanningFailed):
         _plan(sc, max_expansions=2000)
     cfg = dataclasses.replace(sc.planner, allow_forward=True, max_expansions=2000)  # measured: 425 expansions
-    p = plan_hybrid_astar(sc.world, sc.vehicle, sc.start, sc.goal, cfg)
+    p = plan_hybrid_astar(_map(sc), sc.vehicle, sc.start, sc.goal, cfg)
     assert_plan_is_sound(sc, p, cfg)
     assert set(np.unique(p.gear[:-1])) == {-1, 1}
     assert p.gear[0] == 1 and p.gear[-2] == -1  # out forward, back in reverse
@@ -244,7 +290,7 @@ def test_start_facing_away_from_the_bay_fails_reverse_only():
     sc = load(SCENARIOS / "perpendicular.yaml")
     away = dataclasses.replace(sc.start, yaw=math.pi)
     with pytest.raises(PlanningFailed) as e:
-        plan_hybrid_astar(sc.world, sc.vehicle, away, sc.goal, dataclasses.replace(sc.planner, max_expansions=300))
+        plan_hybrid_astar(_map(sc), sc.vehicle, away, sc.goal, dataclasses.replace(sc.planner, max_expansions=300))
     assert e.value.reason in ("budget", "unreachable")
 
 
@@ -261,7 +307,7 @@ def test_start_facing_away_from_the_bay_succeeds_with_forward_gear():
     sc = load(SCENARIOS / "perpendicular.yaml")
     away = dataclasses.replace(sc.start, yaw=math.pi)
     cfg = dataclasses.replace(sc.planner, allow_forward=True, max_expansions=2000)
-    p = plan_hybrid_astar(sc.world, sc.vehicle, away, sc.goal, cfg)
+    p = plan_hybrid_astar(_map(sc), sc.vehicle, away, sc.goal, cfg)
     sc_away = dataclasses.replace(sc, start=away)
     assert_plan_is_sound(sc_away, p, cfg)
     assert set(np.unique(p.gear[:-1])) == {-1, 1} and _gear_changes(p) >= 1

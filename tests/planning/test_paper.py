@@ -18,14 +18,22 @@ from stack.core.inverse import (
     steer_for_virtual,
     virtual_for_steer,
 )
-from stack.core.kinematics import rk4_step, state_from_trailer, trailer_speed
+from stack.core.kinematics import state_from_trailer, trailer_speed
+from stack.core.map_context import MapContext
 from stack.core.plan import PlanningFailed
+from stack.core.rig import hold
 from stack.core.vehicle import VehicleParams
 from stack.core.world import FootprintChecker, World
+from stack.planning import clearance_cap
 from stack.planning.paper import paper_cost, plan_paper, primitive_inputs
 from stack.scenario import load
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
+
+
+def _map(world: World, p: VehicleParams, cfg: PlannerConfig = PlannerConfig()) -> MapContext:
+    """The map context the pipeline builds once per scenario."""
+    return MapContext.build(world, p, clearance_cap(p, cfg))
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +41,7 @@ def perpendicular():
     # The scenario may name another planner; this module is about the paper's, with the scenario's budget.
     sc = load(SCENARIOS / "perpendicular.yaml")
     sc = dataclasses.replace(sc, planner=dataclasses.replace(sc.planner, algorithm="paper"))
-    return sc, plan_paper(sc.world, sc.vehicle, sc.start, sc.goal, sc.planner)
+    return sc, plan_paper(_map(sc.world, sc.vehicle), sc.vehicle, sc.start, sc.goal, sc.planner)
 
 
 def _blocks(plan, cfg: PlannerConfig):
@@ -61,7 +69,7 @@ def test_plan_replays_exactly_under_its_own_inputs(perpendicular):
     x = plan.x[0].copy()
     worst = 0.0
     for k in range(len(plan.t) - 1):
-        x = rk4_step(x, plan.u[k], plan.dt, sc.vehicle)
+        x = hold(x, plan.u[k], plan.dt, sc.vehicle)
         worst = max(worst, float(np.abs(x - plan.x[k + 1]).max()))
     assert worst < 1e-9
 
@@ -87,7 +95,7 @@ def test_both_bodies_clear_every_obstacle_along_the_whole_path(perpendicular):
     x = plan.x[0]
     for u in plan.u[:-1]:
         for _ in range(10):
-            x = rk4_step(x, u, plan.dt / 10, sc.vehicle)
+            x = hold(x, u, plan.dt / 10, sc.vehicle)
             dense.append(x)
     assert float(checker.clearance(np.array(dense)).min()) >= 0.0
 
@@ -174,7 +182,7 @@ def test_fallback_expands_the_second_lowest_entry(monkeypatch):
     cfg = dataclasses.replace(PlannerConfig(), algorithm="paper", max_expansions=4)
 
     expanded_from, calls = [], {"n": 0}
-    real_rollout, real_collides = paper.rollout, paper.centreline_collides
+    real_rollout, real_collides = paper.hold_rollout, paper.centreline_collides
 
     def spy_rollout(x0, u, dt, steps, vp):
         expanded_from.append(np.array(x0))
@@ -185,10 +193,10 @@ def test_fallback_expands_the_second_lowest_entry(monkeypatch):
         hit = real_collides(grid, pts)
         return np.ones_like(hit) if calls["n"] == 3 else hit  # call 1: the start check; 2, 3, ...: expansions
 
-    monkeypatch.setattr(paper, "rollout", spy_rollout)
+    monkeypatch.setattr(paper, "hold_rollout", spy_rollout)
     monkeypatch.setattr(paper, "centreline_collides", blocking_collides)
     with pytest.raises(PlanningFailed) as err:
-        plan_paper(world, p, start, goal, cfg)
+        plan_paper(_map(world, p), p, start, goal, cfg)
     assert err.value.reason == "budget"
     assert len(expanded_from) == 4
     explored = err.value.explored
@@ -208,7 +216,7 @@ def test_start_in_collision_is_a_typed_failure():
     p = VehicleParams()
     world = World.build((-30.0, -30.0, 30.0, 30.0), [[[-1, -1], [1, -1], [1, 1], [-1, 1]]])
     with pytest.raises(PlanningFailed) as err:
-        plan_paper(world, p, StartPose(x=0.0, y=0.0), Goal(x=-10.0, y=0.0), PlannerConfig(algorithm="paper"))
+        plan_paper(_map(world, p), p, StartPose(x=0.0, y=0.0), Goal(x=-10.0, y=0.0), PlannerConfig(algorithm="paper"))
     assert err.value.reason == "start_in_collision"
     assert err.value.stats.expansions == 0
 
@@ -217,7 +225,7 @@ def test_budget_exhaustion_is_a_typed_failure(perpendicular):
     sc, _ = perpendicular
     cfg = dataclasses.replace(sc.planner, max_expansions=5)
     with pytest.raises(PlanningFailed) as err:
-        plan_paper(sc.world, sc.vehicle, sc.start, sc.goal, cfg)
+        plan_paper(_map(sc.world, sc.vehicle), sc.vehicle, sc.start, sc.goal, cfg)
     assert err.value.reason == "budget"
     assert err.value.stats.expansions == 5
     assert len(err.value.explored.collided) == err.value.stats.generated

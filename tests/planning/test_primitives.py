@@ -13,9 +13,10 @@ from stack.core.inverse import (
     rear_speed_for_trailer_speed,
     steer_for_virtual,
 )
-from stack.core.kinematics import rk4_step, rollout, state_from_trailer, trailer_axle, trailer_speed
+from stack.core.kinematics import state_from_trailer, trailer_axle, trailer_speed
+from stack.core.rig import hold, hold_rollout
 from stack.core.vehicle import VehicleParams
-from stack.planning.primitives import forward_rollout, reverse_rollout, virtual_steer_set
+from stack.planning.primitives import drive, forward_rollout, reverse_rollout, virtual_command, virtual_steer_set
 
 P = VehicleParams()
 L_T = P.trailer_wheelbase
@@ -70,7 +71,7 @@ def test_arc_deviation_is_a_discretisation_effect_and_remapping_beats_constant_i
         h0 = x0[2] - x0[3]
         steers = virtual_steer_set(h0, 7, P)
         u = np.stack((rear_speed_for_trailer_speed(-SPEED, h0, steers), steer_for_virtual(h0, steers, P)), -1)
-        xs = rollout(x0, u, DT, STEPS, P).swapaxes(0, 1)
+        xs = hold_rollout(x0, u, DT, STEPS, P).swapaxes(0, 1)
         naive = max(naive, max(_arc_deviation(xs[i], d) for i, d in enumerate(steers)))
     assert coarse < 0.25 * naive  # measured 4.65 mm vs 29.5 mm
 
@@ -99,7 +100,7 @@ def test_reverse_primitives_drive_the_trailer_backwards_at_the_set_speed():
     # The inputs really are the ones integrated: re-integrating them reproduces the states.
     x = roll.x[:, 0]
     for k in range(STEPS):
-        x = rk4_step(x, roll.u[:, k], DT, P)
+        x = hold(x, roll.u[:, k], DT, P)
     np.testing.assert_allclose(x, roll.x[:, -1], atol=1e-12)
     travel = np.hypot(*np.diff(trailer_axle(roll.x, P), axis=1).T).sum(axis=0)
     np.testing.assert_allclose(travel, SPEED * DT * STEPS, rtol=0.01)
@@ -145,5 +146,22 @@ def test_forward_primitives_have_positive_speed_and_move_ahead():
     assert np.all(np.sum(step * heading, axis=-1) > 0.0)  # the rear axle moves along the car's heading
     x = roll.x[:, 0]
     for k in range(STEPS):
-        x = rk4_step(x, roll.u[:, k], DT, P)
+        x = hold(x, roll.u[:, k], DT, P)
     np.testing.assert_allclose(x, roll.x[:, -1], atol=1e-12)
+
+
+def test_drive_is_the_one_sample_loop_inactive_rollouts_stand_and_are_not_judged():
+    """The loop reverse, forward and goal-connection rollouts share: an inactive rollout gets zero rear
+    speed (so it stands), and its steer, however far past the limit, does not make it infeasible."""
+    x0 = _start(0.0)
+    delta_t = np.array([0.2, 1.4, 1.4])  # 1.4 rad of virtual steer needs far more than max_steer
+    active = np.array([True, True, False])
+    xs, us, feasible = drive(x0, 3, STEPS, DT, lambda k, x: virtual_command(x, -SPEED, delta_t, active, P), P)
+    assert feasible.tolist() == [True, False, True]
+    assert np.all(np.abs(us[..., 1]) <= P.max_steer)  # clipped for every rollout
+    np.testing.assert_array_equal(xs[2], np.broadcast_to(x0, (STEPS + 1, 4)))  # the inactive one stood still
+    assert np.all(us[2, :, 0] == 0.0) and np.all(us[:2, :, 0] < 0.0)
+    # The reverse primitives are exactly this loop with every rollout active.
+    roll = reverse_rollout(x0, delta_t[:1], SPEED, DT, STEPS, P)
+    np.testing.assert_allclose(roll.x[0], xs[0], rtol=0.0, atol=1e-12)
+    np.testing.assert_allclose(roll.u[0], us[0], rtol=0.0, atol=1e-12)

@@ -8,16 +8,19 @@ import math
 import numpy as np
 import pytest
 
-from stack.core.config import Goal, GoalTolerance
+from stack.core.config import Goal, GoalTolerance, PlannerConfig
 from stack.core.footprint import self_overlap
 from stack.core.geometry import box_polygon
 from stack.core.goal import goal_errors
 from stack.core.inverse import admissible_virtual_steer, steer_for_virtual
-from stack.core.kinematics import rates, rk4_step, state_from_trailer, trailer_axle
+from stack.core.kinematics import rates, state_from_trailer, trailer_axle
+from stack.core.map_context import MapContext
+from stack.core.rig import hold
 from stack.core.vehicle import VehicleParams
-from stack.core.world import FootprintChecker, World
+from stack.core.world import World
+from stack.planning import clearance_cap
 from stack.planning.safety import SafetyChecker
-from stack.planning.shot import goal_shot, shot_radii, steady_hitch
+from stack.planning.shot import goal_shot, shot_due, shot_radii, steady_hitch
 
 P = VehicleParams()
 OPEN = World.build((-40.0, -40.0, 40.0, 40.0), [], 0.1)
@@ -25,7 +28,8 @@ MARGIN = 0.02
 
 
 def _checker(world: World = OPEN, p: VehicleParams = P, margin: float = MARGIN) -> SafetyChecker:
-    return SafetyChecker.build(FootprintChecker.build(world, p), margin)
+    cfg = PlannerConfig(safety_margin=margin)
+    return SafetyChecker.build(MapContext.build(world, p, clearance_cap(p, cfg)), cfg)
 
 
 def _line(x_t0: float, x_t1: float, n: int, hitch_deg: float = 0.0, p: VehicleParams = P) -> np.ndarray:
@@ -98,7 +102,7 @@ def test_recheck_catches_an_obstacle_clipped_between_samples():
     dt, v_r = 10.0, -1.0
     x0 = state_from_trailer(0.0, 0.0, 0.0, 0.0, P)
     u = np.array([[v_r, 0.0], [0.0, 0.0]])
-    x1 = rk4_step(x0, u[0], dt, P)
+    x1 = hold(x0, u[0], dt, P)
     x = np.stack((x0, x1))
     assert trailer_axle(x1, P)[0] == pytest.approx(-10.0)
     assert checker.footprint.clearance(x).min() > MARGIN  # every sample is clear
@@ -152,7 +156,7 @@ def _assert_good_shot(shot, x0):
     assert np.all(u[:, 0] < 0.0) and np.all(np.abs(u[:, 1]) <= P.max_steer + 1e-12)
     xs = x[0]
     for k in range(len(u)):  # the returned inputs reproduce the returned states
-        xs = rk4_step(xs, u[k], 0.1, P)
+        xs = hold(xs, u[k], 0.1, P)
         np.testing.assert_allclose(xs, x[k + 1], atol=1e-12)
     assert np.all(np.abs(x[:, 2] - x[:, 3]) <= P.max_hitch)
 
@@ -180,3 +184,21 @@ def test_goal_shot_refuses_blocked_and_backwards_connections():
     # Goal ahead of the trailer: reversing there needs a loop longer than distance + half a turn.
     ahead = state_from_trailer(0.0, -6.0, math.pi / 2, 0.0, P)
     assert _shot(ahead) is None
+
+
+# --- shot_due: when the search tries a connection ------------------------------------------------------------
+
+@pytest.mark.parametrize("every, fires", [
+    (1, list(range(1, 13))),  # every expansion (the old `% shot_every == 1` never fired for 1)
+    (3, [1, 4, 7, 10]),
+    (10, [1, 11]),  # as before for shot_every >= 2: the 1st, 11th, 21st, ...
+])
+def test_shot_every_n_fires_at_every_nth_expansion_from_the_first(every, fires):
+    cfg = PlannerConfig(shot_every=every, shot_radius=5.0)
+    assert [e for e in range(1, 13) if shot_due(e, 50.0, cfg)] == fires
+
+
+def test_within_the_shot_radius_every_expansion_shoots():
+    cfg = PlannerConfig(shot_every=1000, shot_radius=5.0)
+    assert all(shot_due(e, 4.9, cfg) for e in range(1, 50))
+    assert not shot_due(2, 5.0, cfg)  # the radius is exclusive

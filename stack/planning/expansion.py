@@ -1,0 +1,45 @@
+"""Node expansion for Hybrid A*: roll out a node's primitives and veto the ones the safety checks refuse."""
+
+from __future__ import annotations
+
+from typing import Iterator
+
+import numpy as np
+
+from stack.core.config import PlannerConfig
+from stack.core.vehicle import VehicleParams
+from stack.planning.assemble import ExploredLog
+from stack.planning.primitives import Rollout, forward_rollout, reverse_rollout, virtual_steer_set
+from stack.planning.safety import SafetyChecker
+
+
+def primitive_steps(cfg: PlannerConfig) -> int:
+    """Samples per primitive: ``step_length`` of trailer travel at ``speed``, at least one."""
+    return max(1, int(round(cfg.step_length / (cfg.speed * cfg.sample_dt))))
+
+
+def rollouts(x: np.ndarray, cfg: PlannerConfig, p: VehicleParams) -> Iterator[Rollout]:
+    """The node's primitives: the reverse set over its admissible virtual steers, then forward ones if allowed."""
+    steps = primitive_steps(cfg)
+    yield reverse_rollout(x, virtual_steer_set(x[2] - x[3], cfg.primitives, p), cfg.speed, cfg.sample_dt, steps, p)
+    if cfg.allow_forward:
+        yield forward_rollout(x, cfg.primitives, cfg.speed, cfg.sample_dt, steps, p)
+
+
+def expand(x: np.ndarray, cfg: PlannerConfig, p: VehicleParams, safety: SafetyChecker,
+           log: ExploredLog) -> Iterator[Rollout]:
+    """The admissible branches out of state ``x``, one gear at a time (reverse first), each gear only when asked.
+
+    Each gear's admissible branches come as a :class:`Rollout` of those alone (so ``feasible`` is all True).
+    A branch is admissible when its front steer stayed realisable and every sample after the first passes
+    the safety checks; every simulated branch goes to ``log``, the refused ones marked. A search that stops
+    at a reverse child never simulates (or logs) the forward gear.
+    """
+    for roll in rollouts(x, cfg, p):
+        if len(roll.steer) == 0:
+            continue
+        ok = roll.feasible.copy()
+        ok[ok] = safety.safe(roll.x[ok][:, 1:])
+        log.add(roll.x, ~ok, p)
+        if ok.any():
+            yield Rollout(roll.x[ok], roll.u[ok], roll.steer[ok], roll.gear[ok], roll.feasible[ok])

@@ -1,0 +1,99 @@
+"""The best-first search loop both planners run: the open queue, the closed set and the stop test, nothing else.
+
+What a node is, how it expands (primitives and safety), what a move costs, when a node is a goal and how
+it connects to the goal analytically come from the planner through a :class:`Space`, the way nav2's Smac
+planner keeps its loop apart from its node type, motion table, collision checker and analytic expansion.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from dataclasses import dataclass
+from typing import Callable, Hashable, Iterable, Protocol
+
+import numpy as np
+
+Path = tuple[np.ndarray, np.ndarray]
+"""A sampled path ``(x[N, 4], u[N, 2])``, row k's inputs held from sample k to k + 1."""
+
+
+class Space(Protocol):
+    """The planner's side of the search: everything about nodes that the loop does not know."""
+
+    def key(self, node) -> Hashable | None:
+        """The node's closed-set cell, or None for a search without a closed set (every node is new)."""
+
+    def connect(self, nodes: list, idx: int, expansions: int) -> Path | None:
+        """The analytic expansion of the popped ``nodes[idx]`` (the ``expansions``-th): a path to the goal or None."""
+
+    def children(self, nodes: list, idx: int) -> Iterable[tuple[object, float]]:
+        """The expansion of ``nodes[idx]``: each admissible child with its queue priority."""
+
+    def arrive(self, nodes: list, child) -> Path | None:
+        """The goal test of a new ``child`` (already in ``nodes``): the path ending there, or None."""
+
+
+@dataclass(frozen=True, slots=True)
+class Budget:
+    """The stop test: a node budget and a wall-time budget on an injected clock."""
+
+    max_expansions: int
+    """Expansions after which the search stops."""
+    time_budget: float
+    """Seconds after ``t0`` after which the search stops [s]."""
+    clock: Callable[[], float]
+    """Time source [s]."""
+    t0: float
+    """When the search started, on ``clock`` [s]."""
+
+    def spent(self, expansions: int) -> bool:
+        """Whether the search must stop before its next pop."""
+        return expansions >= self.max_expansions or self.clock() - self.t0 > self.time_budget
+
+
+@dataclass(frozen=True, slots=True)
+class SearchEnd:
+    """How a search ended."""
+
+    path: Path | None
+    """The path found, or None."""
+    reason: str
+    """'found', 'budget' (the stop test) or 'unreachable' (the queue ran empty)."""
+    expansions: int
+    """Nodes expanded."""
+
+
+def best_first(space: Space, start, priority: float, budget: Budget) -> SearchEnd:
+    """Pop the lowest priority, skip closed cells, try the goal connection, push the children that improve
+    their cell's cost-to-come (``child.g``), and stop at a path, the budget or an empty queue."""
+    nodes, queue = [start], [(priority, 0)]
+    closed: set = set()
+    start_key = space.key(start)
+    best_g = {} if start_key is None else {start_key: start.g}
+    expansions = 0
+    while queue:
+        if budget.spent(expansions):
+            return SearchEnd(None, "budget", expansions)
+        _, idx = heapq.heappop(queue)
+        key = space.key(nodes[idx])
+        if key is not None:
+            if key in closed:
+                continue
+            closed.add(key)
+        expansions += 1
+        path = space.connect(nodes, idx, expansions)
+        if path is not None:
+            return SearchEnd(path, "found", expansions)
+        for child, f in space.children(nodes, idx):
+            ckey = space.key(child)
+            if ckey is not None:
+                if ckey in closed or best_g.get(ckey, math.inf) <= child.g:
+                    continue
+                best_g[ckey] = child.g
+            nodes.append(child)
+            path = space.arrive(nodes, child)
+            if path is not None:
+                return SearchEnd(path, "found", expansions)
+            heapq.heappush(queue, (f, len(nodes) - 1))
+    return SearchEnd(None, "unreachable", expansions)
