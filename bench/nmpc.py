@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from provenance import command, git_commit, load_average
 from stack.control import SOLVERS
 from stack.pipeline import run_scenario
 from stack.scenario import ScenarioError, load
@@ -29,19 +30,6 @@ DESCRIPTIONS = {
     "sqp": "Gauss-Newton SQP to convergence, qrqp QPs with the clearance rows (IPOPT retries a failed QP)",
     "rti": "real-time iteration: one Gauss-Newton QP (qrqp) per period (IPOPT retries a failed QP)",
 }
-
-
-def git_commit() -> str:
-    """The commit the benchmark ran on ('unknown' outside a git checkout), with '+dirty' for local changes."""
-    import subprocess
-
-    try:
-        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True)
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
-                               text=True, check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-    return head.stdout.strip() + ("+dirty" if dirty else "")
 
 
 def bench_one(sc, seed: int, solver: str) -> dict:
@@ -56,6 +44,7 @@ def bench_one(sc, seed: int, solver: str) -> dict:
     return {"scenario": sc.name, "seed": seed, "solver": solver, "solve_ms": run.solve_ms.tolist(),
             "iterations": run.iterations.tolist(), "failures": int(run.failed.sum()), "outcome": m["outcome"],
             "rms_cross_track_m": m["rms_cross_track_m"], "max_cross_track_m": m["max_cross_track_m"],
+            "rms_cross_track_settled_m": m["rms_cross_track_settled_m"],
             "final_position_error_m": m["final_position_error_m"], "final_yaw_error_deg": m["final_yaw_error_deg"],
             "open_loop_rms_cross_track_m": open_loop["rms_cross_track_m"]}
 
@@ -71,6 +60,7 @@ def summarise(runs: list[dict]) -> dict:
         "iterations_max": int(its.max()), "failures": sum(r["failures"] for r in runs),
         "goal_reached": f"{sum(r['outcome'] == 'goal' for r in runs)}/{len(runs)}",
         "rms_cross_track_max_m": max(r["rms_cross_track_m"] for r in runs),
+        "rms_settled_max_m": max(r["rms_cross_track_settled_m"] for r in runs),
         "max_cross_track_max_m": max(r["max_cross_track_m"] for r in runs),
         "final_position_error_max_m": max(r["final_position_error_m"] for r in runs),
         "open_loop_rms_over_closed_min": min(r["open_loop_rms_cross_track_m"] / max(r["rms_cross_track_m"], 1e-12)
@@ -81,10 +71,11 @@ def summarise(runs: list[dict]) -> dict:
 def markdown(summary: dict, meta: dict) -> str:
     cols = [("ticks", "{}"), ("solve_median_ms", "{:.2f}"), ("solve_p95_ms", "{:.2f}"), ("solve_max_ms", "{:.1f}"),
             ("iterations_median", "{:.0f}"), ("iterations_max", "{}"), ("failures", "{}"), ("goal_reached", "{}"),
-            ("rms_cross_track_max_m", "{:.3f}"), ("max_cross_track_max_m", "{:.3f}"),
+            ("rms_cross_track_max_m", "{:.3f}"), ("rms_settled_max_m", "{:.3f}"), ("max_cross_track_max_m", "{:.3f}"),
             ("final_position_error_max_m", "{:.3f}"), ("open_loop_rms_over_closed_min", "{:.1f}")]
-    lines = ["# NMPC benchmark", "", f"{meta['when']}, {meta['machine']}, command `{meta['command']}`, "
-             f"seeds {meta['seeds']}.", "",
+    lines = ["# NMPC benchmark", "", f"{meta['when']}, {meta['machine']}, commit {meta['commit']}, command "
+             f"`{meta['command']}`, seeds {meta['seeds']}, load average {meta['load_before']} before and "
+             f"{meta['load_after']} after (1, 5, 15 min; a quiet machine reads near 0).", "",
              "Solve times are wall-clock per control step, pooled over every tick of every seed (one process, "
              "one solve at a time, the backends interleaved per seed so they share the machine's load). "
              "Tracking columns are the worst over the seeds; the last column is the smallest ratio of "
@@ -107,6 +98,7 @@ def main() -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     runs: dict[str, list[dict]] = {}
+    load_before = load_average()
     for path in sorted(Path(args.scenarios).glob("*.yaml")):
         try:
             sc = load(path)
@@ -121,8 +113,8 @@ def main() -> int:
                       f"{r['outcome']}, RMS {r['rms_cross_track_m']:.3f} m", file=sys.stderr)
     summary = {k: summarise(v) for k, v in runs.items()}
     meta = {"when": time.strftime("%Y-%m-%d %H:%M"), "machine": f"{platform.machine()}, {platform.python_version()}",
-            "command": " ".join(["python bench/nmpc.py", *sys.argv[1:]]), "commit": git_commit(), "seeds": args.seeds,
-            "quiet": "not checked: run it alone (nothing else on the machine) for times that mean anything"}
+            "command": command(), "commit": git_commit(), "seeds": args.seeds, "load_before": load_before,
+            "load_after": load_average()}
     slim = [{k: v for k, v in r.items() if k not in ("solve_ms", "iterations")} for rs in runs.values() for r in rs]
     (out / "nmpc.json").write_text(json.dumps({"meta": meta, "summary": summary, "runs": slim}, indent=2) + "\n")
     (out / "nmpc.md").write_text(markdown(summary, meta))

@@ -1,5 +1,9 @@
 """Planner benchmark: every scenario in scenarios/, a grid of start poses each, both algorithms side by side.
 
+The default planner's time is split into the search and the trajectory refinement after it (the paper's
+planner is not refined); plan quality (length, clearance, hitch, steer rate, goal error) is of the plan
+the rig drives, the refined one where refinement succeeded.
+
     python bench/planner.py [--scenarios DIR] [--paper-budget S] [--out bench/results]
 
 Writes bench/results/planner.json and planner.md with the command that ran, the commit and the load
@@ -32,6 +36,8 @@ from stack.scenario import ScenarioError, load
 GRIDS = {
     "perpendicular": [(x, y, yaw) for x in (8.0, 11.0, 14.0, 17.0) for y, yaw in ((3.5, 0.0), (5.0, 5.0), (6.5, -5.0))],
     "parallel": [(x, y, yaw) for x in (12.0, 15.0, 18.0, 21.0) for y, yaw in ((4.2, 0.0), (5.0, 5.0), (5.8, -5.0))],
+    "bay_narrow_lane": [(x, y, yaw) for x in (8.0, 11.0, 14.0, 17.0)
+                        for y, yaw in ((1.5, 0.0), (3.0, 5.0), (4.5, -5.0))],
 }
 
 
@@ -52,8 +58,10 @@ def bench_one(sc, world: MapContext, algorithm: str, budget: float) -> list[dict
             pl = plan(world, sc.vehicle, start, sc.goal, cfg)
             m = plan_metrics(pl, sc.goal, sc.vehicle, world.checker)
             row.update(found=True, **{k: m[k] for k in ("planning_time_s", "expansions", "length_m", "gear_changes",
-                                                        "max_abs_hitch_deg", "min_clearance_m",
-                                                        "goal_position_error_m", "goal_yaw_error_deg")})
+                                                        "max_abs_hitch_deg", "min_clearance_m", "max_steer_rate_deg_s",
+                                                        "goal_position_error_m", "goal_yaw_error_deg", "refined")})
+            row["refine_time_s"] = m.get("refine_time_s", 0.0)
+            row["refine_reason"] = m.get("refine_reason")
             row["hitch_violation"] = m["max_abs_hitch_deg"] > math.degrees(sc.vehicle.max_hitch) + 1e-9
             row["collision"] = m["min_clearance_m"] < 0.0
         except PlanningFailed as e:
@@ -75,9 +83,13 @@ def summarise(rows: list[dict]) -> dict:
     def mx(key):
         return float(np.max([r[key] for r in ok])) if ok else float("nan")
 
+    refine = np.array([r.get("refine_time_s", 0.0) for r in ok]) if ok else np.zeros(1)
     return {
         "success": f"{len(ok)}/{len(rows)}",
+        "refined": f"{sum(bool(r.get('refined')) for r in ok)}/{len(ok)}",
         "time_median_s": float(np.median(times)), "time_max_s": float(np.max(times)),
+        "refine_median_s": float(np.median(refine)), "refine_max_s": float(np.max(refine)),
+        "max_steer_rate_deg_s": mx("max_steer_rate_deg_s"),
         "time_median_found_s": float(np.median([r["planning_time_s"] for r in ok])) if ok else float("nan"),
         "expansions_median": float(np.median([r["expansions"] for r in rows])),
         "length_median_m": med("length_m"), "gear_changes_max": mx("gear_changes"),
@@ -90,7 +102,9 @@ def summarise(rows: list[dict]) -> dict:
 
 
 def markdown(summary: dict, meta: dict) -> str:
-    cols = [("success", "{}"), ("time_median_s", "{:.3f}"), ("time_max_s", "{:.3f}"), ("expansions_median", "{:.0f}"),
+    cols = [("success", "{}"), ("time_median_s", "{:.3f}"), ("time_max_s", "{:.3f}"), ("refined", "{}"),
+            ("refine_median_s", "{:.2f}"), ("refine_max_s", "{:.2f}"), ("max_steer_rate_deg_s", "{:.1f}"),
+            ("expansions_median", "{:.0f}"),
             ("length_median_m", "{:.1f}"), ("gear_changes_max", "{:.0f}"), ("max_abs_hitch_deg", "{:.1f}"),
             ("min_clearance_m", "{:.3f}"), ("final_position_error_max_m", "{:.3f}"),
             ("final_yaw_error_max_deg", "{:.2f}"), ("collisions", "{}"), ("hitch_violations", "{}")]
@@ -98,8 +112,10 @@ def markdown(summary: dict, meta: dict) -> str:
     lines = ["# Planner benchmark", "", f"{meta['when']}, {meta['machine']}, commit {meta['commit']}, load average "
              f"{meta['load_before']} before and {meta['load_after']} after (1, 5, 15 min).", "",
              f"Command: `{meta['command']}`", "",
-             "Times over all 12 starts (failures count with the time they took); clearance is the exact "
-             "footprint clearance of both bodies over the whole path; errors are of the trailer axle to the goal.",
+             "Search times over all 12 starts (failures count with the time they took); refinement times separately, "
+             "over the plans found; clearance is the exact footprint clearance of both bodies over the whole plan, "
+             "the steer rate the fastest the plan asks of the actuator (limit "
+             f"{meta['max_steer_rate_deg_s']:.0f} deg/s); errors are of the trailer axle to the goal.",
              "", head, "|" + "---|" * (len(cols) + 2)]
     for key, s in summary.items():
         scen, alg = key.split("/")
@@ -131,7 +147,7 @@ def main() -> int:
             summary[f"{sc.name}/{algorithm}"] = summarise(r)
     meta = {"when": time.strftime("%Y-%m-%d %H:%M"), "machine": f"{platform.machine()}, {platform.python_version()}",
             "command": command(), "argv": sys.argv, "commit": git_commit(), "load_before": load_before,
-            "load_after": load_average()}
+            "load_after": load_average(), "max_steer_rate_deg_s": math.degrees(sc.vehicle.max_steer_rate)}
     (out / "planner.json").write_text(json.dumps({"meta": meta, "summary": summary, "runs": rows}, indent=2) + "\n")
     (out / "planner.md").write_text(markdown(summary, meta))
     print(markdown(summary, meta))

@@ -65,6 +65,8 @@ class RefineConfig:
     w_accel: float = param(1.0, "weight on acceleration [s^4/m^2]", lo=0.0, hi=1e6)
     w_speed: float = param(0.5, "weight on speed away from the search's (progress) [s^2/m^2]", lo=0.0, hi=1e6)
     w_path: float = param(0.05, "weak pull of the trailer axle towards the search path [1/m^2]", lo=0.0, hi=1e6)
+    w_hitch: float = param(1.0, "weight on the hitch angle [1/rad^2]: small angles keep an error in the hitch "
+                                "geometry from moving the trailer sideways", lo=0.0, hi=1e6)
     goal_position: float = param(0.01, "the refined trailer axle ends this close to the goal [m]", lo=0.001,
                                  hi=10.0)
     goal_yaw: float = param(0.2, "and within this trailer heading error", deg=True, lo=0.01, hi=180.0)
@@ -103,6 +105,11 @@ class PlannerConfig:
                                             "capped so no state the search accepts is dropped", lo=0.0, hi=1.0)
     safety_margin: float = param(0.02, "clearance both bodies keep from obstacles during search [m]", lo=0.0,
                                  hi=2.0)
+    clearance_target: float = param(0.3, "clearance the search pursues where there is room, at a price where there "
+                                         "is none [m] (about twice the tracker's largest settled error)",
+                                    lo=0.0, hi=5.0)
+    clearance_weight: float = param(2.0, "cost per metre of travel in contact, falling quadratically to 0 at the "
+                                         "target [m-equivalent/m]", lo=0.0, hi=1e4)
     recheck_substeps: int = param(5, "sub-steps per sample when the final path is re-checked", lo=1, hi=100)
     shot_every: int = param(10, "try a goal connection every this many expansions", lo=1, hi=100000)
     shot_radius: float = param(12.0, "and at every expansion within this distance of the goal [m]", lo=0.0,

@@ -21,7 +21,9 @@ from stack.core.vehicle import VehicleParams
 STATE_NAMES = ("x_r", "y_r", "psi1", "psi2")
 INPUT_NAMES = ("v_r", "delta_f")
 
-NUMPY_MATH = SimpleNamespace(sin=np.sin, cos=np.cos, tan=np.tan, atan=np.arctan, clip=np.clip)
+NUMPY_MATH = SimpleNamespace(sin=np.sin, cos=np.cos, tan=np.tan, atan=np.arctan, clip=np.clip,
+                             vec=lambda items: np.stack(np.broadcast_arrays(*items)))
+"""numpy for the model's math; ``vec`` stacks components into one vector (components on the first axis)."""
 
 
 def rates(psi1, psi2, v_r, delta_f, p: VehicleParams, m: Any = NUMPY_MATH):
@@ -75,4 +77,4 @@ def casadi_math() -> SimpleNamespace:
     import casadi as ca  # only the symbolic form needs casadi
 
     return SimpleNamespace(sin=ca.sin, cos=ca.cos, tan=ca.tan, atan=ca.atan,
-                           clip=lambda v, lo, hi: ca.fmin(ca.fmax(v, lo), hi))
+                           clip=lambda v, lo, hi: ca.fmin(ca.fmax(v, lo), hi), vec=lambda items: ca.vertcat(*items))

@@ -35,16 +35,19 @@ Components = Sequence[Any]
 """A state as a sequence of scalar components (floats, numpy arrays broadcasting together, or CasADi symbols)."""
 
 
-def integrate(f: Callable[[Components], Components], z: Components, h, substeps: int) -> tuple:
-    """``substeps`` classical RK4 steps of ``dz/dt = f(z)`` over a total time ``h`` (``h`` may be symbolic)."""
+def integrate(f: Callable[[Any], Any], z, h, substeps: int):
+    """``substeps`` classical RK4 steps of ``dz/dt = f(z)`` over a total time ``h`` (``h`` may be symbolic).
+
+    ``z`` is one vector object (a numpy array with the components on its first axis, or a CasADi column) and
+    ``f`` returns the same kind: arithmetic on whole vectors keeps the numpy form to a few calls per stage.
+    """
     step = h / substeps
-    z = tuple(z)
     for _ in range(substeps):
         k1 = f(z)
-        k2 = f(tuple(zi + 0.5 * step * ki for zi, ki in zip(z, k1)))
-        k3 = f(tuple(zi + 0.5 * step * ki for zi, ki in zip(z, k2)))
-        k4 = f(tuple(zi + step * ki for zi, ki in zip(z, k3)))
-        z = tuple(zi + step / 6.0 * (a + 2.0 * b + 2.0 * c + d) for zi, a, b, c, d in zip(z, k1, k2, k3, k4))
+        k2 = f(z + 0.5 * step * k1)
+        k3 = f(z + 0.5 * step * k2)
+        k4 = f(z + step * k3)
+        z = z + step / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     return z
 
 
@@ -80,10 +83,10 @@ def advance(x: Components, steer, v_cmd, steer_cmd, period, substeps: int, p: Ve
         d = rates(z[2], z[3], speed, z[4] + wheel_offset, p, m)
         if rate is not None:
             d = tuple(di + ri for di, ri in zip(d, rate))
-        return (*d, steer_rate(z[4]))
+        return m.vec((*d, steer_rate(z[4])))
 
-    z = integrate(f, (*x, steer), period, substeps)
-    return z[:4], z[4]
+    z = integrate(f, m.vec((*x, steer)), period, substeps)
+    return tuple(z[i] for i in range(4)), z[4]
 
 
 def advance_np(x: np.ndarray, steer, u_cmd: np.ndarray, period: float, substeps: int, p: VehicleParams,
@@ -112,12 +115,21 @@ def math_namespace(symbolic: bool) -> SimpleNamespace:
 def hold(x: np.ndarray, u: np.ndarray, dt: float, p: VehicleParams, substeps: int = 1) -> np.ndarray:
     """``x[..., 4]`` after ``dt`` with the wheel inputs ``u[..., 2] = (v_r, delta_f)`` held (no actuator, no limits).
 
-    The planner's rollouts: a primitive's inputs are what the wheels get, sample by sample.
+    The planner's rollouts: a primitive's inputs are what the wheels get, sample by sample. The same
+    :func:`integrate` as :func:`advance`, without the actuator state, which a held steer leaves unchanged
+    (this is the search's inner loop: half the work of carrying it).
     """
     x = np.asarray(x, dtype=float)
     u = np.asarray(u, dtype=float)
-    steer = u[..., 1]
-    return advance_np(x, steer, u, dt, substeps, p, limits=False)[0]
+    v, steer = u[..., 0], u[..., 1]
+    z0 = np.moveaxis(np.broadcast_to(x, np.broadcast_shapes(x.shape, u.shape[:-1] + (4,))), -1, 0)
+
+    def f(z):
+        out = np.empty(z.shape)
+        out[0], out[1], out[2], out[3] = rates(z[2], z[3], v, steer, p)
+        return out
+
+    return np.moveaxis(integrate(f, z0, dt, substeps), 0, -1)
 
 
 def hold_rollout(x0: np.ndarray, u: np.ndarray, dt: float, steps: int, p: VehicleParams) -> np.ndarray:

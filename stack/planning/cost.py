@@ -26,3 +26,15 @@ def cost_to_come(parent_g: float, parent_gear: int, parent_steer: float, steer: 
 def priority(g: float, h: float, cfg: PlannerConfig) -> float:
     """The queue key: cost to come plus the inflated cost-to-go."""
     return g + cfg.heuristic_weight * h
+
+
+def proximity_cost(clearance: np.ndarray, cfg: PlannerConfig) -> np.ndarray:
+    """What a branch pays for passing closer than ``clearance_target`` to the map [m-equivalent].
+
+    Zero at or beyond the target, rising quadratically to ``clearance_weight`` per metre of travel at contact:
+    the search keeps the target where there is room and gives it up, at a price, where there is none.
+    """
+    if cfg.clearance_target <= 0.0:
+        return np.zeros_like(clearance)
+    short = np.clip(1.0 - clearance / cfg.clearance_target, 0.0, 1.0)
+    return cfg.clearance_weight * cfg.step_length * short**2

@@ -25,7 +25,7 @@ from stack.core.plan import Plan
 from stack.core.vehicle import VehicleParams
 from stack.core.world import FootprintChecker
 from stack.planning.assemble import ExploredLog, conclude, join_branches
-from stack.planning.cost import cost_to_come, priority
+from stack.planning.cost import cost_to_come, priority, proximity_cost
 from stack.planning.expansion import expand
 from stack.planning.goal_test import GoalTest, precise_goal
 from stack.planning.heuristic import Heuristic, build_heuristic, prune_radius
@@ -78,6 +78,7 @@ class HybridSpace:
             ends = b.x[:, -1]
             h = self.heuristic(trailer_axle(ends, self.vehicle), ends[:, 3])
             g = cost_to_come(node.g, node.gear, node.steer, b.steer, b.gear, self.cfg)
+            g = g + proximity_cost(self.safety.body_clearance(b.x[:, 1:]), self.cfg)
             for k in np.nonzero(np.isfinite(h))[0]:
                 child = Node(b.x[k, -1], idx, float(g[k]), float(b.steer[k]), int(b.gear[k]), b.x[k], b.u[k])
                 yield child, priority(float(g[k]), float(h[k]), self.cfg)

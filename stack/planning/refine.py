@@ -83,7 +83,8 @@ def _stage_function(pr: _Problem) -> ca.Function:
     rx, ry = trailer_axle_xy(x_ref[0], x_ref[1], x_ref[2], x_ref[3], veh, cm)
     res = ca.vertcat(math.sqrt(cfg.w_steer_rate) * u[1], math.sqrt(cfg.w_accel) * (u[0] - v_prev) / dt,
                      math.sqrt(cfg.w_speed) * (u[0] - v_ref), math.sqrt(cfg.w_path) * (tx - rx),
-                     math.sqrt(cfg.w_path) * (ty - ry), math.sqrt(0.1 * cfg.w_clearance) * s)
+                     math.sqrt(cfg.w_path) * (ty - ry), math.sqrt(cfg.w_hitch) * (zn[2] - zn[3]),
+                     math.sqrt(0.1 * cfg.w_clearance) * s)
     return ca.Function("stage", [z, u, zn, s, v_prev, x_ref, v_ref], [gap, rows, res])
 
 

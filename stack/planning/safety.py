@@ -17,7 +17,7 @@ from stack.core.world import ExactClearanceGrid, FootprintChecker
 def clearance_cap(p: VehicleParams, cfg: PlannerConfig) -> float:
     """How far the map's exact clearance grid must measure for the search's disc pre-check [m]."""
     cover = disc_cover(p, cfg.car_discs, cfg.trailer_discs)
-    return float(cover.radii.max()) + cfg.safety_margin + 0.5
+    return float(cover.radii.max()) + max(cfg.safety_margin, cfg.clearance_target) + 0.5
 
 
 @dataclass(frozen=True, slots=True)
@@ -67,6 +67,19 @@ class SafetyChecker:
             ok_sub = ~hit.any(axis=-1)
         ok[np.nonzero(ok)[0]] = ok_sub
         return ok
+
+    def body_clearance(self, x: np.ndarray) -> np.ndarray:
+        """Per trajectory ``x[P, S, 4]``: an estimate of the smallest clearance of either body's sides [m].
+
+        Each disc's lower-bound gap plus how far the disc stands out beyond its body's side: the side clearance
+        where a disc's closest point is on the side, optimistic by a little at the corners. A cost, not a veto.
+        """
+        p = self.footprint.params
+        excess = np.concatenate((np.full(len(self.cover.car_offsets), self.cover.car_radius - 0.5 * p.width),
+                                 np.full(len(self.cover.trailer_offsets),
+                                         self.cover.trailer_radius - 0.5 * p.trailer_width)))
+        gap = self.grid.lower_bound(self.cover.centres(x, p)) - self.cover.radii + excess
+        return gap.min(axis=(-1, -2))
 
     def recheck(self, x: np.ndarray, u: np.ndarray, dt: float, substeps: int) -> bool:
         """Re-simulate every sample interval of a path at ``dt / substeps`` and check every point.

@@ -70,9 +70,9 @@ def test_speed_gain_wheel_offset_and_rate_enter_as_documented():
 
     def f(z):
         d = rates(z[2], z[3], -P.max_speed * 1.1, 0.21, P)
-        return (d[0], d[1], d[2], d[3] + 0.05)
+        return np.array([d[0], d[1], d[2], d[3] + 0.05])
 
-    np.testing.assert_allclose(xn, integrate(f, x, 0.1, 4), atol=1e-14)
+    np.testing.assert_allclose(xn, integrate(f, np.array(x), 0.1, 4), atol=1e-14)
 
 
 def test_vectorised_form_broadcasts_over_leading_axes():

@@ -48,8 +48,10 @@ def test_nmpc_tracks_the_plan_into_the_goal(path, seed, outcomes):
     assert out.plan is not None, f"no plan: {out.failure.reason}"
     cl = out.metrics["runs"]["closed_loop"]
     assert cl["outcome"] == "goal" and cl["reached_goal"]
-    assert not cl["collision"] and not cl["jackknife"] and cl["min_clearance_m"] > 0.0
+    assert not cl["collision"] and not cl["jackknife"]
+    assert cl["min_clearance_m"] >= lim["min_clearance_m"], cl["min_clearance_m"]
     assert cl["rms_cross_track_m"] <= lim["rms_cross_track_max_m"], cl["rms_cross_track_m"]
+    assert cl["rms_cross_track_settled_m"] <= lim["rms_cross_track_settled_max_m"], cl["rms_cross_track_settled_m"]
     assert cl["max_cross_track_m"] <= lim["max_cross_track_max_m"], cl["max_cross_track_m"]
     assert cl["final_position_error_m"] <= sc.goal.tolerance.position
     assert cl["final_yaw_error_deg"] <= math.degrees(sc.goal.tolerance.yaw)

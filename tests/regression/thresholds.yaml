@@ -1,22 +1,40 @@
 # Closed-loop regression thresholds: the one reviewed file. Change a number here only with the measurement
 # that justifies it (command, value) in the commit message.
 #
-# Measured 2026-12-16 (the runs of tests/regression, each scenario's own disturbances: 1.5 deg steering bias,
-# 5 % speed scale error, 0.2 m / 3 deg initial offset, 1 cm measurement noise, ...; IPOPT), seeds 0 / 1 / 2:
-#   parallel       closed loop RMS 0.060 / 0.059 / 0.063 m, max 0.200 m, final <= 0.029 m / 1.12 deg;
-#                  replay jackknifes every time, RMS ratio replay / closed loop 9.8 / 10.1 / 9.4
-#   perpendicular  closed loop RMS 0.052 / 0.053 / 0.060 m, max 0.200 m, final <= 0.071 m / 1.27 deg;
-#                  replay jackknifes every time, ratio 12.4 / 10.3 / 10.8
-# Margins: +20 % on the worst RMS, +0.03 m on the max (it is the 0.2 m initial offset itself, which the tracker
-# can only shrink), the scenario's goal tolerance for the final pose, and 80 % of the smallest ratio. The
-# issue's targets (RMS <= 0.05 m, max <= 0.15 m, ratio >= 10 on parallel) are missed; see the issue note.
+# Measured 2026-12-17 with `run_scenario(load(scenario), seed, [])` (the runs of tests/regression) for seeds
+# 0 / 1 / 2 (each scenario's own disturbances: 1.5 deg steering bias, 5 % speed scale error, 0.2 m / 3 deg
+# initial offset, 1 cm measurement noise, model error 1 / 5 / 3 cm and a 0.1 s steering lag; refined plans;
+# IPOPT):
+#   parallel         closed loop RMS 0.085 / 0.079 / 0.077 m, settled RMS 0.058 / 0.048 / 0.037 m, max 0.203 m,
+#                    final <= 0.106 m / 0.72 deg, min clearance >= 0.287 m; replay leaves the map or jackknifes,
+#                    RMS ratio replay / closed loop 7.2 / 7.1 / 8.8
+#   perpendicular    closed loop RMS 0.066 / 0.068 / 0.070 m, settled 0.030 / 0.040 / 0.038 m, max 0.203 m,
+#                    final <= 0.080 m / 0.61 deg, min clearance >= 1.16 m; replay jackknifes, ratio 8.2 / 7.2 / 7.0
+#   bay_narrow_lane  closed loop RMS 0.069 / 0.072 / 0.074 m, settled 0.034 / 0.043 / 0.043 m, max 0.203 m,
+#                    final <= 0.081 m / 0.93 deg, min clearance >= 0.276 m; replay jackknifes, ratio 7.0 / 6.1 / 6.0
+# Before model error and refinement (stop 8) parallel / perpendicular had RMS <= 0.063 / 0.060 m: the model
+# error (the tracker computes its trailer's position with a hitch offset 5 cm off) and the refined plans' start
+# from rest (the initial offset decays with distance travelled, and a plan that accelerates from rest covers less
+# of it in the first seconds) raise the whole-run RMS; the settled figures show the tracking itself.
+# Margins: +20 % on the worst RMS and settled RMS, +0.03 m on the max (it is the 0.2 m initial offset itself,
+# which the tracker can only shrink), the scenario's goal tolerance for the final pose, 80 % of the smallest
+# ratio, and the drivable-plans issue's 5 cm for the minimum clearance (measured >= 0.276 m).
 defaults:
   seeds: [0, 1, 2]
-  ratio_open_over_closed_min: 7.5
+  min_clearance_m: 0.05
 scenarios:
   parallel:
-    rms_cross_track_max_m: 0.076
-    max_cross_track_max_m: 0.23
+    rms_cross_track_max_m: 0.103
+    rms_cross_track_settled_max_m: 0.070
+    max_cross_track_max_m: 0.233
+    ratio_open_over_closed_min: 5.6
   perpendicular:
-    rms_cross_track_max_m: 0.072
-    max_cross_track_max_m: 0.23
+    rms_cross_track_max_m: 0.084
+    rms_cross_track_settled_max_m: 0.048
+    max_cross_track_max_m: 0.233
+    ratio_open_over_closed_min: 5.6
+  bay_narrow_lane:
+    rms_cross_track_max_m: 0.089
+    rms_cross_track_settled_max_m: 0.052
+    max_cross_track_max_m: 0.233
+    ratio_open_over_closed_min: 4.7
