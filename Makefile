@@ -25,6 +25,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/planner.py
 	$(BIN)/python bench/nmpc.py
 	$(BIN)/python bench/sweep.py --runs 30
+	$(BIN)/python bench/drivable_grid.py
 
 # 1,000 mutated scenarios through the reader and through stack-run itself (long: outside `make test`).
 fuzz: $(STAMP)

@@ -26,7 +26,11 @@ import numpy as np
 from provenance import command, git_commit, load_average
 from stack.core.config import DisturbanceConfig, ModelError
 from stack.core.kinematics import trailer_axle
-from stack.pipeline import run_scenario
+from stack import pipeline
+from stack.control import OpenLoopReplay
+from stack.core.plan import PlanningFailed
+from stack.pipeline import build_map, run_scenario
+from stack.planning import plan as run_planner
 from stack.scenario import load, parse
 from stack.sweep.expand import expand
 from stack.sweep.spec import load_sweep
@@ -39,13 +43,17 @@ NOTHING = DisturbanceConfig(steer_bias=0.0, steer_noise=0.0, speed_scale_error=0
 
 
 def one_start(args) -> dict:
-    """Both experiments for one start of one grid."""
+    """Both experiments for one start of one grid, on one plan (the planner is deterministic)."""
     grid, index, scenario_dict = args
     sc = parse(scenario_dict)
     row = {"grid": grid, "index": index, "start": [sc.start.x, sc.start.y, math.degrees(sc.start.yaw)]}
-    calm = run_scenario(dataclasses.replace(sc, disturbances=NOTHING), 0, [])
-    if calm.plan is None:
-        return {**row, "plan_found": False, "reason": calm.failure.reason}
+    try:
+        planned = run_planner(build_map(sc), sc.vehicle, sc.start, sc.goal, sc.planner)
+    except PlanningFailed as e:
+        return {**row, "plan_found": False, "reason": e.reason}
+    pipeline.run_planner = lambda *a, **k: planned  # this worker's runs of this start share the plan
+    calm = run_scenario(dataclasses.replace(sc, disturbances=NOTHING), 0, [],
+                        make_tracker=lambda ref, *a: OpenLoopReplay(ref))  # only the replay matters here
     plan, replay = calm.plan, calm.results["open_loop"]
     miss = trailer_axle(replay.x[-1], sc.vehicle) - trailer_axle(plan.x[-1], sc.vehicle)
     row.update(plan_found=True, refined=bool(plan.refine and plan.refine.refined),

@@ -55,7 +55,7 @@ class RefineConfig:
     """Trajectory refinement after the search: one optimal control problem on the rig model (planner.refine)."""
 
     enabled: bool = param(True, "refine the search path into a trajectory the rig can drive (else use it as is)")
-    clearance_margin: float = param(0.25, "soft clearance both bodies keep from the map where there is room [m]",
+    clearance_margin: float = param(0.15, "soft clearance both bodies keep from the map where there is room [m]",
                                     lo=0.0, hi=2.0)
     clearance_floor: float = param(0.03, "hard minimum clearance of both bodies' exact footprints [m]", lo=0.0,
                                    hi=1.0)
@@ -76,7 +76,12 @@ class RefineConfig:
     check_substeps: int = param(10, "RK4 steps per period of the replay that checks the result", lo=1, hi=1000)
     car_discs: int = param(8, "discs covering the car body in the clearance rows", lo=1, hi=50)
     trailer_discs: int = param(6, "discs covering the trailer body in the clearance rows", lo=1, hi=50)
-    max_iter: int = param(300, "IPOPT iteration cap", lo=1, hi=100000)
+    margin_gain: float = param(0.1, "where the search path has less than the margin, ask this much more than it "
+                                    "has [m]", lo=0.0, hi=2.0)
+    max_iter: int = param(150, "IPOPT iteration cap", lo=1, hi=100000)
+    time_budget: float = param(30.0, "IPOPT wall-time cap [s], a safety net (it makes results depend on the machine; "
+                                     "max_iter is the deterministic cap); past it the search path is kept", lo=0.1,
+                               hi=600.0)
 
 
 @dataclass(frozen=True, slots=True)

@@ -11,16 +11,16 @@ and a command ``(v_cmd, steer_cmd)`` holds over it:
 - the wheels see the actuator angle plus ``wheel_offset`` (a bias, steering noise);
 - ``rate`` is an additive state-rate disturbance (lateral slip) held over the period.
 
-The actuator angle is integrated as a fifth state, so one RK4 scheme serves the plant (numpy, fine steps),
-the planner's rollouts (numpy, vectorised over primitives), the NMPC stage and the observer (CasADi). Every
-function here takes a math namespace ``m`` (:data:`NUMPY_MATH` or :func:`casadi_math`) and works on tuples of
-components, so the same lines are evaluated on arrays or built into a symbolic graph.
+The actuator angle is integrated as a fifth state, so one RK4 scheme (:func:`integrate`) serves the plant
+(numpy, fine steps), the refinement, the NMPC stage and the observer (CasADi); the planner's rollouts, whose
+wheel angle is held over a sample, use the same scheme without the actuator state (:func:`hold`). Every
+function here takes a math namespace ``m`` (:data:`NUMPY_MATH` or :func:`casadi_math`), so the same lines are
+evaluated on arrays or built into a symbolic graph.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from types import SimpleNamespace
 from typing import Any, Callable, Sequence
 
 import numpy as np
@@ -29,7 +29,8 @@ from stack.core.config import ModelError
 from stack.core.kinematics import NUMPY_MATH, casadi_math, rates
 from stack.core.vehicle import VehicleParams
 
-__all__ = ["NUMPY_MATH", "actual_vehicle", "advance", "advance_np", "casadi_math", "integrate", "steer_after"]
+__all__ = ["NUMPY_MATH", "actual_vehicle", "advance", "advance_np", "casadi_math", "hold", "hold_rollout", "integrate",
+           "steer_after"]
 
 Components = Sequence[Any]
 """A state as a sequence of scalar components (floats, numpy arrays broadcasting together, or CasADi symbols)."""
@@ -105,11 +106,6 @@ def actual_vehicle(believed: VehicleParams, error: ModelError) -> VehicleParams:
     return dataclasses.replace(believed, wheelbase=believed.wheelbase + error.wheelbase,
                                hitch_offset=believed.hitch_offset + error.hitch_offset,
                                trailer_wheelbase=believed.trailer_wheelbase + error.trailer_wheelbase)
-
-
-def math_namespace(symbolic: bool) -> SimpleNamespace:
-    """:data:`NUMPY_MATH` or the CasADi namespace."""
-    return casadi_math() if symbolic else NUMPY_MATH
 
 
 def hold(x: np.ndarray, u: np.ndarray, dt: float, p: VehicleParams, substeps: int = 1) -> np.ndarray:

@@ -11,7 +11,7 @@ from stack.core.vehicle import VehicleParams
 from stack.core.map_context import MapContext
 from stack.planning.hybrid_astar import plan_hybrid_astar
 from stack.planning.paper import plan_paper
-from stack.planning.refine import refine
+from stack.planning.refinement import refine
 from stack.planning.safety import clearance_cap
 
 __all__ = ["clearance_cap", "plan"]

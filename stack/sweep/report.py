@@ -17,6 +17,8 @@ from stack.sweep.execute import RUN_LABELS
 ERROR_METRICS = (
     ("rms_cross_track_m", "cross-track RMS [m]", "{:.3f}"),
     ("max_cross_track_m", "cross-track max [m]", "{:.3f}"),
+    ("rms_cross_track_settled_m", "settled cross-track RMS [m] (after 3 m)", "{:.3f}"),
+    ("min_clearance_m", "minimum clearance [m]", "{:.3f}"),
     ("final_position_error_m", "final position error [m]", "{:.3f}"),
     ("final_yaw_error_deg", "final yaw error [deg]", "{:.2f}"),
 )
@@ -85,6 +87,8 @@ class Summary:
     """(run, message) of runs that raised."""
     plan_found: Rate
     """Plans found."""
+    plan_refined: Rate
+    """Plans refined into a drivable trajectory (over all recorded runs)."""
     success: dict
     """Controller label -> Rate of successful runs."""
     outcomes: dict
@@ -144,8 +148,9 @@ def summarise(rows: list[dict], planned: int) -> Summary:
              for s in SOLVE_STATS}
     failures = sum(int(r.get("closed_loop.solver_failures") or 0) for r in ok)
     ticks = sum(int(r.get("closed_loop.ticks") or 0) for r in ok)
-    return Summary(n, planned, errors, Rate(sum(bool(r.get("plan.found")) for r in ok), n), success, outcomes,
-                   spreads, solve, failures, ticks)
+    return Summary(n, planned, errors, Rate(sum(bool(r.get("plan.found")) for r in ok), n),
+                   Rate(sum(bool(r.get("plan.refined")) for r in ok), n), success, outcomes, spreads, solve, failures,
+                   ticks)
 
 
 def _spread_cells(s: Spread | None, fmt: str) -> list[str]:
@@ -165,13 +170,17 @@ def markdown(s: Summary, meta: dict, plots: dict[str, str]) -> str:
               "## Success", "",
               "A controller's run succeeds when a plan was found, it reached the goal region and it neither collided "
               "nor jackknifed; rates are over all recorded runs, with a 95 % Wilson interval.", "",
-              "| | rate |", "|---|---|", f"| plan found | {s.plan_found.text()} |"]
+              "| | rate |", "|---|---|", f"| plan found | {s.plan_found.text()} |",
+              f"| plan refined (drivable) | {s.plan_refined.text()} |"]
     for label in RUN_LABELS:
         lines.append(f"| {label.replace('_', ' ')} success | {s.success[label].text()} |")
     lines += ["", "| outcome | " + " | ".join(lab.replace("_", " ") for lab in RUN_LABELS) + " |", "|---|---|---|"]
     names = list(dict.fromkeys(o for lab in RUN_LABELS for o in s.outcomes[lab]))
     for o in names:
         lines.append(f"| {o} | " + " | ".join(str(s.outcomes[lab].get(o, 0)) for lab in RUN_LABELS) + " |")
+    lines += ["", "A refined plan is a trajectory the simulated rig drives exactly when nothing disturbs it (the "
+                  "replay then ends where the plan does), so where it was refined, what separates the open-loop "
+                  "replay from the closed loop above is the disturbances alone."]
     lines += ["", "## Tracking errors", "",
               "Percentiles over the runs that drove (a jackknifed open-loop run stops early, with its errors so far).",
               "", "| controller | metric | runs | p50 | p90 | p99 | max |", "|---|---|---|---|---|---|---|"]

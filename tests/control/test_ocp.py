@@ -119,3 +119,15 @@ def test_the_config_offers_exactly_the_solver_backends_there_are():
 
     field = {f.name: f for f in dataclasses.fields(ControllerConfig)}["solver"]
     assert tuple(field.metadata["choices"]) == tuple(SOLVERS)
+
+
+def test_the_tracker_keeps_the_planners_hitch_bound_where_the_bodies_touch_before_max_hitch():
+    from stack.core.footprint import fold_angle, hitch_limit
+
+    p = VehicleParams()
+    assert fold_angle(p) < p.max_hitch, "the default rig's bodies touch before max_hitch: the case this guards"
+    ocp = build_tracking_ocp(p, ControllerConfig(horizon=5))
+    rows = ocp.layout.g_path[:, 0]
+    np.testing.assert_allclose(ocp.ubg[rows], hitch_limit(p))
+    np.testing.assert_allclose(ocp.lbg[rows], -hitch_limit(p))
+    assert hitch_limit(p) < p.max_hitch

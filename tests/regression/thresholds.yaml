@@ -10,15 +10,15 @@
 #                    RMS ratio replay / closed loop 7.2 / 7.1 / 8.8
 #   perpendicular    closed loop RMS 0.066 / 0.068 / 0.070 m, settled 0.030 / 0.040 / 0.038 m, max 0.203 m,
 #                    final <= 0.080 m / 0.61 deg, min clearance >= 1.16 m; replay jackknifes, ratio 8.2 / 7.2 / 7.0
-#   bay_narrow_lane  closed loop RMS 0.069 / 0.072 / 0.074 m, settled 0.034 / 0.043 / 0.043 m, max 0.203 m,
-#                    final <= 0.081 m / 0.93 deg, min clearance >= 0.276 m; replay jackknifes, ratio 7.0 / 6.1 / 6.0
+#   bay_narrow_lane  closed loop RMS 0.069 / 0.072 / 0.074 m, settled 0.033 / 0.043 / 0.043 m, max 0.203 m,
+#                    final <= 0.081 m / 0.87 deg, min clearance >= 0.188 m; replay jackknifes, ratio 7.0 / 5.8 / 6.0
 # Before model error and refinement (stop 8) parallel / perpendicular had RMS <= 0.063 / 0.060 m: the model
 # error (the tracker computes its trailer's position with a hitch offset 5 cm off) and the refined plans' start
 # from rest (the initial offset decays with distance travelled, and a plan that accelerates from rest covers less
 # of it in the first seconds) raise the whole-run RMS; the settled figures show the tracking itself.
 # Margins: +20 % on the worst RMS and settled RMS, +0.03 m on the max (it is the 0.2 m initial offset itself,
 # which the tracker can only shrink), the scenario's goal tolerance for the final pose, 80 % of the smallest
-# ratio, and the drivable-plans issue's 5 cm for the minimum clearance (measured >= 0.276 m).
+# ratio, and the drivable-plans issue's 5 cm for the minimum clearance (measured >= 0.188 m).
 defaults:
   seeds: [0, 1, 2]
   min_clearance_m: 0.05
@@ -37,4 +37,4 @@ scenarios:
     rms_cross_track_max_m: 0.089
     rms_cross_track_settled_max_m: 0.052
     max_cross_track_max_m: 0.233
-    ratio_open_over_closed_min: 4.7
+    ratio_open_over_closed_min: 4.6

@@ -22,6 +22,7 @@ reason is returned.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Callable
@@ -47,8 +48,11 @@ class _Problem:
     """What the stage declarations read: the rig, the tunables, the warm start as reference and the models."""
 
     vehicle: VehicleParams
+    """The believed rig."""
     cfg: RefineConfig
+    """The refinement's tunables."""
     dt: float
+    """Stage length: the plan's sampling period, which is the control period [s]."""
     x_ref: np.ndarray
     """``[N + 1, 4]`` the search path's states per stage (the last one held over the extra stages)."""
     v_ref: np.ndarray
@@ -56,10 +60,15 @@ class _Problem:
     gear: np.ndarray
     """``[N]`` the speed's sign per stage: -1, +1, or 0 where it must be zero."""
     model: ca.Function
+    """One period of the rig model (:func:`stack.optim.blocks.stage_model`)."""
     cover: DiscCover
+    """Discs covering both bodies for the clearance rows."""
     field: ca.Function
+    """The map's distance field as a CasADi interpolant."""
     hitch_limit: float
     """The planner's hitch bound [rad] (computed once: it scans the body geometry)."""
+    margin: np.ndarray
+    """``[N, 2]`` the soft clearance margin per stage and body [m] (:func:`stage_margins`)."""
 
 
 def _stage_function(pr: _Problem) -> ca.Function:
@@ -71,13 +80,14 @@ def _stage_function(pr: _Problem) -> ca.Function:
     veh, cfg, dt, cover = pr.vehicle, pr.cfg, pr.dt, pr.cover
     z, u, zn, s = ca.SX.sym("z", 5), ca.SX.sym("u", 2), ca.SX.sym("zn", 5), ca.SX.sym("s", 2)
     v_prev, x_ref, v_ref = ca.SX.sym("v_prev"), ca.SX.sym("x_ref", 4), ca.SX.sym("v_ref")
+    margin = ca.SX.sym("margin", 2)
     cmd = z[4] + dt * u[1]
     gap = zn - ca.vertcat(pr.model(z[:4], z[4], u[0], cmd, 0.0, 1.0), cmd)
     gaps = disc_gaps(zn, cover, veh, 0.0, lambda j, x, y: pr.field(ca.vertcat(x, y)))
     # The discs stand out beyond the body's sides by this much; a disc gap down to minus it keeps the sides clear.
     excess = ca.DM([cover.car_radius - 0.5 * veh.width, cover.trailer_radius - 0.5 * veh.trailer_width])
     body = body_soft_min(gaps, cover, ca.DM.zeros(2), cfg.clearance_sharpness) + excess
-    rows = ca.vertcat(zn[2] - zn[3], body - cfg.clearance_margin + s, body - cfg.clearance_floor)
+    rows = ca.vertcat(zn[2] - zn[3], body - margin + s, body - cfg.clearance_floor)
     cm = casadi_math()
     tx, ty = trailer_axle_xy(zn[0], zn[1], zn[2], zn[3], veh, cm)
     rx, ry = trailer_axle_xy(x_ref[0], x_ref[1], x_ref[2], x_ref[3], veh, cm)
@@ -85,7 +95,7 @@ def _stage_function(pr: _Problem) -> ca.Function:
                      math.sqrt(cfg.w_speed) * (u[0] - v_ref), math.sqrt(cfg.w_path) * (tx - rx),
                      math.sqrt(cfg.w_path) * (ty - ry), math.sqrt(cfg.w_hitch) * (zn[2] - zn[3]),
                      math.sqrt(0.1 * cfg.w_clearance) * s)
-    return ca.Function("stage", [z, u, zn, s, v_prev, x_ref, v_ref], [gap, rows, res])
+    return ca.Function("stage", [z, u, zn, s, v_prev, x_ref, v_ref, margin], [gap, rows, res])
 
 
 @dataclass(frozen=True, slots=True)
@@ -130,7 +140,7 @@ def build_refinement(pr: _Problem, goal: Goal) -> _Nlp:
     s = ca.reshape(w[5 * (n + 1) + 2 * n:], 2, n)
     v_prev = ca.horzcat(ca.MX(1, 1), u[0, :-1])  # the rig starts at rest
     gap, rows, res = _stage_function(pr).map(n)(z[:, :-1], u, z[:, 1:], s, v_prev, ca.DM(pr.x_ref[1:].T),
-                                                ca.DM(pr.v_ref[None, :]))
+                                                ca.DM(pr.v_ref[None, :]), ca.DM(pr.margin.T))
     zn = z[:, -1]
     tx, ty = trailer_axle_xy(zn[0], zn[1], zn[2], zn[3], pr.vehicle, casadi_math())
     # The yaw error through its sine, so a goal heading given as +-pi or 2 pi apart means the same.
@@ -143,6 +153,24 @@ def build_refinement(pr: _Problem, goal: Goal) -> _Nlp:
     lbg = np.concatenate((np.zeros(5 * n), np.tile(row_lo, n), [-INF, -yaw_tol]))
     ubg = np.concatenate((np.zeros(5 * n), np.tile(row_hi, n), [cfg.goal_position ** 2, yaw_tol]))
     return _Nlp({"x": w, "f": f, "g": g}, lbw, ubw, lbg, ubg, n)
+
+
+def stage_margins(x_ref: np.ndarray, world: MapContext, cover: DiscCover, vehicle: VehicleParams,
+                  cfg: RefineConfig) -> np.ndarray:
+    """``[N, 2]`` per stage and body: the clearance margin asked for, pursued where there is room, relaxed where
+    there is none.
+
+    ``cfg.clearance_margin`` where the search path already has that much; elsewhere what the search path has
+    there plus ``cfg.margin_gain`` (never below the hard floor). Asking a narrow bay for more room than it has on
+    both sides at once made IPOPT zigzag between the walls to its iteration cap (measured on a 2.6 m bay).
+    """
+    centres = cover.centres(x_ref[1:], vehicle)
+    n_car = len(cover.car_offsets)
+    excess = np.concatenate((np.full(n_car, cover.car_radius - 0.5 * vehicle.width),
+                             np.full(cover.count - n_car, cover.trailer_radius - 0.5 * vehicle.trailer_width)))
+    gap = world.field.at(centres) - cover.radii + excess
+    have = np.stack((gap[:, :n_car].min(axis=1), gap[:, n_car:].min(axis=1)), axis=1)
+    return np.clip(have + cfg.margin_gain, cfg.clearance_floor, cfg.clearance_margin)
 
 
 def _reference(search: Plan, extra: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -170,7 +198,8 @@ def _solve(nlp: _Nlp, w0: np.ndarray, cfg: RefineConfig) -> tuple[np.ndarray, di
     """IPOPT from ``w0``; the iterate and IPOPT's statistics."""
     # Expanded to SX: the map of stages is evaluated about twice as fast as the MX graph (measured).
     opts = {"print_time": False, "error_on_fail": False, "expand": True,
-            "ipopt": {"print_level": 0, "sb": "yes", "max_iter": cfg.max_iter, "tol": 1e-6,
+            "ipopt": {"print_level": 0, "sb": "yes", "max_iter": cfg.max_iter, "max_wall_time": cfg.time_budget,
+                      "tol": 1e-6,
                       "acceptable_tol": 1e-4, "acceptable_iter": 5, "linear_solver": "mumps",
                       "mu_strategy": "adaptive"}}
     solver = ca.nlpsol("refine", "ipopt", nlp.problem, opts)
@@ -225,9 +254,10 @@ def refine(search: Plan, world: MapContext, vehicle: VehicleParams, goal: Goal, 
     dt = search.dt
     extra = int(round(cfg.extra_time / dt))
     x_ref, v_ref, gear = _reference(search, extra)
-    pr = _Problem(vehicle, cfg, dt, x_ref, v_ref, gear, stage_model(vehicle, dt, cfg.substeps),
-                  disc_cover(vehicle, cfg.car_discs, cfg.trailer_discs), distance_interpolant(world.field),
-                  hitch_limit(vehicle))
+    cover = disc_cover(vehicle, cfg.car_discs, cfg.trailer_discs)
+    pr = _Problem(vehicle, cfg, dt, x_ref, v_ref, gear, stage_model(vehicle, dt, cfg.substeps), cover,
+                  distance_interpolant(world.field), hitch_limit(vehicle),
+                  stage_margins(x_ref, world, cover, vehicle, cfg))
     nlp = build_refinement(pr, goal)
     w, stats = _solve(nlp, _warm_start(nlp, pr, search), cfg)
     status = str(stats.get("return_status", "unknown"))
@@ -244,6 +274,4 @@ def refine(search: Plan, world: MapContext, vehicle: VehicleParams, goal: Goal, 
 
 def _with_refine(plan: Plan, stats: RefineStats, search: Plan | None = None) -> Plan:
     """``plan`` carrying the refinement's statistics and the search path it came from."""
-    import dataclasses
-
     return dataclasses.replace(plan, refine=stats, search=search)
