@@ -14,7 +14,7 @@ import numpy as np
 from stack.core.config import Goal, ReplanConfig, SimConfig
 from stack.core.goal import in_goal
 from stack.core.plan import Plan
-from stack.core.records import Controller, Diagnostics, RunResult, Sink, StepRecord
+from stack.core.records import Controller, Diagnostics, Retargetable, RunResult, Sink, StepRecord
 from stack.core.reference import Reference, tracking_errors
 from stack.sim.disturbances import Realisation
 from stack.sim.plant import Plant, PlantState, TickInput
@@ -149,7 +149,7 @@ def run(label: str, setup: LoopSetup, controller: Controller, sinks: Iterable[Si
     state = PlantState(real.initial_state(reference.x[0], p), reference.initial_steer)
     rows: list[StepRecord] = []
     outcome, last_u, last_diag = "time_limit", np.array([0.0, state.steer]), None
-    replans = _ReplanState(replanning)
+    replans = _ReplanState(replanning if isinstance(controller, Retargetable) else None)
     k = 0
     try:
         while k < setup.max_ticks(reference):

@@ -83,3 +83,53 @@ def test_stop_ends_the_run_between_ticks():
 
     res = run("open_loop", setup(), OpenLoopReplay(REF), [], stop)
     assert res.outcome == "interrupted" and len(res.t) == 7
+
+
+class _Retargeting(OpenLoopReplay):
+    """A replay that takes new references (what the loop's replanning needs), remembering them."""
+
+    def __init__(self, reference):
+        super().__init__(reference)
+        self.targets = []
+
+    def retarget(self, reference) -> None:
+        self.targets.append(reference)
+        self._reference = reference
+
+
+def _plan_of(ref):
+    """A stand-in plan with the reference's samples."""
+    from stack.core.plan import ExploredTree, Plan, PlanStats
+
+    empty = np.zeros((0, 2, 2))
+    return Plan(ref.t - ref.t[0], ref.x, ref.u, np.sign(ref.u[:, 0]).astype(np.int8),
+                ExploredTree(empty, empty, np.zeros(0, dtype=bool)), PlanStats("test", "found", 0, 0, 0.0))
+
+
+def _replanning(max_replans: int, calls: list):
+    from stack.core.config import ReplanConfig
+    from stack.loop import Replanning
+
+    def plan_from(measured):
+        calls.append(measured)
+        return _plan_of(REF)
+
+    return Replanning(ReplanConfig(max_cross_track=0.5, max_replans=max_replans, min_interval=0.5), plan_from, P)
+
+
+def test_a_drift_beyond_the_threshold_replans_within_the_budget_and_the_sinks_see_the_new_plan():
+    calls, sink = [], MemorySink()
+    controller = _Retargeting(REF)
+    res = run("closed_loop", setup(dataclasses.replace(NONE, initial_offset=0.8)), controller, [sink],
+              replanning=_replanning(2, calls))
+    # The replay never corrects the 0.8 m offset, so the trigger fires at once and again after min_interval.
+    assert len(calls) == 2 and list(res.replan_times) == [0.0, 0.5]
+    assert len(controller.targets) == 2 and controller.targets[1].t[0] == 0.5  # times from the adoption
+    assert [r.k for r in sink.records if r.replan is not None] == [0, 5]
+
+
+def test_a_controller_that_cannot_retarget_is_never_replanned_for():
+    calls = []
+    res = run("closed_loop", setup(dataclasses.replace(NONE, initial_offset=0.8)), OpenLoopReplay(REF), [],
+              replanning=_replanning(3, calls))
+    assert calls == [] and len(res.replan_times) == 0

@@ -280,11 +280,11 @@ class NmpcTracker:
     def _clearance_models(self, w: np.ndarray, x_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Per stage 1..N: affine disc models ``[N, D, 3]`` at the guess ``w``, soft-min shifts and relaxations ``[N, 2]``.
 
-        The relaxation is how far the plan's own soft-min gap (at the reference window) falls short of zero:
-        planners pass obstacles closer than a disc cover plus margin allows (their own check is the inflated
-        centre line), and without it the tracker would leave the plan in every tight spot to buy clearance
-        the plan never had. With it the bodies keep the margin where the plan does and, elsewhere, come no
-        closer than the plan (within ``cfg.clearance_tolerance``).
+        The relaxation is how far the plan's own soft-min gap (at the reference window) falls short of
+        ``cfg.clearance_tolerance``: planners pass obstacles closer than a disc cover plus margin allows, and
+        without it the tracker would leave the plan in every tight spot to buy clearance the plan never had.
+        With it the bodies keep the margin where the plan keeps the margin plus the tolerance and, elsewhere,
+        come at most ``clearance_tolerance`` closer than the plan.
         """
         n_car = len(self._cover.car_offsets)
         k = self._cfg.clearance_sharpness

@@ -219,8 +219,8 @@ class ControllerConfig:
                                                "slower)", choices=("linearised", "interpolant"))
     clearance_sharpness: float = param(40.0, "soft-min sharpness over a body's discs [1/m] (under-estimates the "
                                              "closest disc by at most ln(discs)/this)", lo=1.0, hi=1e4)
-    clearance_tolerance: float = param(0.1, "the tracker asks at most this much more clearance than the plan has "
-                                            "at the same time [m]", lo=0.0, hi=2.0)
+    clearance_tolerance: float = param(0.1, "where the plan has less than margin plus this, the tracker may come up "
+                                            "to this much closer than the plan [m]", lo=0.0, hi=2.0)
     car_discs: int = param(8, "discs covering the car body in the clearance rows", lo=1, hi=50)
     trailer_discs: int = param(6, "discs covering the trailer body in the clearance rows", lo=1, hi=50)
     max_consecutive_failures: int = param(10, "failed solves in a row after which the tracker commands a stop and "

@@ -1,4 +1,4 @@
-"""Everything derived from a scenario's map, built once and handed to the planners, tracker, plant, metrics and sinks."""
+"""Everything derived from a scenario's map, built once and handed to planners, tracker, plant, metrics and sinks."""
 
 from __future__ import annotations
 

@@ -58,7 +58,8 @@ class Plan:
     x: np.ndarray
     """``[N, 4]`` states (x_r, y_r, psi1, psi2)."""
     u: np.ndarray
-    """``[N, 2]`` inputs (v_r, delta_f); the last row has zero speed."""
+    """``[N, 2]`` inputs (v_r, delta_f) held from t[k] to t[k+1]; the last row has zero speed. A search path's
+    delta_f is the wheel angle over the sample; a refined plan's the actuator command it ramps to."""
     gear: np.ndarray
     """``[N]`` -1 reverse, +1 forward, 0 at rest (the last row)."""
     explored: ExploredTree

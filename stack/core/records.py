@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
@@ -50,6 +50,7 @@ class Controller(Protocol):
         ...
 
 
+@runtime_checkable
 class Retargetable(Controller, Protocol):
     """A controller that can take a new reference mid-run (the loop's replanning needs one)."""
 

@@ -80,4 +80,6 @@ class BlockLayout:
 
         b = self[name]
         rows = b.shape[-1] if b.shape else 1
+        if b.size == 0:
+            raise ValueError(f"block {name!r} is empty: there is nothing to view")
         return ca.reshape(vector[b.slice], rows, b.size // rows)

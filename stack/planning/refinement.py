@@ -36,7 +36,7 @@ from stack.core.goal import goal_errors
 from stack.core.kinematics import casadi_math, trailer_axle_xy
 from stack.core.map_context import MapContext
 from stack.core.plan import Plan, RefineStats
-from stack.core.rig import advance_np
+from stack.core.rig import advance_np, steer_after
 from stack.core.vehicle import VehicleParams
 from stack.optim.blocks import body_soft_min, disc_gaps, distance_interpolant, stage_model
 
@@ -72,7 +72,7 @@ class _Problem:
 
 
 def _stage_function(pr: _Problem) -> ca.Function:
-    """One stage as a function, mapped over all stages: ``(z, u, z+, s, v_prev, x_ref+, v_ref) -> (gap, rows, r)``.
+    """One stage, mapped over all stages: ``(z, u, z+, s, v_prev, x_ref+, v_ref, margin) -> (gap, rows, r)``.
 
     ``gap`` the continuity of the rig model, ``rows`` the hitch and per body the soft margin (with its slack
     ``s``) and the hard floor, ``r`` the least-squares residuals.
@@ -131,6 +131,11 @@ def _bounds(pr: _Problem) -> tuple[np.ndarray, np.ndarray]:
             np.concatenate((z_hi.ravel(), u_hi.ravel(), np.full(2 * n, INF))))
 
 
+def _goal_tolerance(cfg: RefineConfig, goal: Goal) -> tuple[float, float]:
+    """Where the refined plan must end: the refinement's tolerance, or the scenario's where that is tighter."""
+    return min(cfg.goal_position, goal.tolerance.position), min(cfg.goal_yaw, goal.tolerance.yaw)
+
+
 def build_refinement(pr: _Problem, goal: Goal) -> _Nlp:
     """The whole-manoeuvre problem from the search path's start (its steer free) to the goal, at rest."""
     n, cfg = len(pr.v_ref), pr.cfg
@@ -143,15 +148,18 @@ def build_refinement(pr: _Problem, goal: Goal) -> _Nlp:
                                                 ca.DM(pr.v_ref[None, :]), ca.DM(pr.margin.T))
     zn = z[:, -1]
     tx, ty = trailer_axle_xy(zn[0], zn[1], zn[2], zn[3], pr.vehicle, casadi_math())
-    # The yaw error through its sine, so a goal heading given as +-pi or 2 pi apart means the same.
-    goal_rows = ca.vertcat((tx - goal.x) ** 2 + (ty - goal.y) ** 2, ca.sin(zn[3] - goal.yaw))
+    # The heading error through its sine (a gradient at zero error, where IPOPT ends) and its cosine (which tells a
+    # trailer facing the wrong way, and carries tolerances past 90 deg); whole turns do not count.
+    heading = zn[3] - goal.yaw
+    goal_rows = ca.vertcat((tx - goal.x) ** 2 + (ty - goal.y) ** 2, ca.sin(heading), ca.cos(heading))
     f = 0.5 * ca.sumsqr(res) + cfg.w_clearance * ca.sum1(ca.vec(s))
     g = ca.vertcat(ca.vec(gap), ca.vec(rows), goal_rows)
     lbw, ubw = _bounds(pr)
     row_lo, row_hi = [-pr.hitch_limit, 0.0, 0.0, 0.0, 0.0], [pr.hitch_limit, INF, INF, INF, INF]
-    yaw_tol = math.sin(cfg.goal_yaw)
-    lbg = np.concatenate((np.zeros(5 * n), np.tile(row_lo, n), [-INF, -yaw_tol]))
-    ubg = np.concatenate((np.zeros(5 * n), np.tile(row_hi, n), [cfg.goal_position ** 2, yaw_tol]))
+    position, yaw = _goal_tolerance(cfg, goal)
+    sin_tol, cos_lo = (math.sin(yaw), 0.0) if yaw < 0.5 * math.pi else (INF, math.cos(yaw))
+    lbg = np.concatenate((np.zeros(5 * n), np.tile(row_lo, n), [-INF, -sin_tol, cos_lo]))
+    ubg = np.concatenate((np.zeros(5 * n), np.tile(row_hi, n), [position ** 2, sin_tol, INF]))
     return _Nlp({"x": w, "f": f, "g": g}, lbw, ubw, lbg, ubg, n)
 
 
@@ -188,9 +196,8 @@ def _warm_start(nlp: _Nlp, pr: _Problem, search: Plan) -> np.ndarray:
     wheel = np.concatenate((search.u[:-1, 1], np.full(n - len(search.u) + 1, search.u[-1, 1])))
     steer = np.empty(n + 1)
     steer[0] = np.clip(wheel[0], -veh.max_steer, veh.max_steer)
-    step = veh.max_steer_rate * dt
     for k in range(n):
-        steer[k + 1] = np.clip(steer[k] + np.clip(wheel[k] - steer[k], -step, step), -veh.max_steer, veh.max_steer)
+        steer[k + 1] = steer_after(steer[k], wheel[k], dt, veh)
     return nlp.pack(np.column_stack((pr.x_ref, steer)), np.column_stack((pr.v_ref, np.diff(steer) / dt)))
 
 
@@ -223,7 +230,7 @@ def _as_plan(w: np.ndarray, nlp: _Nlp, search: Plan, dt: float) -> Plan:
 
 
 def check_drivable(plan: Plan, world: MapContext, goal: Goal, vehicle: VehicleParams, substeps: int,
-                   floor: float) -> str | None:
+                   floor: float, hitch_bound: float) -> str | None:
     """Why ``plan`` is not drivable as it stands (None when it is): replayed through the rig model at the plant's
     step its states must be reproduced, the exact footprints clear by ``floor``, the hitch within its bound and
     the end in the goal."""
@@ -236,7 +243,7 @@ def check_drivable(plan: Plan, world: MapContext, goal: Goal, vehicle: VehiclePa
     if drift > 1e-3:
         return f"its inputs do not reproduce its states (drift {drift:.2g})"
     hitch = np.abs(plan.x[:, 2] - plan.x[:, 3]).max()
-    if hitch > hitch_limit(vehicle) + 1e-6:
+    if hitch > hitch_bound + 1e-6:
         return f"hitch {math.degrees(hitch):.1f} deg beyond the bound"
     clear = float(world.checker.clearance(plan.x).min())
     if clear < floor:
@@ -265,7 +272,7 @@ def refine(search: Plan, world: MapContext, vehicle: VehicleParams, goal: Goal, 
     plan = _as_plan(w, nlp, search, dt) if np.all(np.isfinite(w)) else None
     reason = f"IPOPT: {status}" if status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level") else None
     if reason is None and plan is not None:
-        reason = check_drivable(plan, world, goal, vehicle, cfg.check_substeps, cfg.clearance_floor)
+        reason = check_drivable(plan, world, goal, vehicle, cfg.check_substeps, cfg.clearance_floor, pr.hitch_limit)
     elapsed = clock() - t0
     if reason is not None or plan is None:
         return _with_refine(search, RefineStats(False, reason or "non-finite iterate", elapsed, iterations))

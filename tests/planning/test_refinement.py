@@ -1,0 +1,66 @@
+"""Trajectory refinement: the plan it returns is drivable on the rig model, or it keeps the search path and says why."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from stack.core.config import Goal, GoalTolerance, RefineConfig
+from stack.core.map_context import MapContext
+from stack.core.rig import advance_np
+from stack.planning import clearance_cap
+from stack.planning.hybrid_astar import plan_hybrid_astar
+from stack.planning.refinement import _goal_tolerance, refine
+from stack.scenario import load
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def parallel():
+    sc = load(ROOT / "scenarios" / "parallel.yaml")
+    world = MapContext.build(sc.world, sc.vehicle, clearance_cap(sc.vehicle, sc.planner))
+    return sc, world, plan_hybrid_astar(world, sc.vehicle, sc.start, sc.goal, sc.planner)
+
+
+def test_the_refined_plan_replays_exactly_within_the_actuator_limits_and_ends_at_the_goal(parallel):
+    sc, world, search = parallel
+    plan = refine(search, world, sc.vehicle, sc.goal, sc.planner.refine, time.perf_counter)
+    assert plan.refine.refined, plan.refine.reason
+    assert plan.search is search
+    x, steer = plan.x[0], plan.steer[0]
+    for k in range(len(plan.t) - 1):
+        x, steer = advance_np(x, steer, plan.u[k], plan.dt, 10, sc.vehicle)
+    np.testing.assert_allclose(x, plan.x[-1], atol=1e-4)
+    rate = np.abs(np.diff(plan.steer)) / plan.dt
+    assert rate.max() <= sc.vehicle.max_steer_rate + 1e-9
+    assert np.abs(plan.steer).max() <= sc.vehicle.max_steer + 1e-9
+    assert plan.u[-1, 0] == 0.0 and abs(plan.u[-2, 0]) < 0.05  # it ends at rest
+    tol = sc.planner.refine
+    from stack.core.goal import goal_errors
+
+    pos, yaw = goal_errors(plan.x[-1], sc.goal, sc.vehicle)
+    assert pos <= tol.goal_position + 1e-6 and yaw <= tol.goal_yaw + 1e-6
+    assert world.checker.clearance(plan.x).min() >= tol.clearance_floor
+
+
+def test_a_failed_refinement_keeps_the_search_path_and_says_why(parallel):
+    sc, world, search = parallel
+    plan = refine(search, world, sc.vehicle, sc.goal, dataclasses.replace(sc.planner.refine, max_iter=1),
+                  time.perf_counter)
+    assert plan.refine is not None and not plan.refine.refined
+    assert "IPOPT" in plan.refine.reason
+    np.testing.assert_array_equal(plan.x, search.x)
+
+
+def test_the_goal_tolerance_is_the_tighter_of_the_refinements_and_the_scenarios():
+    cfg = RefineConfig()
+    loose = Goal(0.0, 0.0, 0.0, GoalTolerance(0.3, math.radians(5.0)))
+    tight = Goal(0.0, 0.0, 0.0, GoalTolerance(0.005, math.radians(0.1)))
+    assert _goal_tolerance(cfg, loose) == (cfg.goal_position, cfg.goal_yaw)
+    assert _goal_tolerance(cfg, tight) == (0.005, math.radians(0.1))
