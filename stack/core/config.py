@@ -55,7 +55,7 @@ class RefineConfig:
     """Trajectory refinement after the search: one optimal control problem on the rig model (planner.refine)."""
 
     enabled: bool = param(True, "refine the search path into a trajectory the rig can drive (else use it as is)")
-    clearance_margin: float = param(0.15, "soft clearance both bodies keep from the map where there is room [m]",
+    clearance_margin: float = param(0.2, "soft clearance both bodies keep from the map where there is room [m]",
                                     lo=0.0, hi=2.0)
     clearance_floor: float = param(0.03, "hard minimum clearance of both bodies' exact footprints [m]", lo=0.0,
                                    hi=1.0)
