@@ -109,6 +109,16 @@ class DiscCover:
         """Number of discs over both bodies."""
         return len(self.car_offsets) + len(self.trailer_offsets)
 
+    def body_excess(self, p: VehicleParams) -> tuple[float, float]:
+        """How far the (car, trailer) discs stand out beyond their body's sides [m]: a disc gap plus this is the
+        side's clearance where the disc's closest point lies on the side."""
+        return self.car_radius - 0.5 * p.width, self.trailer_radius - 0.5 * p.trailer_width
+
+    def side_offsets(self, p: VehicleParams) -> np.ndarray:
+        """``[Nc + Nt]`` :meth:`body_excess` per disc, in the order of :meth:`centres`."""
+        car, trailer = self.body_excess(p)
+        return np.concatenate((np.full(len(self.car_offsets), car), np.full(len(self.trailer_offsets), trailer)))
+
     @property
     def radii(self) -> np.ndarray:
         """``[Nc + Nt]`` radii in the order of :meth:`centres`."""

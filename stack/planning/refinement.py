@@ -85,8 +85,7 @@ def _stage_function(pr: _Problem) -> ca.Function:
     gap = zn - ca.vertcat(pr.model(z[:4], z[4], u[0], cmd, 0.0, 1.0), cmd)
     gaps = disc_gaps(zn, cover, veh, 0.0, lambda j, x, y: pr.field(ca.vertcat(x, y)))
     # The discs stand out beyond the body's sides by this much; a disc gap down to minus it keeps the sides clear.
-    excess = ca.DM([cover.car_radius - 0.5 * veh.width, cover.trailer_radius - 0.5 * veh.trailer_width])
-    body = body_soft_min(gaps, cover, ca.DM.zeros(2), cfg.clearance_sharpness) + excess
+    body = body_soft_min(gaps, cover, ca.DM.zeros(2), cfg.clearance_sharpness) + ca.DM(cover.body_excess(veh))
     rows = ca.vertcat(zn[2] - zn[3], body - margin + s, body - cfg.clearance_floor)
     cm = casadi_math()
     tx, ty = trailer_axle_xy(zn[0], zn[1], zn[2], zn[3], veh, cm)
@@ -174,9 +173,7 @@ def stage_margins(x_ref: np.ndarray, world: MapContext, cover: DiscCover, vehicl
     """
     centres = cover.centres(x_ref[1:], vehicle)
     n_car = len(cover.car_offsets)
-    excess = np.concatenate((np.full(n_car, cover.car_radius - 0.5 * vehicle.width),
-                             np.full(cover.count - n_car, cover.trailer_radius - 0.5 * vehicle.trailer_width)))
-    gap = world.field.at(centres) - cover.radii + excess
+    gap = world.field.at(centres) - cover.radii + cover.side_offsets(vehicle)
     have = np.stack((gap[:, :n_car].min(axis=1), gap[:, n_car:].min(axis=1)), axis=1)
     return np.clip(have + cfg.margin_gain, cfg.clearance_floor, cfg.clearance_margin)
 

@@ -75,10 +75,7 @@ class SafetyChecker:
         where a disc's closest point is on the side, optimistic by a little at the corners. A cost, not a veto.
         """
         p = self.footprint.params
-        excess = np.concatenate((np.full(len(self.cover.car_offsets), self.cover.car_radius - 0.5 * p.width),
-                                 np.full(len(self.cover.trailer_offsets),
-                                         self.cover.trailer_radius - 0.5 * p.trailer_width)))
-        gap = self.grid.lower_bound(self.cover.centres(x, p)) - self.cover.radii + excess
+        gap = self.grid.lower_bound(self.cover.centres(x, p)) - self.cover.radii + self.cover.side_offsets(p)
         return gap.min(axis=(-1, -2))
 
     def recheck(self, x: np.ndarray, u: np.ndarray, dt: float, substeps: int) -> bool:
