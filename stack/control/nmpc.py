@@ -21,16 +21,16 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from stack.control.discs import DiscCover, disc_cover, linearise_clearance
 from stack.control.observer import ModelErrorObserver
 from stack.control.ocp import TrackingOcp, build_tracking_ocp
 from stack.control.solvers import Backend, make_backend
 from stack.core.config import ControllerConfig
+from stack.core.footprint import DiscCover, disc_cover
 from stack.core.grid import DistanceField
 from stack.core.records import ControlOutput, Diagnostics
 from stack.core.reference import Reference
 from stack.core.vehicle import VehicleParams
-from stack.optim.blocks import soft_min_np, stage_model
+from stack.optim.blocks import linearise_clearance, soft_min_np, stage_model
 
 TWO_PI = 2.0 * np.pi
 

@@ -78,7 +78,11 @@ class RefineConfig:
     trailer_discs: int = param(6, "discs covering the trailer body in the clearance rows", lo=1, hi=50)
     margin_gain: float = param(0.1, "where the search path has less than the margin, ask this much more than it "
                                     "has [m]", lo=0.0, hi=2.0)
-    max_iter: int = param(150, "IPOPT iteration cap", lo=1, hi=100000)
+    linearisations: int = param(4, "solves at most, the distance field's affine models remade at each solution",
+                                lo=1, hi=100)
+    linearisation_tolerance: float = param(0.01, "solve again when a body's clearance by the field falls short of "
+                                                 "the affine models' by more than this [m]", lo=0.0, hi=1.0)
+    max_iter: int = param(150, "IPOPT iteration cap per solve", lo=1, hi=100000)
     time_budget: float = param(30.0, "IPOPT wall-time cap [s], a safety net (it makes results depend on the machine; "
                                      "max_iter is the deterministic cap); past it the search path is kept", lo=0.1,
                                hi=600.0)

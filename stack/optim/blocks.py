@@ -1,4 +1,4 @@
-"""Problem blocks on the rig model: its discrete stage, the hitch bound, and clearance rows from a distance field."""
+"""Problem blocks on the rig model: its discrete stage, and clearance rows from a distance field (exact or affine)."""
 
 from __future__ import annotations
 
@@ -27,6 +27,15 @@ def stage_model(p: VehicleParams, dt: float, substeps: int) -> ca.Function:
                        ["x", "steer", "v", "steer_cmd", "bias", "gain"], ["x_next"])
 
 
+def replay_function(p: VehicleParams, dt: float, substeps: int, steps: int) -> ca.Function:
+    """The plant's replay of ``steps`` commands, limits applied: ``R(z0[5], u[2, steps]) -> z[5, steps]`` with
+    ``z = (x, steer)`` after each period (one call instead of a Python loop over periods)."""
+    x, steer, u = ca.SX.sym("x", 4), ca.SX.sym("steer"), ca.SX.sym("u", 2)
+    x_next, steer_next = advance(tuple(x[i] for i in range(4)), steer, u[0], u[1], dt, substeps, p, casadi_math())
+    step = ca.Function("step", [ca.vertcat(x, steer), u], [ca.vertcat(*x_next, steer_next)])
+    return step.mapaccum("replay", steps)
+
+
 def soft_min(values, shift, sharpness: float):
     """``shift - log(sum(exp(-k (v - shift)))) / k``: a smooth lower bound of ``min(values)``, within ln(n)/k."""
     return shift - ca.log(sum(ca.exp(-sharpness * (v - shift)) for v in values)) / sharpness
@@ -45,6 +54,22 @@ def distance_interpolant(field: DistanceField, method: str = "linear") -> ca.Fun
     ys = field.origin[1] + (np.arange(ny) + 0.5) * field.resolution
     # CasADi wants the first grid axis varying fastest; the field is [iy, ix], so C order does that.
     return ca.interpolant("clearance", method, [xs, ys], np.asarray(field.distance, dtype=float).ravel(order="C"))
+
+
+def linearise_clearance(field: DistanceField, points: np.ndarray) -> np.ndarray:
+    """Affine models ``(g_x, g_y, a)[..., 3]`` of the distance field at ``points[..., 2]``: clearance ~ g . c + a.
+
+    The gradient is a central difference over one cell each way, which smooths the cell-level ripple of
+    the distance transform; ``a`` makes the model exact at the point itself.
+    """
+    h = field.resolution
+    offsets = np.array([[0.0, 0.0], [h, 0.0], [-h, 0.0], [0.0, h], [0.0, -h]])
+    # One interpolation call for the point and its four neighbours (the per-call overhead dominates here).
+    d0, xp, xm, yp, ym = field.at(points[None] + offsets.reshape((5,) + (1,) * (points.ndim - 1) + (2,)))
+    gx = (xp - xm) / (2.0 * h)
+    gy = (yp - ym) / (2.0 * h)
+    a = d0 - gx * points[..., 0] - gy * points[..., 1]
+    return np.stack((gx, gy, a), axis=-1)
 
 
 def disc_gaps(z, cover: DiscCover, p: VehicleParams, margin: float, clearance) -> list:

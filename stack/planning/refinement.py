@@ -27,139 +27,20 @@ import math
 from dataclasses import dataclass
 from typing import Callable
 
-import casadi as ca
 import numpy as np
 
 from stack.core.config import Goal, RefineConfig
-from stack.core.footprint import DiscCover, disc_cover, hitch_limit
+from stack.core.footprint import DiscCover
 from stack.core.goal import goal_errors
-from stack.core.kinematics import casadi_math, trailer_axle_xy
 from stack.core.map_context import MapContext
 from stack.core.plan import Plan, RefineStats
-from stack.core.rig import advance_np, steer_after
+from stack.core.rig import steer_after
 from stack.core.vehicle import VehicleParams
-from stack.optim.blocks import body_soft_min, disc_gaps, distance_interpolant, stage_model
+from stack.optim.blocks import linearise_clearance, soft_min_np
+from stack.planning.refinement_problem import Built, Problem, RefinementSolvers, Shape, bucketed, row_bounds
 
 INF = np.inf
-
-
-@dataclass(frozen=True)
-class _Problem:
-    """What the stage declarations read: the rig, the tunables, the warm start as reference and the models."""
-
-    vehicle: VehicleParams
-    """The believed rig."""
-    cfg: RefineConfig
-    """The refinement's tunables."""
-    dt: float
-    """Stage length: the plan's sampling period, which is the control period [s]."""
-    x_ref: np.ndarray
-    """``[N + 1, 4]`` the search path's states per stage (the last one held over the extra stages)."""
-    v_ref: np.ndarray
-    """``[N]`` the search path's speed per stage (0 over the extra stages)."""
-    gear: np.ndarray
-    """``[N]`` the speed's sign per stage: -1, +1, or 0 where it must be zero."""
-    model: ca.Function
-    """One period of the rig model (:func:`stack.optim.blocks.stage_model`)."""
-    cover: DiscCover
-    """Discs covering both bodies for the clearance rows."""
-    field: ca.Function
-    """The map's distance field as a CasADi interpolant."""
-    hitch_limit: float
-    """The planner's hitch bound [rad] (computed once: it scans the body geometry)."""
-    margin: np.ndarray
-    """``[N, 2]`` the soft clearance margin per stage and body [m] (:func:`stage_margins`)."""
-
-
-def _stage_function(pr: _Problem) -> ca.Function:
-    """One stage, mapped over all stages: ``(z, u, z+, s, v_prev, x_ref+, v_ref, margin) -> (gap, rows, r)``.
-
-    ``gap`` the continuity of the rig model, ``rows`` the hitch and per body the soft margin (with its slack
-    ``s``) and the hard floor, ``r`` the least-squares residuals.
-    """
-    veh, cfg, dt, cover = pr.vehicle, pr.cfg, pr.dt, pr.cover
-    z, u, zn, s = ca.SX.sym("z", 5), ca.SX.sym("u", 2), ca.SX.sym("zn", 5), ca.SX.sym("s", 2)
-    v_prev, x_ref, v_ref = ca.SX.sym("v_prev"), ca.SX.sym("x_ref", 4), ca.SX.sym("v_ref")
-    margin = ca.SX.sym("margin", 2)
-    cmd = z[4] + dt * u[1]
-    gap = zn - ca.vertcat(pr.model(z[:4], z[4], u[0], cmd, 0.0, 1.0), cmd)
-    gaps = disc_gaps(zn, cover, veh, 0.0, lambda j, x, y: pr.field(ca.vertcat(x, y)))
-    # The discs stand out beyond the body's sides by this much; a disc gap down to minus it keeps the sides clear.
-    body = body_soft_min(gaps, cover, ca.DM.zeros(2), cfg.clearance_sharpness) + ca.DM(cover.body_excess(veh))
-    rows = ca.vertcat(zn[2] - zn[3], body - margin + s, body - cfg.clearance_floor)
-    cm = casadi_math()
-    tx, ty = trailer_axle_xy(zn[0], zn[1], zn[2], zn[3], veh, cm)
-    rx, ry = trailer_axle_xy(x_ref[0], x_ref[1], x_ref[2], x_ref[3], veh, cm)
-    res = ca.vertcat(math.sqrt(cfg.w_steer_rate) * u[1], math.sqrt(cfg.w_accel) * (u[0] - v_prev) / dt,
-                     math.sqrt(cfg.w_speed) * (u[0] - v_ref), math.sqrt(cfg.w_path) * (tx - rx),
-                     math.sqrt(cfg.w_path) * (ty - ry), math.sqrt(cfg.w_hitch) * (zn[2] - zn[3]),
-                     math.sqrt(0.1 * cfg.w_clearance) * s)
-    return ca.Function("stage", [z, u, zn, s, v_prev, x_ref, v_ref, margin], [gap, rows, res])
-
-
-@dataclass(frozen=True, slots=True)
-class _Nlp:
-    """The built problem: ``w = [vec(Z) vec(U) vec(S)]`` with ``Z[5, N+1]``, ``U[2, N]``, ``S[2, N]``."""
-
-    problem: dict
-    lbw: np.ndarray
-    ubw: np.ndarray
-    lbg: np.ndarray
-    ubg: np.ndarray
-    n: int
-
-    def unpack(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(z[N + 1, 5], u[N, 2])`` of a solution."""
-        n = self.n
-        return w[:5 * (n + 1)].reshape(n + 1, 5), w[5 * (n + 1):5 * (n + 1) + 2 * n].reshape(n, 2)
-
-    def pack(self, z: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """The vector of ``z[N + 1, 5]``, ``u[N, 2]`` and zero slacks."""
-        return np.concatenate((z.ravel(), u.ravel(), np.zeros(2 * self.n)))
-
-
-def _bounds(pr: _Problem) -> tuple[np.ndarray, np.ndarray]:
-    """Variable bounds: the start fixed (its steer free), steer within its limit, speed signed by gear."""
-    veh, n = pr.vehicle, len(pr.v_ref)
-    z_lo = np.tile([-INF] * 4 + [-veh.max_steer], (n + 1, 1))
-    z_hi = np.tile([INF] * 4 + [veh.max_steer], (n + 1, 1))
-    z_lo[0, :4] = z_hi[0, :4] = pr.x_ref[0]
-    u_lo = np.column_stack((np.where(pr.gear < 0, -veh.max_speed, 0.0), np.full(n, -veh.max_steer_rate)))
-    u_hi = np.column_stack((np.where(pr.gear > 0, veh.max_speed, 0.0), np.full(n, veh.max_steer_rate)))
-    return (np.concatenate((z_lo.ravel(), u_lo.ravel(), np.zeros(2 * n))),
-            np.concatenate((z_hi.ravel(), u_hi.ravel(), np.full(2 * n, INF))))
-
-
-def _goal_tolerance(cfg: RefineConfig, goal: Goal) -> tuple[float, float]:
-    """Where the refined plan must end: the refinement's tolerance, or the scenario's where that is tighter."""
-    return min(cfg.goal_position, goal.tolerance.position), min(cfg.goal_yaw, goal.tolerance.yaw)
-
-
-def build_refinement(pr: _Problem, goal: Goal) -> _Nlp:
-    """The whole-manoeuvre problem from the search path's start (its steer free) to the goal, at rest."""
-    n, cfg = len(pr.v_ref), pr.cfg
-    w = ca.MX.sym("w", 5 * (n + 1) + 4 * n)
-    z = ca.reshape(w[:5 * (n + 1)], 5, n + 1)  # column k = stage k, as _Nlp.pack lays it out
-    u = ca.reshape(w[5 * (n + 1):5 * (n + 1) + 2 * n], 2, n)
-    s = ca.reshape(w[5 * (n + 1) + 2 * n:], 2, n)
-    v_prev = ca.horzcat(ca.MX(1, 1), u[0, :-1])  # the rig starts at rest
-    gap, rows, res = _stage_function(pr).map(n)(z[:, :-1], u, z[:, 1:], s, v_prev, ca.DM(pr.x_ref[1:].T),
-                                                ca.DM(pr.v_ref[None, :]), ca.DM(pr.margin.T))
-    zn = z[:, -1]
-    tx, ty = trailer_axle_xy(zn[0], zn[1], zn[2], zn[3], pr.vehicle, casadi_math())
-    # The heading error through its sine (a gradient at zero error, where IPOPT ends) and its cosine (which tells a
-    # trailer facing the wrong way, and carries tolerances past 90 deg); whole turns do not count.
-    heading = zn[3] - goal.yaw
-    goal_rows = ca.vertcat((tx - goal.x) ** 2 + (ty - goal.y) ** 2, ca.sin(heading), ca.cos(heading))
-    f = 0.5 * ca.sumsqr(res) + cfg.w_clearance * ca.sum1(ca.vec(s))
-    g = ca.vertcat(ca.vec(gap), ca.vec(rows), goal_rows)
-    lbw, ubw = _bounds(pr)
-    row_lo, row_hi = [-pr.hitch_limit, 0.0, 0.0, 0.0, 0.0], [pr.hitch_limit, INF, INF, INF, INF]
-    position, yaw = _goal_tolerance(cfg, goal)
-    sin_tol, cos_lo = (math.sin(yaw), 0.0) if yaw < 0.5 * math.pi else (INF, math.cos(yaw))
-    lbg = np.concatenate((np.zeros(5 * n), np.tile(row_lo, n), [-INF, -sin_tol, cos_lo]))
-    ubg = np.concatenate((np.zeros(5 * n), np.tile(row_hi, n), [position ** 2, sin_tol, INF]))
-    return _Nlp({"x": w, "f": f, "g": g}, lbw, ubw, lbg, ubg, n)
+_SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
 def stage_margins(x_ref: np.ndarray, world: MapContext, cover: DiscCover, vehicle: VehicleParams,
@@ -186,36 +67,73 @@ def _reference(search: Plan, extra: int) -> tuple[np.ndarray, np.ndarray, np.nda
     return x, v, gear
 
 
-def _warm_start(nlp: _Nlp, pr: _Problem, search: Plan) -> np.ndarray:
+def _bounds(vehicle: VehicleParams, start: np.ndarray, gear: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Variable bounds: the start fixed (its steer free), steer within its limit, speed signed by gear."""
+    veh, n = vehicle, len(gear)
+    z_lo = np.tile([-INF] * 4 + [-veh.max_steer], (n + 1, 1))
+    z_hi = np.tile([INF] * 4 + [veh.max_steer], (n + 1, 1))
+    z_lo[0, :4] = z_hi[0, :4] = start
+    u_lo = np.column_stack((np.where(gear < 0, -veh.max_speed, 0.0), np.full(n, -veh.max_steer_rate)))
+    u_hi = np.column_stack((np.where(gear > 0, veh.max_speed, 0.0), np.full(n, veh.max_steer_rate)))
+    return (np.concatenate((z_lo.ravel(), u_lo.ravel(), np.zeros(2 * n))),
+            np.concatenate((z_hi.ravel(), u_hi.ravel(), np.full(2 * n, INF))))
+
+
+def _goal_tolerance(cfg: RefineConfig, goal: Goal) -> tuple[float, float]:
+    """Where the refined plan must end: the refinement's tolerance, or the scenario's where that is tighter."""
+    return min(cfg.goal_position, goal.tolerance.position), min(cfg.goal_yaw, goal.tolerance.yaw)
+
+
+def _warm_start(problem: Problem, x_ref: np.ndarray, v_ref: np.ndarray, search: Plan) -> np.ndarray:
     """The search path with its inputs: states as planned, steer commands ramped within the rate limit."""
-    veh, dt = pr.vehicle, pr.dt
-    n = len(pr.v_ref)
+    veh, dt, n = problem.shape.vehicle, problem.shape.dt, problem.n
     wheel = np.concatenate((search.u[:-1, 1], np.full(n - len(search.u) + 1, search.u[-1, 1])))
     steer = np.empty(n + 1)
     steer[0] = np.clip(wheel[0], -veh.max_steer, veh.max_steer)
     for k in range(n):
         steer[k + 1] = steer_after(steer[k], wheel[k], dt, veh)
-    return nlp.pack(np.column_stack((pr.x_ref, steer)), np.column_stack((pr.v_ref, np.diff(steer) / dt)))
+    return problem.pack(np.column_stack((x_ref, steer)), np.column_stack((v_ref, np.diff(steer) / dt)))
 
 
-def _solve(nlp: _Nlp, w0: np.ndarray, cfg: RefineConfig) -> tuple[np.ndarray, dict]:
-    """IPOPT from ``w0``; the iterate and IPOPT's statistics."""
-    # Expanded to SX: the map of stages is evaluated about twice as fast as the MX graph (measured).
-    opts = {"print_time": False, "error_on_fail": False, "expand": True,
-            "ipopt": {"print_level": 0, "sb": "yes", "max_iter": cfg.max_iter, "max_wall_time": cfg.time_budget,
-                      "tol": 1e-6,
-                      "acceptable_tol": 1e-4, "acceptable_iter": 5, "linear_solver": "mumps",
-                      "mu_strategy": "adaptive"}}
-    solver = ca.nlpsol("refine", "ipopt", nlp.problem, opts)
-    sol = solver(x0=w0, lbx=nlp.lbw, ubx=nlp.ubw, lbg=nlp.lbg, ubg=nlp.ubg)
-    return np.asarray(sol["x"]).ravel(), solver.stats()
+@dataclass(frozen=True, slots=True)
+class _Clearance:
+    """The distance field as the problem sees it: affine models at the discs of a linearisation point."""
+
+    world: MapContext
+    cover: DiscCover
+    vehicle: VehicleParams
+    sharpness: float
+
+    def models(self, x: np.ndarray) -> np.ndarray:
+        """``[N, D, 3]`` affine models at the discs of states ``x[N, 4]``."""
+        return linearise_clearance(self.world.field, self.cover.centres(x, self.vehicle))
+
+    def shortfall(self, x: np.ndarray, models: np.ndarray, margin: np.ndarray) -> float:
+        """How far the field's clearance rows at ``x`` fall short of what ``models`` promised there, up to
+        ``margin`` (beyond the margin a wrong model changes nothing) [m]."""
+        promised = np.minimum(self.bodies(x, models), margin)
+        return float(np.max(promised - self.bodies(x)))
+
+    def bodies(self, x: np.ndarray, models: np.ndarray | None = None) -> np.ndarray:
+        """``[N, 2]`` each body's clearance row at states ``x``: from the field itself, or from affine ``models``."""
+        centres = self.cover.centres(x, self.vehicle)
+        if models is None:
+            dist = self.world.field.at(centres)
+        else:
+            dist = np.einsum("...i,...i->...", models[..., :2], centres) + models[..., 2]
+        gap = dist - self.cover.radii
+        n_car = len(self.cover.car_offsets)
+        body = np.stack((soft_min_np(gap[:, :n_car], self.sharpness), soft_min_np(gap[:, n_car:], self.sharpness)),
+                        axis=1)
+        return body + self.cover.body_excess(self.vehicle)
 
 
-def _as_plan(w: np.ndarray, nlp: _Nlp, search: Plan, dt: float) -> Plan:
-    """The refined trajectory as a Plan: row k's command ``(v_k, steer_{k+1})`` holds from ``t_k`` to ``t_{k+1}``."""
-    z, u = nlp.unpack(w)
-    x, steer = z[:, :4], z[:, 4]
-    commands = np.column_stack((u[:, 0], steer[1:]))
+def _as_plan(w: np.ndarray, problem: Problem, search: Plan, dt: float, stages: int) -> Plan:
+    """The first ``stages`` stages of the refined trajectory as a Plan (the rest are the bucket's padding, at
+    rest): row k's command ``(v_k, steer_{k+1})`` holds from ``t_k`` to ``t_{k+1}``."""
+    z, u = problem.unpack(w)
+    x, steer = z[:stages + 1, :4], z[:stages + 1, 4]
+    commands = np.column_stack((u[:stages, 0], steer[1:]))
     inputs = np.concatenate((commands, [[0.0, steer[-1]]]))
     speed = inputs[:, 0]
     gear = np.where(np.abs(speed) > 1e-6, np.sign(speed), 0).astype(np.int8)
@@ -226,22 +144,21 @@ def _as_plan(w: np.ndarray, nlp: _Nlp, search: Plan, dt: float) -> Plan:
     return Plan(t, x, inputs, gear, search.explored, search.stats, steer=steer)
 
 
-def check_drivable(plan: Plan, world: MapContext, goal: Goal, vehicle: VehicleParams, substeps: int,
-                   floor: float, hitch_bound: float) -> str | None:
-    """Why ``plan`` is not drivable as it stands (None when it is): replayed through the rig model at the plant's
-    step its states must be reproduced, the exact footprints clear by ``floor``, the hitch within its bound and
-    the end in the goal."""
-    x, steer = plan.x[0], plan.steer[0]
-    replay = [x]
-    for k in range(len(plan.t) - 1):
-        x, steer = advance_np(x, steer, plan.u[k], plan.dt, substeps, vehicle)
-        replay.append(x)
-    drift = float(np.abs(np.asarray(replay) - plan.x).max())
+def check_drivable(plan: Plan, world: MapContext, goal: Goal, vehicle: VehicleParams, built: Built) -> str | None:
+    """Why ``plan`` is not drivable as it stands (None when it is): replayed through the plant's integration
+    (``built.replay``, limits applied) its states must be reproduced, the exact footprints clear by the floor,
+    the hitch within its bound and the end in the goal."""
+    n = built.problem.n
+    steps = len(plan.t) - 1
+    commands = np.concatenate((plan.u[:steps], np.tile([0.0, plan.steer[-1]], (n - steps, 1))))
+    z = np.asarray(built.replay(np.append(plan.x[0], plan.steer[0]), commands.T))[:4, :steps].T
+    drift = float(np.abs(z - plan.x[1:]).max())
     if drift > 1e-3:
         return f"its inputs do not reproduce its states (drift {drift:.2g})"
     hitch = np.abs(plan.x[:, 2] - plan.x[:, 3]).max()
-    if hitch > hitch_bound + 1e-6:
+    if hitch > built.hitch_bound + 1e-6:
         return f"hitch {math.degrees(hitch):.1f} deg beyond the bound"
+    floor = built.problem.shape.cfg.clearance_floor
     clear = float(world.checker.clearance(plan.x).min())
     if clear < floor:
         return f"footprint clearance {clear:.3f} m below the floor {floor:.3f} m"
@@ -252,24 +169,48 @@ def check_drivable(plan: Plan, world: MapContext, goal: Goal, vehicle: VehiclePa
 
 
 def refine(search: Plan, world: MapContext, vehicle: VehicleParams, goal: Goal, cfg: RefineConfig,
-           clock: Callable[[], float]) -> Plan:
-    """The drivable plan refined from ``search``, or ``search`` itself with the reason refinement failed."""
+           clock: Callable[[], float], solvers: RefinementSolvers | None = None) -> Plan:
+    """The drivable plan refined from ``search``, or ``search`` itself with the reason refinement failed.
+
+    The distance field enters the problem as affine models at the discs. They are made at the search path,
+    and remade at the solution and solved again (warm) while the solution's clearance by the field itself
+    falls short of what the models promised by more than ``cfg.linearisation_tolerance``, at most
+    ``cfg.linearisations`` times. ``solvers`` keeps the built solvers for the next plan.
+    """
     t0 = clock()
+    solvers = solvers if solvers is not None else RefinementSolvers()
     dt = search.dt
+    moving = len(search.t) - 1
     extra = int(round(cfg.extra_time / dt))
-    x_ref, v_ref, gear = _reference(search, extra)
-    cover = disc_cover(vehicle, cfg.car_discs, cfg.trailer_discs)
-    pr = _Problem(vehicle, cfg, dt, x_ref, v_ref, gear, stage_model(vehicle, dt, cfg.substeps), cover,
-                  distance_interpolant(world.field), hitch_limit(vehicle),
-                  stage_margins(x_ref, world, cover, vehicle, cfg))
-    nlp = build_refinement(pr, goal)
-    w, stats = _solve(nlp, _warm_start(nlp, pr, search), cfg)
-    status = str(stats.get("return_status", "unknown"))
-    iterations = int(stats.get("iter_count", 0))
-    plan = _as_plan(w, nlp, search, dt) if np.all(np.isfinite(w)) else None
-    reason = f"IPOPT: {status}" if status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level") else None
+    n = bucketed(moving + extra)
+    x_ref, v_ref, gear = _reference(search, n - moving)
+    built = solvers.get(Shape(vehicle, cfg, dt, n))
+    problem, solver = built.problem, built.solver
+    cover = problem.shape.cover
+    clearance = _Clearance(world, cover, vehicle, cfg.clearance_sharpness)
+    margin = stage_margins(x_ref, world, cover, vehicle, cfg)
+    lbw, ubw = _bounds(vehicle, x_ref[0], gear)
+    lbg, ubg = row_bounds(n, built.hitch_bound, *_goal_tolerance(cfg, goal))
+    w = _warm_start(problem, x_ref, v_ref, search)
+    iterations, status = 0, "not solved"
+    for _ in range(cfg.linearisations):
+        models = clearance.models(problem.unpack(w)[0][1:, :4])
+        p = problem.params.pack(x_ref=x_ref[1:], v_ref=v_ref, margin=margin, clearance=models,
+                                goal=[goal.x, goal.y, goal.yaw])
+        sol = solver(x0=w, p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
+        w = np.asarray(sol["x"]).ravel()
+        stats = solver.stats()
+        status = str(stats.get("return_status", "unknown"))
+        iterations += int(stats.get("iter_count", 0))
+        if status not in _SOLVED or not np.all(np.isfinite(w)):
+            break
+        x = problem.unpack(w)[0][1:, :4]
+        if clearance.shortfall(x, models, margin) <= cfg.linearisation_tolerance:
+            break
+    plan = _as_plan(w, problem, search, dt, moving + extra) if np.all(np.isfinite(w)) else None
+    reason = f"IPOPT: {status}" if status not in _SOLVED else None
     if reason is None and plan is not None:
-        reason = check_drivable(plan, world, goal, vehicle, cfg.check_substeps, cfg.clearance_floor, pr.hitch_limit)
+        reason = check_drivable(plan, world, goal, vehicle, built)
     elapsed = clock() - t0
     if reason is not None or plan is None:
         return _with_refine(search, RefineStats(False, reason or "non-finite iterate", elapsed, iterations))

@@ -3,7 +3,8 @@ import pytest
 
 import casadi as ca
 
-from stack.control.discs import disc_cover, linearise_clearance
+from stack.core.footprint import disc_cover
+from stack.optim.blocks import linearise_clearance
 from stack.control.ocp import build_tracking_ocp
 from stack.core.config import ControllerConfig
 from stack.core.footprint import car_polygon, trailer_polygon

@@ -1,0 +1,121 @@
+"""CasADi solvers on generated C, compiled once per distinct problem and kept on disk for every later run.
+
+The problem's functions (objective, rows and their derivatives) are generated as C from the unexpanded graph
+(its stage map stays a loop, so the code stays small and compiles in seconds), compiled to a shared library
+named by a hash of the problem, and loaded by every later process that builds the same problem: a later run,
+a sweep worker, a replan. Without a C compiler, or when compiling fails, the solver is built on the
+interpreted functions instead, with one notice; it never fails for want of a compiler.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import casadi as ca
+
+CACHE_ENV = "STACK_CACHE_DIR"
+"""Environment variable naming the cache directory (default: the user's cache directory)."""
+NO_COMPILE_ENV = "STACK_NO_COMPILE"
+"""Environment variable that, set to 1, keeps every solver interpreted."""
+
+
+def default_directory() -> Path:
+    """``$STACK_CACHE_DIR``, else ``$XDG_CACHE_HOME/trailer-stack``, else ``~/.cache/trailer-stack``."""
+    if os.environ.get(CACHE_ENV):
+        return Path(os.environ[CACHE_ENV])
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "trailer-stack"
+
+
+@dataclass(slots=True)
+class CodeCache:
+    """Where compiled problems live, and how they are compiled.
+
+    ``directory`` None keeps everything interpreted. ``notice`` gets one line for a compile that starts (it
+    takes seconds), and one when there is no compiler or compiling failed (once per cache).
+    """
+
+    directory: Path | None
+    notice: Callable[[str], None] = lambda s: None
+    compiler: str = "cc"
+    flags: tuple[str, ...] = ("-O1",)
+    _warned: bool = field(default=False, repr=False)
+
+    @staticmethod
+    def default(notice: Callable[[str], None] = lambda s: None) -> "CodeCache":
+        """The user's cache (see :func:`default_directory`), or none with ``STACK_NO_COMPILE=1``."""
+        if os.environ.get(NO_COMPILE_ENV, "") == "1":
+            return CodeCache(None, notice)
+        return CodeCache(default_directory() / f"casadi-{ca.__version__}", notice, os.environ.get("CC", "cc"))
+
+    def library(self, name: str, plugin: str, nlp: dict) -> Path | None:
+        """The compiled library of ``plugin``'s functions of ``nlp`` (compiled now if this machine has not compiled it yet), or None."""
+        if self.directory is None:
+            return None
+        key = _problem_key(nlp, self.compiler, self.flags)
+        target = self.directory / f"{name}-{key}.so"
+        if target.exists():
+            return target
+        if shutil.which(self.compiler) is None:
+            self._warn(f"no C compiler ({self.compiler}): {name} runs on interpreted functions (slower)")
+            return None
+        self.notice(f"compiling {name} once for this machine into {self.directory} (a few seconds)")
+        try:
+            _compile(name, plugin, nlp, target, self.compiler, self.flags)
+        except (OSError, subprocess.CalledProcessError) as e:
+            self._warn(f"compiling {name} failed ({_first_line(e)}): it runs on interpreted functions (slower)")
+            return None
+        return target
+
+    def nlpsol(self, name: str, plugin: str, nlp: dict, opts: dict) -> ca.Function:
+        """``casadi.nlpsol`` on the compiled library of ``nlp``, or on ``nlp`` itself (expanded) without one."""
+        library = self.library(name, plugin, nlp)
+        if library is None:
+            return ca.nlpsol(name, plugin, nlp, {**opts, "expand": True})
+        return ca.nlpsol(name, plugin, str(library), {k: v for k, v in opts.items() if k != "expand"})
+
+    def _warn(self, line: str) -> None:
+        if not self._warned:
+            self._warned = True
+            self.notice(line)
+
+
+def _problem_key(nlp: dict, compiler: str, flags: tuple[str, ...]) -> str:
+    """A hash of the problem's graph (serialised, which is deterministic), CasADi's version and the build."""
+    inputs = [nlp["x"]] + ([nlp["p"]] if "p" in nlp else [])
+    graph = ca.Function("nlp", inputs, [nlp["f"], nlp["g"]]).serialize()
+    h = hashlib.sha256(graph.encode())
+    h.update(f"{ca.__version__}|{compiler}|{' '.join(flags)}".encode())
+    return h.hexdigest()[:20]
+
+
+def _compile(name: str, plugin: str, nlp: dict, target: Path, compiler: str, flags: tuple[str, ...]) -> None:
+    """Generate the solver's functions as C and compile them into ``target`` (atomically: concurrent workers
+    compiling the same problem each write their own file and the last rename wins, with identical content)."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
+        # Unexpanded: the generated code keeps the stage map as a loop (an expanded problem is ten times the code).
+        solver = ca.nlpsol(name, plugin, nlp, {"expand": False})
+        source = Path(tmp) / f"{name}.c"
+        cwd = os.getcwd()
+        try:
+            os.chdir(tmp)  # generate_dependencies writes into the working directory
+            solver.generate_dependencies(source.name)
+        finally:
+            os.chdir(cwd)
+        built = Path(tmp) / target.name
+        subprocess.run([compiler, "-fPIC", "-shared", *flags, str(source), "-o", str(built)], check=True,
+                       capture_output=True, text=True)
+        os.replace(built, target)
+
+
+def _first_line(e: Exception) -> str:
+    text = getattr(e, "stderr", None) or str(e)
+    return text.strip().splitlines()[0] if text.strip() else type(e).__name__

@@ -1,0 +1,208 @@
+"""The refinement's optimal control problem, declared once per shape and solved for any plan of that shape.
+
+Everything that belongs to one plan is a parameter: the search path as reference, its speeds, the clearance
+margins, the affine models of the distance field at the discs, and the goal. The start, the gears and the
+goal tolerance are bounds. So the problem depends only on the rig, the tunables, the period and the number of
+stages, and its solver is built once for a shape and reused (:class:`RefinementSolvers`); plan lengths are
+rounded up to a multiple of :data:`STAGE_BUCKET` stages with rest stages, so a few shapes cover every plan.
+
+Stage state ``z = (x_r, y_r, psi1, psi2, steer)``, ``steer`` the actuator angle; stage input ``u = (v,
+steer_rate)``, the command of stage k ``steer_k + dt * steer_rate_k``, ramped to within the period as the plant
+applies it. Variables ``w = [vec(Z) vec(U) vec(S)]`` with ``Z[5, N+1]``, ``U[2, N]`` and the clearance slacks
+``S[2, N]`` (car, trailer).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from stack.core.config import RefineConfig
+from stack.core.footprint import DiscCover, disc_cover, hitch_limit
+from stack.core.kinematics import casadi_math, trailer_axle_xy
+from stack.core.vehicle import VehicleParams
+from stack.optim.blocks import body_soft_min, disc_gaps, replay_function, stage_model
+from stack.optim.compiled import CodeCache
+from stack.optim.layout import BlockLayout
+
+STAGE_BUCKET = 20
+"""Plans are padded with rest stages to a multiple of this many stages, so one solver serves many plans."""
+
+
+@dataclass(frozen=True, slots=True)
+class Shape:
+    """What the problem's structure depends on (and its solver is cached by)."""
+
+    vehicle: VehicleParams
+    """The believed rig."""
+    cfg: RefineConfig
+    """The refinement's tunables."""
+    dt: float
+    """Stage length: the plan's sampling period [s]."""
+    stages: int
+    """Number of stages N."""
+
+    @property
+    def cover(self) -> DiscCover:
+        """Discs covering both bodies for the clearance rows."""
+        return disc_cover(self.vehicle, self.cfg.car_discs, self.cfg.trailer_discs)
+
+
+def parameter_layout(stages: int, discs: int) -> BlockLayout:
+    """The parameter vector of one plan (stage-major, stage k = row k, for stages 1..N)."""
+    return BlockLayout.of(
+        ("x_ref", (stages, 4)),  # the search path's states, the pull's reference
+        ("v_ref", (stages,)),  # the search path's speeds (0 on the rest stages)
+        ("margin", (stages, 2)),  # the soft clearance margin of each body [m]
+        ("clearance", (stages, discs, 3)),  # affine models (g_x, g_y, a) of the distance field per disc
+        ("goal", (3,)),  # the trailer axle's goal (x, y, yaw)
+    )
+
+
+def _stage_function(shape: Shape) -> ca.Function:
+    """One stage, mapped over all stages: ``(z, u, z+, s, v_prev, x_ref+, v_ref, margin, clearance) -> (gap,
+    rows, r)``: the rig model's continuity, the hitch and per body the soft margin (with its slack ``s``) and the
+    hard floor, and the least-squares residuals."""
+    veh, cfg, dt = shape.vehicle, shape.cfg, shape.dt
+    cover = shape.cover
+    model = stage_model(veh, dt, cfg.substeps)
+    z, u, zn, s = ca.SX.sym("z", 5), ca.SX.sym("u", 2), ca.SX.sym("zn", 5), ca.SX.sym("s", 2)
+    v_prev, x_ref, v_ref = ca.SX.sym("v_prev"), ca.SX.sym("x_ref", 4), ca.SX.sym("v_ref")
+    margin, affine = ca.SX.sym("margin", 2), ca.SX.sym("clearance", 3 * cover.count)
+    cmd = z[4] + dt * u[1]
+    gap = zn - ca.vertcat(model(z[:4], z[4], u[0], cmd, 0.0, 1.0), cmd)
+    gaps = disc_gaps(zn, cover, veh, 0.0,
+                     lambda j, x, y: affine[3 * j] * x + affine[3 * j + 1] * y + affine[3 * j + 2])
+    # The discs stand out beyond the body's sides by this much; a disc gap down to minus it keeps the sides clear.
+    body = body_soft_min(gaps, cover, ca.DM.zeros(2), cfg.clearance_sharpness) + ca.DM(cover.body_excess(veh))
+    rows = ca.vertcat(zn[2] - zn[3], body - margin + s, body - cfg.clearance_floor)
+    cm = casadi_math()
+    tx, ty = trailer_axle_xy(zn[0], zn[1], zn[2], zn[3], veh, cm)
+    rx, ry = trailer_axle_xy(x_ref[0], x_ref[1], x_ref[2], x_ref[3], veh, cm)
+    res = ca.vertcat(math.sqrt(cfg.w_steer_rate) * u[1], math.sqrt(cfg.w_accel) * (u[0] - v_prev) / dt,
+                     math.sqrt(cfg.w_speed) * (u[0] - v_ref), math.sqrt(cfg.w_path) * (tx - rx),
+                     math.sqrt(cfg.w_path) * (ty - ry), math.sqrt(cfg.w_hitch) * (zn[2] - zn[3]),
+                     math.sqrt(0.1 * cfg.w_clearance) * s)
+    return ca.Function("stage", [z, u, zn, s, v_prev, x_ref, v_ref, margin, affine], [gap, rows, res])
+
+
+@dataclass(frozen=True, slots=True)
+class Problem:
+    """The declared problem of one shape: ``min f(w, p)`` s.t. ``g(w, p)`` within its bounds."""
+
+    shape: Shape
+    nlp: dict
+    """What ``nlpsol`` takes (casadi.MX)."""
+    params: BlockLayout
+    """The parameter blocks (:func:`parameter_layout`)."""
+
+    @property
+    def n(self) -> int:
+        """Number of stages."""
+        return self.shape.stages
+
+    def unpack(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(z[N + 1, 5], u[N, 2])`` of a solution."""
+        n = self.n
+        return w[:5 * (n + 1)].reshape(n + 1, 5), w[5 * (n + 1):5 * (n + 1) + 2 * n].reshape(n, 2)
+
+    def pack(self, z: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """The vector of ``z[N + 1, 5]``, ``u[N, 2]`` and zero slacks."""
+        return np.concatenate((z.ravel(), u.ravel(), np.zeros(2 * self.n)))
+
+
+ROWS_PER_STAGE = 5
+"""Per stage: the hitch, each body's soft margin, each body's hard floor."""
+
+
+def declare(shape: Shape) -> Problem:
+    """The whole-manoeuvre problem of ``shape`` (its rows' bounds are :func:`row_bounds`)."""
+    n, cfg, cover = shape.stages, shape.cfg, shape.cover
+    params = parameter_layout(n, cover.count)
+    p = ca.MX.sym("p", params.size)
+    w = ca.MX.sym("w", 5 * (n + 1) + 4 * n)
+    z = ca.reshape(w[:5 * (n + 1)], 5, n + 1)  # column k = stage k, as Problem.pack lays it out
+    u = ca.reshape(w[5 * (n + 1):5 * (n + 1) + 2 * n], 2, n)
+    s = ca.reshape(w[5 * (n + 1) + 2 * n:], 2, n)
+    v_prev = ca.horzcat(ca.MX(1, 1), u[0, :-1])  # the rig starts at rest
+
+    def stage_block(name: str, rows: int):
+        return ca.reshape(p[params[name].slice], rows, n)
+
+    gap, rows, res = _stage_function(shape).map(n, "serial")(
+        z[:, :-1], u, z[:, 1:], s, v_prev, stage_block("x_ref", 4), stage_block("v_ref", 1),
+        stage_block("margin", 2), stage_block("clearance", 3 * cover.count))
+    zn, goal = z[:, -1], p[params["goal"].slice]
+    tx, ty = trailer_axle_xy(zn[0], zn[1], zn[2], zn[3], shape.vehicle, casadi_math())
+    # The heading error through its sine (a gradient at zero error, where IPOPT ends) and its cosine (which tells a
+    # trailer facing the wrong way, and carries tolerances past 90 deg); whole turns do not count.
+    heading = zn[3] - goal[2]
+    goal_rows = ca.vertcat((tx - goal[0]) ** 2 + (ty - goal[1]) ** 2, ca.sin(heading), ca.cos(heading))
+    f = 0.5 * ca.sumsqr(res) + cfg.w_clearance * ca.sum1(ca.vec(s))
+    g = ca.vertcat(ca.vec(gap), ca.vec(rows), goal_rows)
+    return Problem(shape, {"x": w, "p": p, "f": f, "g": g}, params)
+
+
+def row_bounds(n: int, hitch_bound: float, position: float, yaw: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(lbg, ubg)``: continuity, per stage the hitch within ``hitch_bound`` and the clearance rows non-negative,
+    and the end within ``position`` and ``yaw`` of the goal."""
+    inf = np.inf
+    row_lo, row_hi = [-hitch_bound, 0.0, 0.0, 0.0, 0.0], [hitch_bound, inf, inf, inf, inf]
+    sin_tol, cos_lo = (math.sin(yaw), 0.0) if yaw < 0.5 * math.pi else (inf, math.cos(yaw))
+    lbg = np.concatenate((np.zeros(5 * n), np.tile(row_lo, n), [-inf, -sin_tol, cos_lo]))
+    ubg = np.concatenate((np.zeros(5 * n), np.tile(row_hi, n), [position ** 2, sin_tol, inf]))
+    return lbg, ubg
+
+
+def _ipopt_options(cfg: RefineConfig) -> dict:
+    # Interpreted, it runs expanded to SX: the map of stages is evaluated about twice as fast as the MX graph
+    # (measured); compiled, the generated code is faster still (0.15 s against 0.21 s per plan, measured).
+    return {"print_time": False, "error_on_fail": False,
+            "ipopt": {"print_level": 0, "sb": "yes", "max_iter": cfg.max_iter, "max_wall_time": cfg.time_budget,
+                      "tol": 1e-6, "acceptable_tol": 1e-4, "acceptable_iter": 5, "linear_solver": "mumps",
+                      "mu_strategy": "adaptive"}}
+
+
+@dataclass(frozen=True, slots=True)
+class Built:
+    """Everything of one shape that is built once: the problem, its solver, and what checks a solution."""
+
+    problem: Problem
+    solver: ca.Function
+    """IPOPT on ``problem``."""
+    hitch_bound: float
+    """The planner's hitch bound [rad] (it scans the body geometry)."""
+    replay: ca.Function
+    """The plant's replay of the N commands at ``cfg.check_substeps`` (:func:`stack.optim.blocks.replay_function`)."""
+
+
+@dataclass(slots=True)
+class RefinementSolvers:
+    """The refinement's solvers, built on first use per :class:`Shape` and kept for the next plan.
+
+    One is owned by whoever plans repeatedly (a run and its replans, a benchmark): building a solver costs
+    about a second, solving a plan a fraction of that.
+    """
+
+    code: CodeCache = field(default_factory=CodeCache.default)
+    """Where the compiled problems are kept (:class:`stack.optim.compiled.CodeCache`)."""
+    _built: dict = field(default_factory=dict)
+
+    def get(self, shape: Shape) -> Built:
+        """What is built for ``shape``."""
+        if shape not in self._built:
+            problem = declare(shape)
+            solver = self.code.nlpsol("refine", "ipopt", problem.nlp, _ipopt_options(shape.cfg))
+            self._built[shape] = Built(problem, solver,
+                                       hitch_limit(shape.vehicle),
+                                       replay_function(shape.vehicle, shape.dt, shape.cfg.check_substeps,
+                                                       shape.stages))
+        return self._built[shape]
+
+
+def bucketed(stages: int) -> int:
+    """The number of stages of the solver a plan of ``stages`` stages uses."""
+    return STAGE_BUCKET * math.ceil(stages / STAGE_BUCKET)

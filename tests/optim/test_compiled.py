@@ -1,0 +1,71 @@
+"""Compiled solvers: built once per problem and reused from disk, equal to the interpreted ones, never failing."""
+
+from __future__ import annotations
+
+import shutil
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from stack.optim.compiled import CodeCache
+
+
+def _problem(scale: float = 1.0) -> dict:
+    """A small parametric NLP: Rosenbrock with a parameter-shifted disc constraint."""
+    x, p = ca.MX.sym("x", 2), ca.MX.sym("p", 2)
+    f = scale * (1 - x[0]) ** 2 + 100 * (x[1] - x[0] ** 2) ** 2
+    return {"x": x, "p": p, "f": f, "g": ca.sumsqr(x - p)}
+
+
+def _solve(solver: ca.Function) -> np.ndarray:
+    return np.asarray(solver(x0=[0.0, 0.0], p=[0.2, 0.1], lbg=0.0, ubg=1.0)["x"]).ravel()
+
+
+OPTS = {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes", "tol": 1e-10}}
+needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler on this machine")
+
+
+@needs_cc
+def test_a_problem_is_compiled_once_and_later_caches_load_it_with_the_same_solution(tmp_path):
+    notices: list[str] = []
+    first = CodeCache(tmp_path, notices.append)
+    compiled = first.nlpsol("rosen", "ipopt", _problem(), OPTS)
+    assert len(notices) == 1 and "compiling rosen" in notices[0]
+    libraries = list(tmp_path.glob("rosen-*.so"))
+    assert len(libraries) == 1
+    later = CodeCache(tmp_path, notices.append)
+    assert later.library("rosen", "ipopt", _problem()) == libraries[0]
+    assert len(notices) == 1  # loaded, not compiled again
+    interpreted = ca.nlpsol("rosen", "ipopt", _problem(), OPTS)
+    np.testing.assert_allclose(_solve(later.nlpsol("rosen", "ipopt", _problem(), OPTS)), _solve(interpreted),
+                               atol=1e-8)
+    np.testing.assert_allclose(_solve(compiled), _solve(interpreted), atol=1e-8)
+
+
+@needs_cc
+def test_a_different_problem_gets_a_library_of_its_own(tmp_path):
+    cache = CodeCache(tmp_path)
+    assert cache.library("rosen", "ipopt", _problem(1.0)) != cache.library("rosen", "ipopt", _problem(2.0))
+
+
+@pytest.mark.parametrize("compiler, says", [("no-such-compiler-here", "no C compiler"), ("false", "failed")])
+def test_without_a_working_compiler_it_falls_back_to_interpreted_functions_with_one_notice(tmp_path, compiler, says):
+    notices: list[str] = []
+    cache = CodeCache(tmp_path, notices.append, compiler=compiler)
+    solvers = [cache.nlpsol("rosen", "ipopt", _problem(), OPTS) for _ in range(2)]
+    fallback = [n for n in notices if "interpreted" in n]
+    assert len(fallback) == 1 and says in fallback[0]
+    interpreted = ca.nlpsol("rosen", "ipopt", _problem(), OPTS)
+    for s in solvers:
+        np.testing.assert_allclose(_solve(s), _solve(interpreted), atol=1e-8)
+    assert not list(tmp_path.glob("*.so"))
+
+
+def test_no_directory_keeps_every_solver_interpreted(tmp_path, monkeypatch):
+    monkeypatch.setenv("STACK_NO_COMPILE", "1")
+    cache = CodeCache.default()
+    assert cache.directory is None and cache.library("rosen", "ipopt", _problem()) is None
+    monkeypatch.delenv("STACK_NO_COMPILE")
+    monkeypatch.setenv("STACK_CACHE_DIR", str(tmp_path))
+    assert CodeCache.default().directory.parent == tmp_path
