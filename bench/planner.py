@@ -29,7 +29,8 @@ from provenance import command, git_commit, load_average
 from stack.core.map_context import MapContext
 from stack.core.plan import PlanningFailed
 from stack.metrics import plan_metrics
-from stack.planning import clearance_cap, plan
+from stack.optim.compiled import CodeCache
+from stack.planning import RefinementSolvers, clearance_cap, plan
 from stack.scenario import ScenarioError, load
 
 # Start grids: four aisle positions times three lateral offsets with headings, per shipped scenario.
@@ -48,19 +49,21 @@ def default_grid(sc) -> list[tuple[float, float, float]]:
             for dx in (-2.0, 0.0, 2.0, 4.0) for dy, dyaw in ((0.0, 0.0), (0.5, 5.0), (-0.5, -5.0))]
 
 
-def bench_one(sc, world: MapContext, algorithm: str, budget: float) -> list[dict]:
+def bench_one(sc, world: MapContext, algorithm: str, budget: float, solvers: RefinementSolvers) -> list[dict]:
     cfg = dataclasses.replace(sc.planner, algorithm=algorithm, time_budget=budget)
     rows = []
     for x, y, yaw in GRIDS.get(sc.name) or default_grid(sc):
         start = dataclasses.replace(sc.start, x=x, y=y, yaw=math.radians(yaw), hitch=0.0)
         row = {"scenario": sc.name, "algorithm": algorithm, "start": [x, y, yaw]}
         try:
-            pl = plan(world, sc.vehicle, start, sc.goal, cfg)
+            pl = plan(world, sc.vehicle, start, sc.goal, cfg, solvers=solvers)
             m = plan_metrics(pl, sc.goal, sc.vehicle, world.checker)
             row.update(found=True, **{k: m[k] for k in ("planning_time_s", "expansions", "length_m", "gear_changes",
                                                         "max_abs_hitch_deg", "min_clearance_m", "max_steer_rate_deg_s",
                                                         "goal_position_error_m", "goal_yaw_error_deg", "refined")})
-            row["refine_time_s"] = m.get("refine_time_s", 0.0)
+            # The solve alone: building (compiling, once per machine) a solver for a new shape is reported apart.
+            row["refine_build_s"] = m.get("refine_build_s", 0.0)
+            row["refine_time_s"] = m.get("refine_time_s", 0.0) - row["refine_build_s"]
             row["refine_reason"] = m.get("refine_reason")
             row["hitch_violation"] = m["max_abs_hitch_deg"] > math.degrees(sc.vehicle.max_hitch) + 1e-9
             row["collision"] = m["min_clearance_m"] < 0.0
@@ -89,6 +92,7 @@ def summarise(rows: list[dict]) -> dict:
         "refined": f"{sum(bool(r.get('refined')) for r in ok)}/{len(ok)}",
         "time_median_s": float(np.median(times)), "time_max_s": float(np.max(times)),
         "refine_median_s": float(np.median(refine)), "refine_max_s": float(np.max(refine)),
+        "refine_build_total_s": float(sum(r.get("refine_build_s", 0.0) for r in ok)),
         "max_steer_rate_deg_s": mx("max_steer_rate_deg_s"),
         "time_median_found_s": float(np.median([r["planning_time_s"] for r in ok])) if ok else float("nan"),
         "expansions_median": float(np.median([r["expansions"] for r in rows])),
@@ -103,7 +107,7 @@ def summarise(rows: list[dict]) -> dict:
 
 def markdown(summary: dict, meta: dict) -> str:
     cols = [("success", "{}"), ("time_median_s", "{:.3f}"), ("time_max_s", "{:.3f}"), ("refined", "{}"),
-            ("refine_median_s", "{:.2f}"), ("refine_max_s", "{:.2f}"), ("max_steer_rate_deg_s", "{:.1f}"),
+            ("refine_median_s", "{:.3f}"), ("refine_max_s", "{:.3f}"), ("refine_build_total_s", "{:.1f}"), ("max_steer_rate_deg_s", "{:.1f}"),
             ("expansions_median", "{:.0f}"),
             ("length_median_m", "{:.1f}"), ("gear_changes_max", "{:.0f}"), ("max_abs_hitch_deg", "{:.1f}"),
             ("min_clearance_m", "{:.3f}"), ("final_position_error_max_m", "{:.3f}"),
@@ -113,7 +117,9 @@ def markdown(summary: dict, meta: dict) -> str:
              f"{meta['load_before']} before and {meta['load_after']} after (1, 5, 15 min).", "",
              f"Command: `{meta['command']}`", "",
              "Search times over all 12 starts (failures count with the time they took); refinement times separately, "
-             "over the plans found; clearance is the exact footprint clearance of both bodies over the whole plan, "
+             "over the plans found and without building their solvers (`refine_build_total_s`: building, or compiling "
+             "once per machine, the solver of each new problem shape; 0 when the compiled cache already has them); "
+             "clearance is the exact footprint clearance of both bodies over the whole plan, "
              "the steer rate the fastest the plan asks of the actuator (limit "
              f"{meta['max_steer_rate_deg_s']:.0f} deg/s); errors are of the trailer axle to the goal.",
              "", head, "|" + "---|" * (len(cols) + 2)]
@@ -133,6 +139,7 @@ def main() -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rows, summary = [], {}
+    solvers = RefinementSolvers(CodeCache.default(lambda s: print(s, file=sys.stderr)))
     load_before = load_average()
     for path in sorted(Path(args.scenarios).glob("*.yaml")):
         try:
@@ -142,7 +149,7 @@ def main() -> int:
             continue
         world = MapContext.build(sc.world, sc.vehicle, clearance_cap(sc.vehicle, sc.planner))
         for algorithm, budget in (("hybrid_astar", args.budget), ("paper", args.paper_budget)):
-            r = bench_one(sc, world, algorithm, budget)
+            r = bench_one(sc, world, algorithm, budget, solvers)
             rows += r
             summary[f"{sc.name}/{algorithm}"] = summarise(r)
     meta = {"when": time.strftime("%Y-%m-%d %H:%M"), "machine": f"{platform.machine()}, {platform.python_version()}",

@@ -64,7 +64,8 @@ def refine_metrics(plan: Plan) -> dict:
     r = plan.refine
     if r is None:
         return {"refined": False, "refine_reason": "not asked for"}
-    out = {"refined": r.refined, "refine_reason": r.reason, "refine_time_s": r.time_s, "refine_iterations": r.iterations}
+    out = {"refined": r.refined, "refine_reason": r.reason, "refine_time_s": r.time_s, "refine_iterations": r.iterations,
+           "refine_build_s": r.build_s}
     if plan.search is not None:
         out["search_duration_s"] = float(plan.search.t[-1])
     return out

@@ -17,7 +17,7 @@ from stack.scenario import dump, load
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = Path(__file__).resolve().parent / "data"
-TIMING_KEYS = {"planning_time_s", "refine_time_s", "solve_time_ms"}
+TIMING_KEYS = {"planning_time_s", "refine_time_s", "refine_build_s", "solve_time_ms"}
 """Wall-clock measurements: the only metrics allowed to differ between two runs of the same scenario and seed."""
 
 

@@ -44,9 +44,12 @@ class RefineStats:
     reason: str
     """'refined', or why the search path was kept."""
     time_s: float
-    """Wall time of the refinement [s]."""
+    """Wall time of the refinement [s], building its solver included."""
     iterations: int
     """IPOPT iterations."""
+    build_s: float = 0.0
+    """Of ``time_s``, the time spent building (or compiling) the solver for this plan's shape [s]; 0 when it was
+    already built (or loaded from the compiled cache in milliseconds)."""
 
 
 @dataclass(frozen=True, slots=True)

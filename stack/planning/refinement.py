@@ -14,10 +14,12 @@ rate limits, exactly as the plant applies it, so replaying the refined inputs re
   duration stays the search's rather than growing to buy smoothness), a weak pull towards the search path (it
   keeps the solution in the search's homotopy class), and the clearance margin.
 
-The problem is solved once per plan with IPOPT from the search path. Whatever IPOPT returns is accepted only when
-a re-simulation of its inputs through the plant's integration stays on its states, keeps the exact footprints
-clear of the map, respects the hitch bound and ends in the goal; otherwise the search path is kept and the
-reason is returned.
+The distance field enters as affine models at the discs (:mod:`stack.planning.refinement_problem`, where every
+plan-specific quantity is a parameter, so the solver is built, and compiled, once per shape). IPOPT starts
+from the search path; the models are remade at its solution and the problem solved again while they promised
+more clearance than the field gives. Whatever IPOPT returns is accepted only when a re-simulation of its
+inputs through the plant's integration stays on its states, keeps the exact footprints clear of the map,
+respects the hitch bound and ends in the goal; otherwise the search path is kept and the reason is returned.
 """
 
 from __future__ import annotations
@@ -184,7 +186,9 @@ def refine(search: Plan, world: MapContext, vehicle: VehicleParams, goal: Goal, 
     extra = int(round(cfg.extra_time / dt))
     n = bucketed(moving + extra)
     x_ref, v_ref, gear = _reference(search, n - moving)
+    t_build = clock()
     built = solvers.get(Shape(vehicle, cfg, dt, n))
+    build = clock() - t_build
     problem, solver = built.problem, built.solver
     cover = problem.shape.cover
     clearance = _Clearance(world, cover, vehicle, cfg.clearance_sharpness)
@@ -213,8 +217,8 @@ def refine(search: Plan, world: MapContext, vehicle: VehicleParams, goal: Goal, 
         reason = check_drivable(plan, world, goal, vehicle, built)
     elapsed = clock() - t0
     if reason is not None or plan is None:
-        return _with_refine(search, RefineStats(False, reason or "non-finite iterate", elapsed, iterations))
-    return _with_refine(plan, RefineStats(True, "refined", elapsed, iterations), search)
+        return _with_refine(search, RefineStats(False, reason or "non-finite iterate", elapsed, iterations, build))
+    return _with_refine(plan, RefineStats(True, "refined", elapsed, iterations, build), search)
 
 
 def _with_refine(plan: Plan, stats: RefineStats, search: Plan | None = None) -> Plan:

@@ -21,7 +21,7 @@ from stack.sweep.execute import RUN_LABELS, success
 from stack.sweep.expand import Run
 
 START = ("x", "y", "yaw_deg", "hitch_deg")
-TIMING_COLUMNS = ("wall_s", "worker", "folder", "plan.planning_time_s", "plan.refine_time_s")
+TIMING_COLUMNS = ("wall_s", "worker", "folder", "plan.planning_time_s", "plan.refine_time_s", "plan.refine_build_s")
 """Columns that depend on the machine and the moment rather than the run (with ``*.solve_time_ms.*``)."""
 
 
