@@ -29,7 +29,7 @@ from stack.core.config import ModelError
 from stack.core.kinematics import NUMPY_MATH, casadi_math, rates
 from stack.core.vehicle import VehicleParams
 
-__all__ = ["NUMPY_MATH", "actual_vehicle", "advance", "advance_np", "casadi_math", "hold", "hold_rollout", "integrate",
+__all__ = ["NUMPY_MATH", "actual_vehicle", "advance", "advance_np", "casadi_math", "hold", "hold_rollout", "hold_vector", "integrate",
            "steer_after"]
 
 Components = Sequence[Any]
@@ -106,6 +106,12 @@ def actual_vehicle(believed: VehicleParams, error: ModelError) -> VehicleParams:
     return dataclasses.replace(believed, wheelbase=believed.wheelbase + error.wheelbase,
                                hitch_offset=believed.hitch_offset + error.hitch_offset,
                                trailer_wheelbase=believed.trailer_wheelbase + error.trailer_wheelbase)
+
+
+def hold_vector(z, v, steer, dt, p: VehicleParams, m: Any, substeps: int = 1):
+    """:func:`hold` of one state vector ``z`` (a CasADi column, or a numpy array with the components on its first
+    axis) over any math namespace."""
+    return integrate(lambda s: m.vec(rates(s[2], s[3], v, steer, p, m)), z, dt, substeps)
 
 
 def hold(x: np.ndarray, u: np.ndarray, dt: float, p: VehicleParams, substeps: int = 1) -> np.ndarray:

@@ -26,10 +26,11 @@ from stack.core.vehicle import VehicleParams
 from stack.core.world import FootprintChecker
 from stack.planning.assemble import ExploredLog, conclude, join_branches
 from stack.planning.cost import cost_to_come, priority, proximity_cost
-from stack.planning.expansion import expand
+from stack.planning.expansion import expand, reverse_kernel
 from stack.planning.goal_test import GoalTest, precise_goal
 from stack.planning.heuristic import Heuristic, build_heuristic, prune_radius
 from stack.planning.node import Node, cell_key
+from stack.planning.reverse_kernel import ReverseKernel
 from stack.planning.safety import SafetyChecker
 from stack.planning.search import Budget, Path, SearchEnd, best_first
 from stack.planning.shot import goal_shot, shot_due, shot_radii
@@ -53,6 +54,8 @@ class HybridSpace:
     """Turning radii of the goal connections [m]."""
     log: ExploredLog
     """Where every simulated branch is recorded (local to this search)."""
+    kernel: ReverseKernel
+    """The compiled rollout of a node's reverse primitives."""
 
     def key(self, node: Node) -> tuple[int, int, int, int]:
         """The node's closed-set cell."""
@@ -74,7 +77,7 @@ class HybridSpace:
     def children(self, nodes: list[Node], idx: int) -> Iterator[tuple[Node, float]]:
         """The admissible branches of ``nodes[idx]`` with a finite cost-to-go, each with its priority."""
         node = nodes[idx]
-        for b in expand(node.state, self.cfg, self.vehicle, self.safety, self.log):
+        for b in expand(node.state, self.cfg, self.vehicle, self.safety, self.log, self.kernel):
             ends = b.x[:, -1]
             h = self.heuristic(trailer_axle(ends, self.vehicle), ends[:, 3])
             g = cost_to_come(node.g, node.gear, node.steer, b.steer, b.gear, self.cfg)
@@ -118,7 +121,7 @@ def plan_hybrid_astar(world: MapContext, vehicle: VehicleParams, start: StartPos
         return conclude("hybrid_astar", SearchEnd(None, "unreachable", 0), cfg.sample_dt, log, clock() - t0)
     space = HybridSpace(cfg, p, safety, heuristic,
                         GoalTest(precise_goal(goal, cfg), safety, cfg.sample_dt, cfg.recheck_substeps, p),
-                        shot_radii(p, cfg.shot_steer_fraction), log)
+                        shot_radii(p, cfg.shot_steer_fraction), log, reverse_kernel(cfg, p))
     root = Node(x0, -1, 0.0, 0.0, 0, x0[None], np.zeros((0, 2)))
     end = best_first(space, root, priority(0.0, h0, cfg), Budget(cfg.max_expansions, cfg.time_budget, clock, t0))
     return conclude("hybrid_astar", end, cfg.sample_dt, log, clock() - t0)
