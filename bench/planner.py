@@ -29,8 +29,7 @@ from provenance import command, git_commit, load_average
 from stack.core.map_context import MapContext
 from stack.core.plan import PlanningFailed
 from stack.metrics import plan_metrics
-from stack.optim.compiled import CodeCache
-from stack.planning import RefinementSolvers, clearance_cap, plan
+from stack.planning import PlannerCache, clearance_cap, plan
 from stack.scenario import ScenarioError, load
 
 # Start grids: four aisle positions times three lateral offsets with headings, per shipped scenario.
@@ -49,14 +48,14 @@ def default_grid(sc) -> list[tuple[float, float, float]]:
             for dx in (-2.0, 0.0, 2.0, 4.0) for dy, dyaw in ((0.0, 0.0), (0.5, 5.0), (-0.5, -5.0))]
 
 
-def bench_one(sc, world: MapContext, algorithm: str, budget: float, solvers: RefinementSolvers) -> list[dict]:
+def bench_one(sc, world: MapContext, algorithm: str, budget: float, cache: PlannerCache) -> list[dict]:
     cfg = dataclasses.replace(sc.planner, algorithm=algorithm, time_budget=budget)
     rows = []
     for x, y, yaw in GRIDS.get(sc.name) or default_grid(sc):
         start = dataclasses.replace(sc.start, x=x, y=y, yaw=math.radians(yaw), hitch=0.0)
         row = {"scenario": sc.name, "algorithm": algorithm, "start": [x, y, yaw]}
         try:
-            pl = plan(world, sc.vehicle, start, sc.goal, cfg, solvers=solvers)
+            pl = plan(world, sc.vehicle, start, sc.goal, cfg, cache=cache)
             m = plan_metrics(pl, sc.goal, sc.vehicle, world.checker)
             row.update(found=True, **{k: m[k] for k in ("planning_time_s", "expansions", "length_m", "gear_changes",
                                                         "max_abs_hitch_deg", "min_clearance_m", "max_steer_rate_deg_s",
@@ -139,7 +138,7 @@ def main() -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rows, summary = [], {}
-    solvers = RefinementSolvers(CodeCache.default(lambda s: print(s, file=sys.stderr)))
+    cache = PlannerCache.default(lambda s: print(s, file=sys.stderr))
     load_before = load_average()
     for path in sorted(Path(args.scenarios).glob("*.yaml")):
         try:
@@ -149,7 +148,7 @@ def main() -> int:
             continue
         world = MapContext.build(sc.world, sc.vehicle, clearance_cap(sc.vehicle, sc.planner))
         for algorithm, budget in (("hybrid_astar", args.budget), ("paper", args.paper_budget)):
-            r = bench_one(sc, world, algorithm, budget, solvers)
+            r = bench_one(sc, world, algorithm, budget, cache)
             rows += r
             summary[f"{sc.name}/{algorithm}"] = summarise(r)
     meta = {"when": time.strftime("%Y-%m-%d %H:%M"), "machine": f"{platform.machine()}, {platform.python_version()}",

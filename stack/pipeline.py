@@ -24,8 +24,7 @@ from stack.core.rig import actual_vehicle
 from stack.core.vehicle import VehicleParams
 from stack.loop import LoopSetup, Replanning, run
 from stack.metrics import failed_plan_metrics, plan_metrics, result_metrics
-from stack.optim.compiled import CodeCache
-from stack.planning import RefinementSolvers, clearance_cap
+from stack.planning import PlannerCache, clearance_cap
 from stack.planning import plan as run_planner
 from stack.scenario import Scenario, dump
 from stack.sim.disturbances import realise
@@ -88,7 +87,7 @@ def start_from_state(x: np.ndarray, vehicle: VehicleParams) -> StartPose | None:
 
 
 def _replanning(sc: Scenario, world: MapContext, vehicle: VehicleParams, clock,
-                solvers: RefinementSolvers) -> Replanning:
+                cache: PlannerCache) -> Replanning:
     """The closed loop's replanning: the scenario's planner (refinement included) from the measured state."""
 
     def plan_from(measured: np.ndarray) -> Plan | None:
@@ -96,7 +95,7 @@ def _replanning(sc: Scenario, world: MapContext, vehicle: VehicleParams, clock,
         if start is None:
             return None
         try:
-            return run_planner(world, vehicle, start, sc.goal, sc.planner, clock, solvers)
+            return run_planner(world, vehicle, start, sc.goal, sc.planner, clock, cache)
         except PlanningFailed:
             return None
 
@@ -117,7 +116,7 @@ def run_scenario(sc: Scenario, seed: int, sinks: Iterable[Sink], progress: Calla
     rig = actual_vehicle(vehicle, sc.disturbances.model_error)
     metrics: dict = {"schema": 1, "scenario": sc.name, "seed": seed}
     progress(f"planning ({sc.planner.algorithm})")
-    solvers = RefinementSolvers(CodeCache.default(progress))
+    cache = PlannerCache.default(progress)
 
     def begin(plan: Plan | None, explored, runs: tuple[str, ...]) -> None:
         ctx = RunContext(sc.name, seed, dump(sc), world.world, vehicle, rig, world.grid, world.inflated, plan,
@@ -126,7 +125,7 @@ def run_scenario(sc: Scenario, seed: int, sinks: Iterable[Sink], progress: Calla
             s.begin(ctx)
 
     try:
-        plan = run_planner(world, vehicle, sc.start, sc.goal, sc.planner, clock, solvers)
+        plan = run_planner(world, vehicle, sc.start, sc.goal, sc.planner, clock, cache)
     except PlanningFailed as e:
         metrics["plan"] = failed_plan_metrics(e.stats)
         begin(None, e.explored, ())
@@ -144,7 +143,7 @@ def run_scenario(sc: Scenario, seed: int, sinks: Iterable[Sink], progress: Calla
         else:
             controller = make_tracker(reference, vehicle, sc.controller, world)
         result = run(label, setup, controller, sinks, stop,
-                     _replanning(sc, world, vehicle, clock, solvers) if label == "closed_loop" else None)
+                     _replanning(sc, world, vehicle, clock, cache) if label == "closed_loop" else None)
         m = {**result_metrics(result, sc.goal, rig), "replans": int(len(result.replan_times))}
         results[label] = result
         metrics["runs"][label] = m

@@ -10,7 +10,7 @@ from stack.core.config import PlannerConfig
 from stack.core.vehicle import VehicleParams
 from stack.planning.assemble import ExploredLog
 from stack.planning.primitives import Rollout, forward_rollout, reverse_rollout, virtual_steer_set
-from stack.planning.reverse_kernel import ReverseKernel
+from stack.planning.drive_kernel import DriveKernel, SearchKernels
 from stack.planning.safety import SafetyChecker
 
 
@@ -20,28 +20,28 @@ def primitive_steps(cfg: PlannerConfig) -> int:
 
 
 def rollouts(x: np.ndarray, cfg: PlannerConfig, p: VehicleParams,
-             kernel: ReverseKernel | None = None) -> Iterator[Rollout]:
+             kernel: DriveKernel | None = None) -> Iterator[Rollout]:
     """The node's primitives: the reverse set over its admissible virtual steers, then forward ones if allowed.
 
-    ``kernel`` (:func:`reverse_kernel`) rolls the reverse set out in one compiled call, the same numbers.
+    ``kernel`` (:func:`primitive_kernel`) rolls the reverse set out in one compiled call, the same numbers.
     """
     steps = primitive_steps(cfg)
     delta_t = virtual_steer_set(x[2] - x[3], cfg.primitives, p)
-    if kernel is not None and len(delta_t) == kernel.count:
-        yield kernel(x, delta_t)
+    if kernel is not None and len(delta_t) == kernel.width:
+        yield kernel.primitives(x, delta_t, cfg.speed)
     else:
         yield reverse_rollout(x, delta_t, cfg.speed, cfg.sample_dt, steps, p)
     if cfg.allow_forward:
         yield forward_rollout(x, cfg.primitives, cfg.speed, cfg.sample_dt, steps, p)
 
 
-def reverse_kernel(cfg: PlannerConfig, p: VehicleParams) -> ReverseKernel:
+def primitive_kernel(cfg: PlannerConfig, p: VehicleParams, kernels: SearchKernels) -> DriveKernel:
     """The compiled rollout of a node's reverse primitives under ``cfg``."""
-    return ReverseKernel.build(p, cfg.speed, cfg.sample_dt, primitive_steps(cfg), cfg.primitives)
+    return kernels.get(p, cfg.sample_dt, primitive_steps(cfg), cfg.primitives)
 
 
 def expand(x: np.ndarray, cfg: PlannerConfig, p: VehicleParams, safety: SafetyChecker,
-           log: ExploredLog, kernel: ReverseKernel | None = None) -> Iterator[Rollout]:
+           log: ExploredLog, kernel: DriveKernel | None = None) -> Iterator[Rollout]:
     """The admissible branches out of state ``x``, one gear at a time (reverse first), each gear only when asked.
 
     Each gear's admissible branches come as a :class:`Rollout` of those alone (so ``feasible`` is all True).

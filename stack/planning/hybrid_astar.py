@@ -26,14 +26,14 @@ from stack.core.vehicle import VehicleParams
 from stack.core.world import FootprintChecker
 from stack.planning.assemble import ExploredLog, conclude, join_branches
 from stack.planning.cost import cost_to_come, priority, proximity_cost
-from stack.planning.expansion import expand, reverse_kernel
+from stack.planning.expansion import expand, primitive_kernel
 from stack.planning.goal_test import GoalTest, precise_goal
 from stack.planning.heuristic import Heuristic, build_heuristic, prune_radius
 from stack.planning.node import Node, cell_key
-from stack.planning.reverse_kernel import ReverseKernel
+from stack.planning.drive_kernel import DriveKernel, SearchKernels
 from stack.planning.safety import SafetyChecker
 from stack.planning.search import Budget, Path, SearchEnd, best_first
-from stack.planning.shot import goal_shot, shot_due, shot_radii
+from stack.planning.shot import goal_shot, shot_due, shot_kernel, shot_radii
 
 
 @dataclass(frozen=True, slots=True)
@@ -54,8 +54,10 @@ class HybridSpace:
     """Turning radii of the goal connections [m]."""
     log: ExploredLog
     """Where every simulated branch is recorded (local to this search)."""
-    kernel: ReverseKernel
+    kernel: DriveKernel
     """The compiled rollout of a node's reverse primitives."""
+    shot_kernel: DriveKernel
+    """The compiled rollout of the goal connections' words."""
 
     def key(self, node: Node) -> tuple[int, int, int, int]:
         """The node's closed-set cell."""
@@ -67,7 +69,8 @@ class HybridSpace:
         tr = trailer_axle(node.state, p)
         if not shot_due(expansions, math.hypot(tr[0] - g.x, tr[1] - g.y), self.cfg):
             return None
-        shot = goal_shot(node.state, g, self.radii, self.cfg.speed, self.cfg.sample_dt, self.safety, p)
+        shot = goal_shot(node.state, g, self.radii, self.cfg.speed, self.cfg.sample_dt, self.safety, p,
+                         kernel=self.shot_kernel)
         if shot is None:
             return None
         self.log.add(shot[0][None], np.zeros(1, dtype=bool), p)
@@ -105,9 +108,13 @@ def invalid_ends(checker: FootprintChecker, x0: np.ndarray, hitch: float, goal: 
 
 
 def plan_hybrid_astar(world: MapContext, vehicle: VehicleParams, start: StartPose, goal: Goal, cfg: PlannerConfig,
-                      clock: Callable[[], float] = time.perf_counter) -> Plan:
-    """Plan a reverse (optionally also forward) path; raises :class:`PlanningFailed` with the reason."""
+                      clock: Callable[[], float] = time.perf_counter, kernels: SearchKernels | None = None) -> Plan:
+    """Plan a reverse (optionally also forward) path; raises :class:`PlanningFailed` with the reason.
+
+    ``kernels`` keeps the compiled rollouts for the next search (a fresh set when None).
+    """
     t0 = clock()
+    kernels = kernels if kernels is not None else SearchKernels()
     p, log = vehicle, ExploredLog()
     safety = SafetyChecker.build(world, cfg)
     x0 = state_from_trailer(start.x, start.y, start.yaw, start.hitch, p)
@@ -119,9 +126,11 @@ def plan_hybrid_astar(world: MapContext, vehicle: VehicleParams, start: StartPos
     h0 = float(heuristic(trailer_axle(x0, p)[None], np.array([x0[3]]))[0])
     if not math.isfinite(h0):
         return conclude("hybrid_astar", SearchEnd(None, "unreachable", 0), cfg.sample_dt, log, clock() - t0)
+    radii = shot_radii(p, cfg.shot_steer_fraction)
     space = HybridSpace(cfg, p, safety, heuristic,
                         GoalTest(precise_goal(goal, cfg), safety, cfg.sample_dt, cfg.recheck_substeps, p),
-                        shot_radii(p, cfg.shot_steer_fraction), log, reverse_kernel(cfg, p))
+                        radii, log, primitive_kernel(cfg, p, kernels),
+                        shot_kernel(p, cfg.sample_dt, len(radii), kernels))
     root = Node(x0, -1, 0.0, 0.0, 0, x0[None], np.zeros((0, 2)))
     end = best_first(space, root, priority(0.0, h0, cfg), Budget(cfg.max_expansions, cfg.time_budget, clock, t0))
     return conclude("hybrid_astar", end, cfg.sample_dt, log, clock() - t0)

@@ -16,6 +16,7 @@ from stack.core.config import Goal, PlannerConfig
 from stack.core.goal import goal_errors
 from stack.core.kinematics import trailer_axle
 from stack.core.vehicle import VehicleParams
+from stack.planning.drive_kernel import DriveKernel, SearchKernels
 from stack.planning.dubins import dubins_paths
 from stack.planning.primitives import drive, virtual_command
 from stack.planning.safety import SafetyChecker
@@ -60,12 +61,24 @@ def shot_due(expansions: int, distance: float, cfg: PlannerConfig) -> bool:
     return distance < cfg.shot_radius or (expansions - 1) % cfg.shot_every == 0
 
 
+SHOT_WORDS = 2
+"""Dubins words tried per turning radius."""
+SHOT_CHUNK = 10
+"""Samples per compiled call of a goal connection's rollout."""
+
+
+def shot_kernel(p: VehicleParams, dt: float, radii: int, kernels: SearchKernels) -> DriveKernel:
+    """The compiled rollout of the words of one goal connection (:func:`goal_shot`)."""
+    return kernels.get(p, dt, SHOT_CHUNK, SHOT_WORDS * radii)
+
+
 def goal_shot(x0: np.ndarray, goal: Goal, radii: tuple[float, ...], speed: float, dt: float,
-              safety: SafetyChecker, p: VehicleParams, words: int = 2):
+              safety: SafetyChecker, p: VehicleParams, words: int = SHOT_WORDS, kernel: DriveKernel | None = None):
     """Try to reach the goal in reverse from ``x0``; returns ``(x[S+1, 4], u[S, 2])`` or None.
 
     Per radius only the ``words`` shortest Dubins words no longer than the distance plus half a turn are
-    tried: long loops are never what a driver wants, and the search finds better ones itself.
+    tried: long loops are never what a driver wants, and the search finds better ones itself. ``kernel``
+    (:func:`shot_kernel`) drives the words in compiled chunks, the same numbers.
     """
     t = trailer_axle(x0, p)
     start = (float(t[0]), float(t[1]), float(x0[3]) + math.pi)
@@ -86,8 +99,11 @@ def goal_shot(x0: np.ndarray, goal: Goal, radii: tuple[float, ...], speed: float
         s0 = np.arange(n[i]) * v_t[i] * dt
         delta_t[i, : n[i]] = np.arctan(-_mean_curvature(q, s0, s0 + v_t[i] * dt) * p.trailer_wheelbase)
     moving = np.arange(steps)[None, :] < n[:, None]
-    xs, us, feasible = drive(x0, len(paths), steps, dt,
-                             lambda k, x: virtual_command(x, -v_t, delta_t[:, k], moving[:, k], p), p)
+    if kernel is not None and len(paths) <= kernel.width:
+        xs, us, feasible = kernel.schedule(x0, delta_t, -v_t, moving)
+    else:
+        xs, us, feasible = drive(x0, len(paths), steps, dt,
+                                 lambda k, x: virtual_command(x, -v_t, delta_t[:, k], moving[:, k], p), p)
     pos, yaw = goal_errors(xs[np.arange(len(paths)), n], goal, p)
     feasible &= (pos <= goal.tolerance.position) & (yaw <= goal.tolerance.yaw)
     for i in np.nonzero(feasible)[0]:  # shortest first

@@ -1,0 +1,116 @@
+"""The search's inner loops in compiled calls: virtual-steer rollouts of several branches at once, in CasADi.
+
+:func:`stack.planning.primitives.drive` steps all branches of a node together in numpy, but each sample is
+still a dozen small array operations, and the profile of the search on the bench grids put more than half
+its time there (Python overhead on arrays of a few branches). :class:`DriveKernel` is the same rollout
+under virtual steering, written once over the CasADi math namespace from the same model functions (eqs. 9-10
+at every sample, the front steer clipped to its limit and held over the sample, the one rig model's RK4),
+mapped over a fixed number of branches and a fixed chunk of samples, and evaluated in one call per chunk:
+
+- a node's reverse primitives (:meth:`DriveKernel.primitives`): one call;
+- a goal connection's Dubins words (:meth:`DriveKernel.schedule`): one call per chunk of samples, the
+  words padded to the kernel's width.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from stack.core.inverse import rear_speed_for_trailer_speed, steer_for_virtual
+from stack.core.kinematics import casadi_math
+from stack.core.rig import hold_vector
+from stack.core.vehicle import VehicleParams
+from stack.planning.primitives import STEER_TOLERANCE, Rollout
+
+
+@dataclass(frozen=True, slots=True)
+class DriveKernel:
+    """``width`` branches of ``chunk`` samples each per call, under per-sample virtual steer and speed."""
+
+    function: ca.Function
+    """``(x0[4, W], delta_t[C, W], v_t[C, W], active[C, W]) -> (x[4, W C], u[2, W C], steer_peak[1, W])``."""
+    width: int
+    """Branches per call W."""
+    chunk: int
+    """Samples per call C."""
+    max_steer: float
+    """The front steer limit [rad]."""
+
+    @staticmethod
+    def build(p: VehicleParams, dt: float, chunk: int, width: int) -> "DriveKernel":
+        """The kernel of ``width`` branches of ``chunk`` samples of ``dt``."""
+        m = casadi_math()
+        x0 = ca.SX.sym("x0", 4)
+        delta_t, v_t, active = ca.SX.sym("delta_t", chunk), ca.SX.sym("v_t", chunk), ca.SX.sym("active", chunk)
+        x, xs, us, peak = x0, [], [], ca.SX(0.0)
+        for k in range(chunk):
+            hitch = x[2] - x[3]
+            v_r = active[k] * rear_speed_for_trailer_speed(v_t[k], hitch, delta_t[k], m)
+            steer = steer_for_virtual(hitch, delta_t[k], p, m)
+            peak = ca.fmax(peak, active[k] * ca.fabs(steer))
+            steer = m.clip(steer, -p.max_steer, p.max_steer)
+            x = hold_vector(x, v_r, steer, dt, p, m)
+            xs.append(x)
+            us.append(ca.vertcat(v_r, steer))
+        one = ca.Function("drive", [x0, delta_t, v_t, active], [ca.horzcat(*xs), ca.horzcat(*us), peak])
+        return DriveKernel(one.map(width), width, chunk, p.max_steer)
+
+    def _call(self, x0: np.ndarray, delta_t: np.ndarray, v_t: np.ndarray, active: np.ndarray):
+        """One call on ``W`` branches: ``x0[W, 4]``, the rest ``[W, C]`` -> ``(x[W, C, 4], u[W, C, 2], peak[W])``."""
+        w, c = self.width, self.chunk
+        xs, us, peak = self.function(x0.T, delta_t.T, v_t.T, active.T)
+        # Mapped outputs are the branches' blocks side by side: column j C + k is branch j, sample k.
+        return (np.asarray(xs).reshape(4, w, c).transpose(1, 2, 0), np.asarray(us).reshape(2, w, c).transpose(1, 2, 0),
+                np.asarray(peak).ravel())
+
+    def primitives(self, x0: np.ndarray, delta_t: np.ndarray, speed: float) -> Rollout:
+        """:func:`~stack.planning.primitives.reverse_rollout` of ``delta_t[W]`` from ``x0`` at trailer speed
+        ``-speed`` over the kernel's chunk of samples, in one call."""
+        w, c = self.width, self.chunk
+        if len(delta_t) != w:
+            raise ValueError(f"this kernel rolls out {w} primitives, not {len(delta_t)}")
+        x, u, peak = self._call(np.tile(x0, (w, 1)), np.repeat(delta_t[:, None], c, axis=1), np.full((w, c), -speed),
+                                np.ones((w, c)))
+        xs = np.concatenate((np.broadcast_to(x0, (w, 1, 4)), x), axis=1)
+        return Rollout(xs, u, np.asarray(delta_t, dtype=float), np.full(w, -1, dtype=np.int8),
+                       peak <= self.max_steer + STEER_TOLERANCE)
+
+    def schedule(self, x0: np.ndarray, delta_t: np.ndarray, v_t: np.ndarray,
+                 active: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:func:`~stack.planning.primitives.drive` of ``B <= W`` branches from ``x0`` with per-sample virtual
+        steer ``delta_t[B, S]``, trailer speed ``v_t[B]`` and ``active[B, S]`` (the rig stands where not):
+        ``(x[B, S + 1, 4], u[B, S, 2], feasible[B])``."""
+        b, s = delta_t.shape
+        w, c = self.width, self.chunk
+        if b > w:
+            raise ValueError(f"this kernel drives at most {w} branches, not {b}")
+        chunks = -(-s // c)
+        pad = ((0, w - b), (0, chunks * c - s))
+        dt_, act = np.pad(delta_t, pad), np.pad(active.astype(float), pad)
+        vt = np.pad(np.repeat(np.asarray(v_t, dtype=float)[:, None], s, axis=1), pad)
+        xs, us, peak = np.empty((w, chunks * c + 1, 4)), np.empty((w, chunks * c, 2)), np.zeros(w)
+        xs[:, 0] = x0
+        for i in range(chunks):
+            cut = slice(i * c, (i + 1) * c)
+            x, u, pk = self._call(xs[:, i * c], dt_[:, cut], vt[:, cut], act[:, cut])
+            xs[:, i * c + 1:(i + 1) * c + 1], us[:, cut] = x, u
+            peak = np.maximum(peak, pk)
+        return xs[:b, :s + 1], us[:b, :s], peak[:b] <= self.max_steer + STEER_TOLERANCE
+
+
+@dataclass(slots=True)
+class SearchKernels:
+    """Drive kernels built on first use and kept for the next search (building one takes some 20 ms, about a
+    search's worth of time on an easy start)."""
+
+    _built: dict = field(default_factory=dict)
+
+    def get(self, p: VehicleParams, dt: float, chunk: int, width: int) -> DriveKernel:
+        """The kernel of ``width`` branches of ``chunk`` samples of ``dt`` for rig ``p``."""
+        key = (p, dt, chunk, width)
+        if key not in self._built:
+            self._built[key] = DriveKernel.build(p, dt, chunk, width)
+        return self._built[key]

@@ -1,0 +1,61 @@
+"""The compiled drive kernel is the numpy rollout, number for number: primitives and goal-connection schedules."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stack.core.vehicle import VehicleParams
+from stack.planning.drive_kernel import DriveKernel
+from stack.planning.primitives import drive, reverse_rollout, virtual_command, virtual_steer_set
+
+P = VehicleParams()
+
+
+def _random_state(rng) -> np.ndarray:
+    psi1 = rng.uniform(-3.0, 3.0)
+    return np.array([rng.uniform(-5, 5), rng.uniform(-5, 5), psi1, psi1 + rng.uniform(-0.9, 0.9)])
+
+
+def test_the_kernel_reproduces_the_numpy_primitives_and_their_feasibility_over_random_states():
+    kernel = DriveKernel.build(P, 0.1, 10, 7)
+    rng = np.random.default_rng(7)
+    infeasible = 0
+    for _ in range(200):
+        x0 = _random_state(rng)
+        # Beyond the admissible set too, so that some primitives leave the steering limit.
+        delta_t = virtual_steer_set(x0[2] - x0[3], 7, P) * rng.uniform(1.0, 1.6)
+        if len(delta_t) == 0:
+            continue
+        a, b = reverse_rollout(x0, delta_t, 1.0, 0.1, 10, P), kernel.primitives(x0, delta_t, 1.0)
+        np.testing.assert_allclose(b.x, a.x, atol=1e-12)
+        np.testing.assert_allclose(b.u, a.u, atol=1e-12)
+        np.testing.assert_array_equal(b.feasible, a.feasible)
+        np.testing.assert_array_equal(b.gear, a.gear)
+        infeasible += int((~a.feasible).sum())
+    assert infeasible > 0  # the feasibility flag was exercised both ways
+
+
+def test_the_kernel_reproduces_a_schedule_of_unequal_lengths_over_several_chunks():
+    kernel = DriveKernel.build(P, 0.1, 10, 4)
+    rng = np.random.default_rng(3)
+    for _ in range(30):
+        x0 = _random_state(rng)
+        lengths = rng.integers(1, 38, size=3)  # three branches, chunks padded, one branch slot empty
+        steps = int(lengths.max())
+        delta_t = rng.uniform(-0.6, 0.6, size=(3, steps))
+        v_t = rng.uniform(0.5, 1.2, size=3) * -1.0
+        moving = np.arange(steps)[None, :] < lengths[:, None]
+        xs, us, ok = drive(x0, 3, steps, 0.1, lambda k, x: virtual_command(x, v_t, delta_t[:, k], moving[:, k], P), P)
+        kx, ku, kok = kernel.schedule(x0, delta_t, v_t, moving)
+        np.testing.assert_allclose(kx, xs, atol=1e-11)
+        np.testing.assert_allclose(ku, us, atol=1e-11)
+        np.testing.assert_array_equal(kok, ok)
+
+
+def test_a_kernel_refuses_more_branches_than_it_is_wide():
+    kernel = DriveKernel.build(P, 0.1, 5, 3)
+    with pytest.raises(ValueError, match="3 primitives"):
+        kernel.primitives(np.zeros(4), np.zeros(5), 1.0)
+    with pytest.raises(ValueError, match="at most 3"):
+        kernel.schedule(np.zeros(4), np.zeros((4, 6)), np.ones(4), np.ones((4, 6), dtype=bool))
