@@ -53,24 +53,32 @@ def fold_angle(p: VehicleParams, step: float = np.radians(0.25)) -> float:
     """The smallest |hitch| [rad] at which the trailer body touches the car body (geometry only).
 
     Self-overlap depends on the hitch angle alone, so this one number replaces a polygon test per sample.
-    Found by scanning both signs at ``step`` and bisecting the first contact; pi when they never touch.
+    Found by scanning both signs at ``step`` and narrowing the first contact by 64 probes at a time (one array
+    test each, where a bisection took forty scalar ones: a planner builds this once per plan); pi when they
+    never touch.
     """
-    angles = np.arange(0.0, np.pi, step)
     worst = np.pi
     for sign in (1.0, -1.0):
-        x = np.zeros((len(angles), 4))
-        x[:, 2] = sign * angles
-        hit = self_overlap(x, p)
-        if not hit.any():
+        lo, hi = _first_contact(np.arange(0.0, np.pi, step), sign, p)
+        if hi is None:
             continue
-        i = int(np.argmax(hit))
-        lo, hi = angles[max(i - 1, 0)], angles[i]
-        for _ in range(40):
-            mid = 0.5 * (lo + hi)
-            probe = np.array([0.0, 0.0, sign * mid, 0.0])
-            lo, hi = (lo, mid) if self_overlap(probe, p) else (mid, hi)
+        for _ in range(6):  # 0.25 deg / 64**6: below 1e-12 rad
+            lo, hi = _first_contact(np.linspace(lo, hi, 65), sign, p)
         worst = min(worst, hi)
     return float(worst)
+
+
+def _first_contact(angles: np.ndarray, sign: float, p: VehicleParams) -> tuple[float, float | None]:
+    """The probes just before and at the first of ``angles`` (ascending) where the bodies touch at hitch
+    ``sign * angle``; ``(angles[-1], None)`` when none touches. The first probe is taken as free."""
+    x = np.zeros((len(angles), 4))
+    x[:, 2] = sign * angles
+    hit = self_overlap(x, p)
+    hit[0] = False
+    if not hit.any():
+        return float(angles[-1]), None
+    i = int(np.argmax(hit))
+    return float(angles[i - 1]), float(angles[i])
 
 
 def hitch_limit(p: VehicleParams) -> float:
