@@ -106,8 +106,11 @@ def write_summary_png(path: Path, title: str, world: World, grid: OccupancyGrid,
     # Wide maps (a kerbside lane) read better with the two map panels stacked at full width.
     map_h = 15.0 * (y1 - y0) / (x1 - x0) if wide else 6.5
     heights = ([map_h, map_h] if wide else [map_h]) + [3.6] * (2 if runs else 1)
-    fig = plt.figure(figsize=(15, sum(heights) + 1.0), constrained_layout=True)
-    gs = fig.add_gridspec(len(heights), 2, height_ratios=heights)
+    total = sum(heights) + 1.0
+    fig = plt.figure(figsize=(15, total))
+    # Fixed margins instead of constrained layout, which measured 0.6 s of the figure's 1.5 s.
+    gs = fig.add_gridspec(len(heights), 2, height_ratios=heights, left=0.05, right=0.99, bottom=0.5 / total,
+                          top=1.0 - 1.0 / total, hspace=0.9 / (sum(heights) / len(heights)), wspace=0.12)
     ax_tree = fig.add_subplot(gs[0, :] if wide else gs[0, 0])
     ax_path = fig.add_subplot(gs[1, :] if wide else gs[0, 1])
     row = 2 if wide else 1
@@ -139,6 +142,6 @@ def write_summary_png(path: Path, title: str, world: World, grid: OccupancyGrid,
         ax_path.set_title("no plan found")
     for ax in (ax_tree, ax_path):
         ax.legend(loc="upper left", fontsize=8, ncols=3 if wide else 1)
-    fig.suptitle(title)
+    fig.suptitle(title, y=1.0 - 0.25 / total, va="top")
     fig.savefig(path, dpi=100)
     plt.close(fig)
