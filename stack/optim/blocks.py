@@ -27,13 +27,24 @@ def stage_model(p: VehicleParams, dt: float, substeps: int) -> ca.Function:
                        ["x", "steer", "v", "steer_cmd", "bias", "gain"], ["x_next"])
 
 
+def plant_function(p: VehicleParams, dt: float, substeps: int, steer_lag: float = 0.0) -> ca.Function:
+    """One period of the plant, limits applied: ``P(z[5], u[2], gain, offset, rate[4]) -> z+[5]`` with ``z = (x,
+    steer)``, the speed scaled by ``gain``, ``offset`` added to the wheel angle and ``rate`` to the state rates
+    (:func:`stack.core.rig.advance` evaluated by CasADi: some fifty times faster than on numpy scalars)."""
+    z, u, gain, offset, rate = (ca.SX.sym(n, k) for n, k in (("z", 5), ("u", 2), ("gain", 1), ("offset", 1),
+                                                             ("rate", 4)))
+    x_next, steer_next = advance(tuple(z[i] for i in range(4)), z[4], u[0], u[1], dt, substeps, p, casadi_math(),
+                                 speed_gain=gain, wheel_offset=offset, rate=tuple(rate[i] for i in range(4)),
+                                 steer_lag=steer_lag)
+    return ca.Function("plant", [z, u, gain, offset, rate], [ca.vertcat(*x_next, steer_next)])
+
+
 def replay_function(p: VehicleParams, dt: float, substeps: int, steps: int) -> ca.Function:
-    """The plant's replay of ``steps`` commands, limits applied: ``R(z0[5], u[2, steps]) -> z[5, steps]`` with
-    ``z = (x, steer)`` after each period (one call instead of a Python loop over periods)."""
-    x, steer, u = ca.SX.sym("x", 4), ca.SX.sym("steer"), ca.SX.sym("u", 2)
-    x_next, steer_next = advance(tuple(x[i] for i in range(4)), steer, u[0], u[1], dt, substeps, p, casadi_math())
-    step = ca.Function("step", [ca.vertcat(x, steer), u], [ca.vertcat(*x_next, steer_next)])
-    return step.mapaccum("replay", steps)
+    """The plant's replay of ``steps`` commands, limits applied, nothing disturbing it: ``R(z0[5], u[2, steps])
+    -> z[5, steps]`` with ``z = (x, steer)`` after each period (one call instead of a Python loop over periods)."""
+    z, u = ca.SX.sym("z", 5), ca.SX.sym("u", 2)
+    undisturbed = ca.Function("step", [z, u], [plant_function(p, dt, substeps)(z, u, 1.0, 0.0, ca.DM.zeros(4))])
+    return undisturbed.mapaccum("replay", steps)
 
 
 def soft_min(values, shift, sharpness: float):

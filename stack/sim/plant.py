@@ -8,11 +8,12 @@ vehicle parameters are the true rig's, which may differ from the planner's and t
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
+import casadi as ca
 import numpy as np
 
-from stack.core.rig import advance
+from stack.optim.blocks import plant_function
 from stack.core.vehicle import VehicleParams
 from stack.core.world import FootprintChecker, bounds_clearance
 from stack.core.footprint import body_polygons, self_overlap
@@ -55,6 +56,11 @@ class Plant:
 
     steer_lag: float = 0.0
     """First-order time constant of the steering actuator [s] (a model error; 0: it ramps as commanded)."""
+    _advance: ca.Function = field(init=False, repr=False, compare=False)
+    """One period of the one rig model (:func:`stack.optim.blocks.plant_function`)."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_advance", plant_function(self.params, self.period, self.substeps, self.steer_lag))
 
     def delivered(self, state: PlantState, u_cmd: np.ndarray, tick: TickInput) -> tuple[float, float]:
         """(speed, wheel angle) the rig sees at the start of a period under command ``u_cmd``."""
@@ -64,10 +70,9 @@ class Plant:
 
     def step(self, state: PlantState, u_cmd: np.ndarray, tick: TickInput) -> PlantState:
         """Advance one control period under command ``u_cmd = (v_r, delta_f)`` with the one rig model."""
-        x, steer = advance(tuple(np.asarray(state.x, dtype=float)), state.steer, float(u_cmd[0]), float(u_cmd[1]),
-                           self.period, self.substeps, self.params, speed_gain=tick.speed_scale,
-                           wheel_offset=tick.steer_offset, rate=tuple(tick.rate), steer_lag=self.steer_lag)
-        return PlantState(np.array([float(c) for c in x]), float(steer))
+        z = np.asarray(self._advance(np.append(state.x, state.steer), u_cmd, tick.speed_scale, tick.steer_offset,
+                                     tick.rate)).ravel()
+        return PlantState(z[:4], float(z[4]))
 
     def event(self, state: PlantState) -> str | None:
         """'jackknife' (hitch past its limit or the bodies folded onto each other), 'left_map' or 'collision'."""

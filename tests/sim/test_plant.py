@@ -86,3 +86,20 @@ def test_a_steer_lag_makes_the_actuator_trail_its_command():
     assert ideal.step(PlantState(start(), 0.0), np.array([-1.0, small]), CALM).steer == pytest.approx(small)
     trailing = lagging.step(PlantState(start(), 0.0), np.array([-1.0, small]), CALM).steer
     assert 0.0 < trailing < small
+
+
+def test_every_disturbance_enters_as_the_numpy_rig_model_applies_it():
+    from stack.core.rig import advance_np
+
+    rng = np.random.default_rng(11)
+    for lag in (0.0, 0.1):
+        pl = dataclasses.replace(plant(), steer_lag=lag)
+        for _ in range(50):
+            x0 = start(rng.uniform(-30.0, 30.0)) + rng.normal(0.0, 0.5, 4)
+            steer, u = rng.uniform(-0.8, 0.8), np.array([rng.uniform(-2.0, 2.0), rng.uniform(-1.0, 1.0)])
+            tick = TickInput(rng.normal(0.0, 0.05), rng.uniform(0.8, 1.2), rng.normal(0.0, 0.1, 4))
+            s = pl.step(PlantState(x0, steer), u, tick)
+            x, st = advance_np(x0, steer, u, pl.period, pl.substeps, P, speed_gain=tick.speed_scale,
+                               wheel_offset=tick.steer_offset, rate=tuple(tick.rate), steer_lag=lag)
+            np.testing.assert_allclose(s.x, x, atol=1e-12)
+            assert s.steer == pytest.approx(float(st), abs=1e-12)
