@@ -1,11 +1,14 @@
 """NMPC benchmark: per-step solve time over the closed loop of every scenario, for each solver backend, side by side.
 
-    python bench/nmpc.py [--scenarios DIR] [--seeds 0 1 2] [--solvers ipopt sqp rti] [--out bench/results]
+    python bench/nmpc.py [--scenarios DIR] [--seeds 0 1 2] [--solvers ipopt ipopt-compiled sqp rti]
+                         [--out bench/results]
 
 Each (scenario, seed) is planned once and then driven by the NMPC tracker with every backend in turn, under
 the scenario's own disturbances with that seed, so the backends see the same reference, the same
 realisation and the same machine load. Solve times are pooled over all ticks of all seeds; tracking errors
-are the worst over the seeds. Writes bench/results/nmpc.json and nmpc.md.
+are the worst over the seeds. ``ipopt-compiled`` is IPOPT on the generated code (``controller.ipopt.compiled``);
+the time to compile it (or load it from the cache) is measured apart, before the runs. Writes
+bench/results/nmpc.json and nmpc.md.
 """
 
 from __future__ import annotations
@@ -21,20 +24,43 @@ from pathlib import Path
 import numpy as np
 
 from provenance import command, git_commit, load_average
-from stack.control import SOLVERS
+from stack.control.nmpc import build_tracker_problem
+from stack.optim.compiled import CodeCache
 from stack.pipeline import run_scenario
 from stack.scenario import ScenarioError, load
 
 DESCRIPTIONS = {
     "ipopt": "IPOPT (MUMPS), warm-started primal-dual, to convergence",
+    "ipopt-compiled": "the same IPOPT on generated C compiled once into the user cache",
     "sqp": "Gauss-Newton SQP to convergence, qrqp QPs with the clearance rows (IPOPT retries a failed QP)",
     "rti": "real-time iteration: one Gauss-Newton QP (qrqp) per period (IPOPT retries a failed QP)",
 }
 
 
+VARIANTS = {"ipopt": ("ipopt", False), "ipopt-compiled": ("ipopt", True), "sqp": ("sqp", False),
+            "rti": ("rti", False)}
+"""Benchmark name -> (controller.solver, controller.ipopt.compiled)."""
+
+
+def variant(sc, name: str):
+    """``sc`` with the controller of benchmark variant ``name``."""
+    solver, compiled = VARIANTS[name]
+    cfg = sc.controller
+    return dataclasses.replace(sc, controller=dataclasses.replace(
+        cfg, solver=solver, ipopt=dataclasses.replace(cfg.ipopt, compiled=compiled)))
+
+
+def compile_time(sc) -> float:
+    """Seconds to build the compiled tracker of ``sc`` (compiling it, or loading it when the cache has it)."""
+    cfg = variant(sc, "ipopt-compiled").controller
+    t0 = time.perf_counter()
+    build_tracker_problem(sc.vehicle, cfg, code=CodeCache.default(lambda s: print(f"  {s}", file=sys.stderr)))
+    return time.perf_counter() - t0
+
+
 def bench_one(sc, seed: int, solver: str) -> dict:
-    """One closed loop of ``sc`` with ``solver``: its per-tick solve times and its tracking metrics."""
-    sc = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, solver=solver))
+    """One closed loop of ``sc`` with variant ``solver``: its per-tick solve times and its tracking metrics."""
+    sc = variant(sc, solver)
     out = run_scenario(sc, seed, [])
     if out.plan is None:
         raise SystemExit(f"{sc.name}: no plan ({out.failure.reason}); the benchmark needs one")
@@ -81,6 +107,8 @@ def markdown(summary: dict, meta: dict) -> str:
              "Tracking columns are the worst over the seeds; the last column is the smallest ratio of "
              "open-loop replay to closed-loop cross-track RMS.", "",
              "Backends: " + "; ".join(f"`{k}` {v}" for k, v in DESCRIPTIONS.items()) + ".", "",
+             "Building the compiled tracker before the runs (compiling it, or loading it from the cache): " +
+             ", ".join(f"{k} {v:.1f} s" for k, v in meta.get("compile_s", {}).items()) + ".", "",
              "| scenario | solver | " + " | ".join(c for c, _ in cols) + " |", "|" + "---|" * (len(cols) + 2)]
     for key, s in summary.items():
         scen, solver = key.split("/")
@@ -92,12 +120,13 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenarios", default="scenarios")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    ap.add_argument("--solvers", nargs="+", default=list(SOLVERS), choices=SOLVERS)
+    ap.add_argument("--solvers", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
     ap.add_argument("--out", default="bench/results")
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     runs: dict[str, list[dict]] = {}
+    compiled: dict[str, float] = {}
     load_before = load_average()
     for path in sorted(Path(args.scenarios).glob("*.yaml")):
         try:
@@ -105,16 +134,18 @@ def main() -> int:
         except ScenarioError as e:
             print(f"skipping {e}", file=sys.stderr)
             continue
+        if "ipopt-compiled" in args.solvers:
+            compiled[sc.name] = compile_time(sc)
         for seed in args.seeds:
             for solver in args.solvers:
                 r = bench_one(sc, seed, solver)
                 runs.setdefault(f"{sc.name}/{solver}", []).append(r)
-                print(f"  {sc.name:14s} seed {seed} {solver:5s}: median {np.median(r['solve_ms']):6.2f} ms, "
+                print(f"  {sc.name:14s} seed {seed} {solver:14s}: median {np.median(r['solve_ms']):6.2f} ms, "
                       f"{r['outcome']}, RMS {r['rms_cross_track_m']:.3f} m", file=sys.stderr)
     summary = {k: summarise(v) for k, v in runs.items()}
     meta = {"when": time.strftime("%Y-%m-%d %H:%M"), "machine": f"{platform.machine()}, {platform.python_version()}",
             "command": command(), "commit": git_commit(), "seeds": args.seeds, "load_before": load_before,
-            "load_after": load_average()}
+            "load_after": load_average(), "compile_s": compiled}
     slim = [{k: v for k, v in r.items() if k not in ("solve_ms", "iterations")} for rs in runs.values() for r in rs]
     (out / "nmpc.json").write_text(json.dumps({"meta": meta, "summary": summary, "runs": slim}, indent=2) + "\n")
     (out / "nmpc.md").write_text(markdown(summary, meta))

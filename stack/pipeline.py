@@ -6,6 +6,7 @@ nothing of folders or exit codes (that is the CLI's business).
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass
 from typing import Callable, Iterable
@@ -24,6 +25,7 @@ from stack.core.rig import actual_vehicle
 from stack.core.vehicle import VehicleParams
 from stack.loop import LoopSetup, Replanning, run
 from stack.metrics import failed_plan_metrics, plan_metrics, result_metrics
+from stack.optim.compiled import CodeCache
 from stack.planning import PlannerCache, clearance_cap
 from stack.planning import plan as run_planner
 from stack.scenario import Scenario, dump
@@ -37,9 +39,9 @@ TrackerFactory = Callable[[Reference, VehicleParams, ControllerConfig, MapContex
 
 
 def default_tracker(reference: Reference, vehicle: VehicleParams, cfg: ControllerConfig,
-                    world: MapContext) -> Controller:
-    """An :class:`NmpcTracker` that builds its own problem."""
-    return NmpcTracker(reference, vehicle, cfg, world.field)
+                    world: MapContext, code: CodeCache | None = None) -> Controller:
+    """An :class:`NmpcTracker` that builds its own problem (a compiled one from ``code`` when configured)."""
+    return NmpcTracker(reference, vehicle, cfg, world.field, code=code)
 
 
 def build_map(sc: Scenario) -> MapContext:
@@ -110,7 +112,7 @@ def run_scenario(sc: Scenario, seed: int, sinks: Iterable[Sink], progress: Calla
     ``stop`` is polled every tick of the runs (see :func:`stack.loop.run`); ``make_tracker`` builds the
     closed-loop controller (default :func:`default_tracker`; a sweep worker passes one reusing its solvers).
     """
-    make_tracker = make_tracker or default_tracker
+    make_tracker = make_tracker or functools.partial(default_tracker, code=CodeCache.default(progress))
     sinks = list(sinks)
     vehicle, world = sc.vehicle, build_map(sc)
     rig = actual_vehicle(vehicle, sc.disturbances.model_error)

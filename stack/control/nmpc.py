@@ -31,6 +31,7 @@ from stack.core.records import ControlOutput, Diagnostics
 from stack.core.reference import Reference
 from stack.core.vehicle import VehicleParams
 from stack.optim.blocks import linearise_clearance, soft_min_np, stage_model
+from stack.optim.compiled import CodeCache
 
 TWO_PI = 2.0 * np.pi
 
@@ -69,16 +70,18 @@ class TrackerProblem:
 
 
 def build_tracker_problem(vehicle: VehicleParams, cfg: ControllerConfig, *, clearance: bool | None = None,
-                          interpolated_field: DistanceField | None = None) -> TrackerProblem:
+                          interpolated_field: DistanceField | None = None,
+                          code: CodeCache | None = None) -> TrackerProblem:
     """Discretise the tracking problem and build its solver.
 
     ``clearance`` (default ``cfg.clearance``) False drops the clearance rows; ``interpolated_field`` puts that
-    distance field inside the problem as an interpolant instead of the per-step affine models.
+    distance field inside the problem as an interpolant instead of the per-step affine models. ``code`` is
+    where a compiled solver is kept (``cfg.ipopt.compiled``; default the user's cache).
     """
     use_clearance = cfg.clearance if clearance is None else clearance
     cover = disc_cover(vehicle, cfg.car_discs, cfg.trailer_discs) if use_clearance else None
     ocp = build_tracking_ocp(vehicle, cfg, cover, interpolated_field=interpolated_field)
-    return TrackerProblem(vehicle, cfg, cover, ocp, make_backend(cfg, ocp), stage_model(vehicle, cfg.dt, cfg.substeps),
+    return TrackerProblem(vehicle, cfg, cover, ocp, make_backend(cfg, ocp, code), stage_model(vehicle, cfg.dt, cfg.substeps),
                           ca.Function("g", [ocp.w, ocp.p], [ocp.g]))
 
 
@@ -87,7 +90,8 @@ class NmpcTracker:
 
     def __init__(self, reference: Reference, vehicle: VehicleParams, cfg: ControllerConfig = ControllerConfig(),
                  distance_field: DistanceField | None = None, *, problem: TrackerProblem | None = None,
-                 initial_steer: float | None = None, clock: Callable[[], float] = time.perf_counter) -> None:
+                 initial_steer: float | None = None, clock: Callable[[], float] = time.perf_counter,
+                 code: CodeCache | None = None) -> None:
         """Build the problem and the solver, or take ``problem`` built for this vehicle and config.
 
         Clearance rows are on when ``cfg.clearance`` is and a ``distance_field`` is given; with
@@ -97,7 +101,7 @@ class NmpcTracker:
         if problem is None:
             problem = build_tracker_problem(
                 vehicle, cfg, clearance=use_clearance,
-                interpolated_field=distance_field if cfg.clearance_model == "interpolant" else None)
+                interpolated_field=distance_field if cfg.clearance_model == "interpolant" else None, code=code)
         elif problem.vehicle != vehicle or problem.cfg != cfg or (problem.cover is not None) != use_clearance:
             raise ValueError("the tracker problem was built for another vehicle, config or clearance setting")
         self._reference = reference

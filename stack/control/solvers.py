@@ -14,6 +14,7 @@ import numpy as np
 
 from stack.control.ocp import TrackingOcp
 from stack.core.config import ControllerConfig, IpoptConfig
+from stack.optim.compiled import CodeCache
 
 SOLVERS = ("ipopt", "sqp", "rti")
 """Backend names accepted by :func:`make_backend` (the values of ``ControllerConfig.solver``)."""
@@ -77,7 +78,7 @@ class IpoptBackend:
     """
 
     def __init__(self, ocp: TrackingOcp, max_iter: int, options: IpoptConfig = IpoptConfig(),
-                 extra: dict | None = None) -> None:
+                 extra: dict | None = None, code: CodeCache | None = None) -> None:
         ipopt = {
             "print_level": 0, "sb": "yes", "max_iter": max_iter, "tol": options.tol,
             # Stop at the first iterate that is good enough for control (an iteration less in most steps);
@@ -98,7 +99,11 @@ class IpoptBackend:
         opts = {"expand": True, "print_time": False, "error_on_fail": False, "calc_lam_p": False, "ipopt": ipopt}
         if options.hessian == "gauss-newton":
             opts["hess_lag"] = gauss_newton_hessian(ocp)
-        self._solver = ca.nlpsol("tracker", "ipopt", ocp.nlp(), opts)
+        if options.compiled and options.hessian == "exact":
+            # The generated code holds the exact Hessian; a user-given hess_lag is a Function of its own.
+            self._solver = (code or CodeCache.default()).nlpsol("tracker", "ipopt", ocp.nlp(), opts)
+        else:
+            self._solver = ca.nlpsol("tracker", "ipopt", ocp.nlp(), opts)
         self._bounds = {"lbx": ocp.lbw, "ubx": ocp.ubw, "lbg": ocp.lbg, "ubg": ocp.ubg}
 
     def solve(self, w0, lam_x0, lam_g0, p) -> SolveResult:
@@ -248,13 +253,13 @@ class RescuedBackend:
                            second.success)
 
 
-def make_backend(cfg: ControllerConfig, ocp: TrackingOcp) -> Backend:
+def make_backend(cfg: ControllerConfig, ocp: TrackingOcp, code: CodeCache | None = None) -> Backend:
     """The backend for ``cfg.solver``.
 
     'ipopt': IPOPT. 'sqp': Gauss-Newton SQP to convergence (at most ``cfg.max_iter`` QPs). 'rti': the real-time
     iteration, one QP per step. Both Gauss-Newton variants hand a failed QP to IPOPT (:class:`RescuedBackend`).
     """
-    ipopt = IpoptBackend(ocp, cfg.max_iter, cfg.ipopt)
+    ipopt = IpoptBackend(ocp, cfg.max_iter, cfg.ipopt, code=code)
     if cfg.solver == "ipopt":
         return ipopt
     if cfg.solver == "sqp":

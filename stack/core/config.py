@@ -176,6 +176,10 @@ class IpoptConfig:
                            lo=0.0, lo_open=True, hi=1.0)
     hessian: str = param("exact", "'exact' Hessian of the Lagrangian or 'gauss-newton' (J_r' J_r plus the "
                                   "clearance rows' curvature)", choices=("exact", "gauss-newton"))
+    compiled: bool = param(False, "run IPOPT on generated C, compiled once per distinct problem into the user's "
+                                  "cache and loaded by every later run and sweep worker (about 40 % faster per "
+                                  "step; the first compile takes about 30 s at the default horizon; without a C "
+                                  "compiler it stays interpreted)")
 
 
 @dataclass(frozen=True, slots=True)

@@ -66,7 +66,7 @@ class CodeCache:
         if shutil.which(self.compiler) is None:
             self._warn(f"no C compiler ({self.compiler}): {name} runs on interpreted functions (slower)")
             return None
-        self.notice(f"compiling {name} once for this machine into {self.directory} (a few seconds)")
+        self.notice(f"compiling {name} once for this machine into {self.directory} (later runs load it)")
         try:
             _compile(name, plugin, nlp, target, self.compiler, self.flags)
         except (OSError, subprocess.CalledProcessError) as e:
