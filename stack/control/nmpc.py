@@ -65,8 +65,6 @@ class TrackerProblem:
     """Its solver."""
     step_model: ca.Function
     """One control period of the rig model, ``(x, steer, v, steer_cmd, bias, gain) -> x+``."""
-    constraints: ca.Function
-    """``(w, p) -> g``, for setting the slacks of a warm start."""
 
 
 def build_tracker_problem(vehicle: VehicleParams, cfg: ControllerConfig, *, clearance: bool | None = None,
@@ -81,8 +79,8 @@ def build_tracker_problem(vehicle: VehicleParams, cfg: ControllerConfig, *, clea
     use_clearance = cfg.clearance if clearance is None else clearance
     cover = disc_cover(vehicle, cfg.car_discs, cfg.trailer_discs) if use_clearance else None
     ocp = build_tracking_ocp(vehicle, cfg, cover, interpolated_field=interpolated_field)
-    return TrackerProblem(vehicle, cfg, cover, ocp, make_backend(cfg, ocp, code), stage_model(vehicle, cfg.dt, cfg.substeps),
-                          ca.Function("g", [ocp.w, ocp.p], [ocp.g]))
+    return TrackerProblem(vehicle, cfg, cover, ocp, make_backend(cfg, ocp, code),
+                          stage_model(vehicle, cfg.dt, cfg.substeps))
 
 
 class NmpcTracker:
@@ -113,7 +111,6 @@ class NmpcTracker:
         self._ocp = problem.ocp
         self._backend = problem.backend
         self._step_model = problem.step_model
-        self._g = problem.constraints
         self._observer = ModelErrorObserver(vehicle, cfg.observer, cfg.substeps) if cfg.estimate_bias else None
         if initial_steer is None:
             initial_steer = reference.initial_steer
@@ -222,13 +219,13 @@ class NmpcTracker:
         values = {"x0": y, "steer0": self._steer, "bias": self.bias_estimate, "gain": self.speed_gain_estimate,
                   "x_ref": x_ref, "u_ref": u_ref, "clearance": 0.0, "shift": 0.0, "relax": 0.0}
         if self._cover is not None:
-            affine, values["shift"], values["relax"] = self._clearance_models(w0, x_ref)
+            affine, values["shift"], values["relax"], rows = self._clearance_models(w0, x_ref)
             if pl["clearance"].size:
                 values["clearance"] = affine
-        p = pl.pack(**values)
-        if self._cover is not None:
-            self._lift_slacks(w0, p)
-        return self._backend.solve(w0, lam_x0, lam_g0, p)
+            # Slacks where the rows at the guess need them: an interior-point start with slacks at their bound
+            # where the rows are violated is the worst case for IPOPT; where the rows hold they cost nothing.
+            w0[self._ocp.layout.s] = np.maximum(-rows, 0.0)
+        return self._backend.solve(w0, lam_x0, lam_g0, pl.pack(**values))
 
     def _command(self, w: np.ndarray) -> np.ndarray:
         """(v, steer) of the first stage, clipped to the actuator limits; finite whatever ``w`` holds."""
@@ -265,24 +262,15 @@ class NmpcTracker:
             w[lay.z[k + 1]] = np.concatenate((x, [steer[k + 1]]))
         return w
 
-    def _lift_slacks(self, w: np.ndarray, p: np.ndarray) -> None:
-        """Raise each stage's slack in ``w`` to what its clearance rows need (in place).
-
-        An interior-point start with slacks at their bound where the rows are violated is the worst case for
-        IPOPT; starting them where the rows hold costs nothing when they are not needed.
-        """
-        lay = self._ocp.layout
-        w[lay.s] = 0.0
-        rows = np.asarray(self._g(w, p)).ravel()[lay.g_path[:, 1:]]
-        w[lay.s] = np.maximum(-rows, 0.0)
-
     def _body_gaps(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Disc centres ``[..., D, 2]`` and each disc's gap beyond radius and margin ``[..., D]`` for states ``x``."""
         centres = self._cover.centres(x, self._vehicle)
         return centres, self._field.at(centres) - self._cover.radii - self._cfg.clearance_margin
 
-    def _clearance_models(self, w: np.ndarray, x_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Per stage 1..N: affine disc models ``[N, D, 3]`` at the guess ``w``, soft-min shifts and relaxations ``[N, 2]``.
+    def _clearance_models(self, w: np.ndarray,
+                          x_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Per stage 1..N: affine disc models ``[N, D, 3]`` at the guess ``w``, soft-min shifts, relaxations and
+        the clearance rows' values at ``w`` without slack ``[N, 2]`` (the models are exact at ``w``).
 
         The relaxation is how far the plan's own soft-min gap (at the reference window) falls short of
         ``cfg.clearance_tolerance``: planners pass obstacles closer than a disc cover plus margin allows, and
@@ -298,8 +286,8 @@ class NmpcTracker:
             - self._cover.radii - self._cfg.clearance_margin
         shift = np.stack((gap[:, :n_car].min(axis=1), gap[:, n_car:].min(axis=1)), axis=1)
         _, plan_gap = self._body_gaps(x_ref[1:])
-        relax = np.stack((soft_min_np(plan_gap[:, :n_car], k), soft_min_np(plan_gap[:, n_car:], k)), axis=1)
-        return models, shift, np.maximum(self._cfg.clearance_tolerance - relax, 0.0)
+        relax = np.maximum(self._cfg.clearance_tolerance - _body_soft_min(plan_gap, n_car, k), 0.0)
+        return models, shift, relax, _body_soft_min(gap, n_car, k) + relax
 
     def _shift_map(self, k: int) -> tuple[np.ndarray, np.ndarray]:
         """Index maps moving every stage block ``k`` stages earlier (the tail repeats the last stage)."""
@@ -335,3 +323,8 @@ class NmpcTracker:
                 x_next = np.asarray(self._step_model(z[:4], z[4], u[0], z[4], bias, gain)).ravel()
                 w[lay.z[j + 1]] = np.concatenate((x_next, [z[4]]))
         return w, lam_x, lam_g
+
+
+def _body_soft_min(gap: np.ndarray, n_car: int, sharpness: float) -> np.ndarray:
+    """``[N, 2]`` the soft-min of each body's disc gaps ``gap[N, D]`` (car discs first), as the OCP's rows take it."""
+    return np.stack((soft_min_np(gap[:, :n_car], sharpness), soft_min_np(gap[:, n_car:], sharpness)), axis=1)
