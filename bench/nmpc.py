@@ -6,7 +6,7 @@
 Each (scenario, seed) is planned once and then driven by the NMPC tracker with every backend in turn, under
 the scenario's own disturbances with that seed, so the backends see the same reference, the same
 realisation and the same machine load. Solve times are pooled over all ticks of all seeds; tracking errors
-are the worst over the seeds. ``ipopt-compiled`` is IPOPT on the generated code (``controller.ipopt.compiled``);
+are the worst over the seeds. ``ipopt-compiled`` is IPOPT on the generated code (``controller.compiled``), ``rti-compiled`` the RTI;
 the time to compile it (or load it from the cache) is measured apart, before the runs. Writes
 bench/results/nmpc.json and nmpc.md.
 """
@@ -34,25 +34,26 @@ DESCRIPTIONS = {
     "ipopt-compiled": "the same IPOPT on generated C compiled once into the user cache",
     "sqp": "Gauss-Newton SQP to convergence, qrqp QPs with the clearance rows (IPOPT retries a failed QP)",
     "rti": "real-time iteration: one Gauss-Newton QP (qrqp) per period (IPOPT retries a failed QP)",
+    "rti-compiled": "the same real-time iteration with its QP data (and the IPOPT rescue) on generated C",
 }
 
 
 VARIANTS = {"ipopt": ("ipopt", False), "ipopt-compiled": ("ipopt", True), "sqp": ("sqp", False),
-            "rti": ("rti", False)}
-"""Benchmark name -> (controller.solver, controller.ipopt.compiled)."""
+            "rti": ("rti", False), "rti-compiled": ("rti", True)}
+"""Benchmark name -> (controller.solver, controller.compiled)."""
 
 
 def variant(sc, name: str):
     """``sc`` with the controller of benchmark variant ``name``."""
     solver, compiled = VARIANTS[name]
     cfg = sc.controller
-    return dataclasses.replace(sc, controller=dataclasses.replace(
-        cfg, solver=solver, ipopt=dataclasses.replace(cfg.ipopt, compiled=compiled)))
+    return dataclasses.replace(sc, controller=dataclasses.replace(cfg, solver=solver, compiled=compiled))
 
 
-def compile_time(sc) -> float:
-    """Seconds to build the compiled tracker of ``sc`` (compiling it, or loading it when the cache has it)."""
-    cfg = variant(sc, "ipopt-compiled").controller
+def compile_time(sc, name: str) -> float:
+    """Seconds to build the compiled tracker of variant ``name`` of ``sc`` (compiling it, or loading it when the
+    cache has it)."""
+    cfg = variant(sc, name).controller
     t0 = time.perf_counter()
     build_tracker_problem(sc.vehicle, cfg, code=CodeCache.default(lambda s: print(f"  {s}", file=sys.stderr)))
     return time.perf_counter() - t0
@@ -134,8 +135,9 @@ def main() -> int:
         except ScenarioError as e:
             print(f"skipping {e}", file=sys.stderr)
             continue
-        if "ipopt-compiled" in args.solvers:
-            compiled[sc.name] = compile_time(sc)
+        for name in args.solvers:
+            if VARIANTS[name][1]:
+                compiled[f"{sc.name}/{name}"] = compile_time(sc, name)
         for seed in args.seeds:
             for solver in args.solvers:
                 r = bench_one(sc, seed, solver)

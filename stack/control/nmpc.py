@@ -74,7 +74,7 @@ def build_tracker_problem(vehicle: VehicleParams, cfg: ControllerConfig, *, clea
 
     ``clearance`` (default ``cfg.clearance``) False drops the clearance rows; ``interpolated_field`` puts that
     distance field inside the problem as an interpolant instead of the per-step affine models. ``code`` is
-    where a compiled solver is kept (``cfg.ipopt.compiled``; default the user's cache).
+    where the compiled solver is kept with ``cfg.compiled`` (default the user's cache).
     """
     use_clearance = cfg.clearance if clearance is None else clearance
     cover = disc_cover(vehicle, cfg.car_discs, cfg.trailer_discs) if use_clearance else None

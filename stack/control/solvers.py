@@ -79,6 +79,7 @@ class IpoptBackend:
 
     def __init__(self, ocp: TrackingOcp, max_iter: int, options: IpoptConfig = IpoptConfig(),
                  extra: dict | None = None, code: CodeCache | None = None) -> None:
+        """``code`` None: interpreted; else IPOPT on the problem's generated code from that cache."""
         ipopt = {
             "print_level": 0, "sb": "yes", "max_iter": max_iter, "tol": options.tol,
             # Stop at the first iterate that is good enough for control (an iteration less in most steps);
@@ -99,9 +100,9 @@ class IpoptBackend:
         opts = {"expand": True, "print_time": False, "error_on_fail": False, "calc_lam_p": False, "ipopt": ipopt}
         if options.hessian == "gauss-newton":
             opts["hess_lag"] = gauss_newton_hessian(ocp)
-        if options.compiled and options.hessian == "exact":
+        if code is not None and options.hessian == "exact":
             # The generated code holds the exact Hessian; a user-given hess_lag is a Function of its own.
-            self._solver = (code or CodeCache.default()).nlpsol("tracker", "ipopt", ocp.nlp(), opts)
+            self._solver = code.nlpsol("tracker", "ipopt", ocp.nlp(), opts)
         else:
             self._solver = ca.nlpsol("tracker", "ipopt", ocp.nlp(), opts)
         self._bounds = {"lbx": ocp.lbw, "ubx": ocp.ubw, "lbg": ocp.lbg, "ubg": ocp.ubg}
@@ -138,7 +139,8 @@ class GaussNewtonSqpBackend:
     """
 
     def __init__(self, ocp: TrackingOcp, max_iter: int, qpsol: str | None = None, step_tol: float = 1e-4,
-                 qp_options: dict | None = None) -> None:
+                 qp_options: dict | None = None, code: CodeCache | None = None) -> None:
+        """``code`` None: the QP data evaluated interpreted; else on its generated code from that cache."""
         w, p = ocp.w, ocp.p
         lay = ocp.layout
         n = lay.u.shape[0]
@@ -165,7 +167,8 @@ class GaussNewtonSqpBackend:
         grad = ca.mtimes(jr.T, ocp.residuals) + ca.DM(ocp.linear_cost)
         jg = ca.jacobian(ocp.g, w)[self._rows.tolist(), :]
         jg = ca.mtimes(ca.diag(ca.DM(self._signs)), jg)
-        self._qp_data = ca.Function("qp_data", [w, p], [hess, grad, jg, ocp.g])
+        qp_data = ca.Function("qp_data", [w, p], [hess, grad, jg, ocp.g])
+        self._qp_data = qp_data if code is None else code.function("tracker_qp_data", qp_data)
         opts: dict = {"error_on_fail": False}
         if qpsol == "qrqp":
             opts.update({"print_iter": False, "print_header": False, "print_info": False})
@@ -258,12 +261,15 @@ def make_backend(cfg: ControllerConfig, ocp: TrackingOcp, code: CodeCache | None
 
     'ipopt': IPOPT. 'sqp': Gauss-Newton SQP to convergence (at most ``cfg.max_iter`` QPs). 'rti': the real-time
     iteration, one QP per step. Both Gauss-Newton variants hand a failed QP to IPOPT (:class:`RescuedBackend`).
+    With ``cfg.compiled`` the backend runs on generated code from ``code`` (default the user's cache); the
+    rescue of the Gauss-Newton variants stays interpreted (it is rare, and its compile is the long one).
     """
-    ipopt = IpoptBackend(ocp, cfg.max_iter, cfg.ipopt, code=code)
+    code = (code or CodeCache.default()) if cfg.compiled else None
+    ipopt = IpoptBackend(ocp, cfg.max_iter, cfg.ipopt, code=code if cfg.solver == "ipopt" else None)
     if cfg.solver == "ipopt":
         return ipopt
     if cfg.solver == "sqp":
-        return RescuedBackend(GaussNewtonSqpBackend(ocp, cfg.max_iter), ipopt)
+        return RescuedBackend(GaussNewtonSqpBackend(ocp, cfg.max_iter, code=code), ipopt)
     if cfg.solver == "rti":
-        return RescuedBackend(GaussNewtonSqpBackend(ocp, 1), ipopt)
+        return RescuedBackend(GaussNewtonSqpBackend(ocp, 1, code=code), ipopt)
     raise ValueError(f"unknown solver {cfg.solver!r}; expected one of {SOLVERS}")

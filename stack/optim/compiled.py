@@ -81,6 +81,25 @@ class CodeCache:
             return ca.nlpsol(name, plugin, nlp, {**opts, "expand": True})
         return ca.nlpsol(name, plugin, str(library), {k: v for k, v in opts.items() if k != "expand"})
 
+    def function(self, name: str, f: ca.Function) -> ca.Function:
+        """``f`` on its generated code (compiled now if this machine has not compiled it yet), else ``f``."""
+        if self.directory is None:
+            return f
+        h = hashlib.sha256(f.serialize().encode())
+        h.update(f"{ca.__version__}|{self.compiler}|{' '.join(self.flags)}".encode())
+        target = self.directory / f"{name}-{h.hexdigest()[:20]}.so"
+        if not target.exists():
+            if shutil.which(self.compiler) is None:
+                self._warn(f"no C compiler ({self.compiler}): {name} runs interpreted (slower)")
+                return f
+            self.notice(f"compiling {name} once for this machine into {self.directory} (later runs load it)")
+            try:
+                _build_library(target, self.compiler, self.flags, lambda tmp: _generate_function(f, name, tmp))
+            except (OSError, subprocess.CalledProcessError) as e:
+                self._warn(f"compiling {name} failed ({_first_line(e)}): it runs interpreted (slower)")
+                return f
+        return ca.external(f.name(), str(target))
+
     def _warn(self, line: str) -> None:
         if not self._warned:
             self._warned = True
@@ -97,19 +116,41 @@ def _problem_key(nlp: dict, compiler: str, flags: tuple[str, ...]) -> str:
 
 
 def _compile(name: str, plugin: str, nlp: dict, target: Path, compiler: str, flags: tuple[str, ...]) -> None:
-    """Generate the solver's functions as C and compile them into ``target`` (atomically: concurrent workers
-    compiling the same problem each write their own file and the last rename wins, with identical content)."""
-    target.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
+    """Generate the solver's functions as C and compile them into ``target``."""
+
+    def generate(tmp: Path) -> Path:
         # Unexpanded: the generated code keeps the stage map as a loop (an expanded problem is ten times the code).
         solver = ca.nlpsol(name, plugin, nlp, {"expand": False})
-        source = Path(tmp) / f"{name}.c"
         cwd = os.getcwd()
         try:
             os.chdir(tmp)  # generate_dependencies writes into the working directory
-            solver.generate_dependencies(source.name)
+            solver.generate_dependencies(f"{name}.c")
         finally:
             os.chdir(cwd)
+        return tmp / f"{name}.c"
+
+    _build_library(target, compiler, flags, generate)
+
+
+def _generate_function(f: ca.Function, name: str, tmp: Path) -> Path:
+    """``f`` as C in ``tmp``."""
+    gen = ca.CodeGenerator(f"{name}.c")
+    gen.add(f)
+    cwd = os.getcwd()
+    try:
+        os.chdir(tmp)
+        gen.generate()
+    finally:
+        os.chdir(cwd)
+    return tmp / f"{name}.c"
+
+
+def _build_library(target: Path, compiler: str, flags: tuple[str, ...], generate: Callable[[Path], Path]) -> None:
+    """Generate C with ``generate(tmp)`` and compile it into ``target`` (atomically: concurrent workers compiling
+    the same problem each write their own file and the last rename wins, with identical content)."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
+        source = generate(Path(tmp))
         built = Path(tmp) / target.name
         subprocess.run([compiler, "-fPIC", "-shared", *flags, str(source), "-o", str(built)], check=True,
                        capture_output=True, text=True)

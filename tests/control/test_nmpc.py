@@ -1,6 +1,8 @@
 """Closed-loop behaviour of the NMPC tracker on scenario-free references (bounds measured, margins stated)."""
 
+import dataclasses
 import math
+import shutil
 
 import numpy as np
 import pytest
@@ -142,3 +144,20 @@ def test_ipopt_with_the_gauss_newton_hessian_reaches_the_same_commands(s_curve):
         assert not a.diagnostics.failed and not b.diagnostics.failed
         # Both converge to the same optimum (to IPOPT's acceptable tolerance): commands agree to a few mrad.
         np.testing.assert_allclose(a.u, b.u, atol=5e-3)
+
+
+@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler on this machine")
+@pytest.mark.parametrize("solver", ["ipopt", "rti"])
+def test_the_compiled_tracker_gives_the_interpreted_commands(s_curve, solver, tmp_path):
+    from stack.optim.compiled import CodeCache
+
+    # A short horizon keeps the compile of the test's own problem to seconds (the default horizon's takes ~30 s).
+    cfg = ControllerConfig(solver=solver, horizon=6)
+    plain = NmpcTracker(s_curve, P, cfg)
+    compiled = NmpcTracker(s_curve, P, dataclasses.replace(cfg, compiled=True), code=CodeCache(tmp_path))
+    assert list(tmp_path.glob("*.so")), "a C compiler is on this machine, so the tracker must have been compiled"
+    offset = np.array([0.0, 0.15, 0.0, 0.0])
+    for k in range(5):
+        a, b = (c.step(0.1 * k, s_curve.state_at(0.1 * k) + offset) for c in (plain, compiled))
+        assert not a.diagnostics.failed and not b.diagnostics.failed
+        np.testing.assert_allclose(b.u, a.u, atol=1e-8)

@@ -69,3 +69,24 @@ def test_no_directory_keeps_every_solver_interpreted(tmp_path, monkeypatch):
     monkeypatch.delenv("STACK_NO_COMPILE")
     monkeypatch.setenv("STACK_CACHE_DIR", str(tmp_path))
     assert CodeCache.default().directory.parent == tmp_path
+
+
+@needs_cc
+def test_a_function_is_compiled_once_and_evaluates_as_the_interpreted_one(tmp_path):
+    x, p = ca.SX.sym("x", 3), ca.SX.sym("p")
+    f = ca.Function("shape", [x, p], [ca.sin(x) * p, ca.sumsqr(x)])
+    notices: list[str] = []
+    compiled = CodeCache(tmp_path, notices.append).function("shape", f)
+    again = CodeCache(tmp_path, notices.append).function("shape", f)
+    assert len(notices) == 1 and len(list(tmp_path.glob("shape-*.so"))) == 1
+    for g in (compiled, again):
+        for a, b in zip(g([0.1, 0.2, 0.3], 2.0), f([0.1, 0.2, 0.3], 2.0)):
+            np.testing.assert_allclose(np.asarray(a), np.asarray(b), atol=1e-14)
+
+
+def test_without_a_compiler_a_function_stays_interpreted(tmp_path):
+    x = ca.SX.sym("x")
+    f = ca.Function("sq", [x], [x * x])
+    notices: list[str] = []
+    assert CodeCache(tmp_path, notices.append, compiler="no-such-compiler-here").function("sq", f) is f
+    assert len(notices) == 1 and "no C compiler" in notices[0]
