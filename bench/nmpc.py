@@ -7,8 +7,8 @@ Each (scenario, seed) is planned once and then driven by the NMPC tracker with e
 the scenario's own disturbances with that seed, so the backends see the same reference, the same
 realisation and the same machine load. Solve times are pooled over all ticks of all seeds; tracking errors
 are the worst over the seeds. ``ipopt-compiled`` is IPOPT on the generated code (``controller.compiled``), ``rti-compiled`` the RTI;
-the time to compile it (or load it from the cache) is measured apart, before the runs. Writes
-bench/results/nmpc.json and nmpc.md.
+the time to compile it is measured apart, before the runs, into a fresh cache directory (so it is the compile,
+not a load; ``--cache DIR`` reuses one). Writes bench/results/nmpc.json and nmpc.md.
 """
 
 from __future__ import annotations
@@ -16,6 +16,8 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
+import tempfile
 import platform
 import sys
 import time
@@ -25,7 +27,7 @@ import numpy as np
 
 from provenance import command, git_commit, load_average
 from stack.control.nmpc import build_tracker_problem
-from stack.optim.compiled import CodeCache
+from stack.optim.compiled import CACHE_ENV, CodeCache
 from stack.pipeline import run_scenario
 from stack.scenario import ScenarioError, load
 
@@ -34,12 +36,13 @@ DESCRIPTIONS = {
     "ipopt-compiled": "the same IPOPT on generated C compiled once into the user cache",
     "sqp": "Gauss-Newton SQP to convergence, qrqp QPs with the clearance rows (IPOPT retries a failed QP)",
     "rti": "real-time iteration: one Gauss-Newton QP (qrqp) per period (IPOPT retries a failed QP)",
-    "rti-compiled": "the same real-time iteration with its QP data (and the IPOPT rescue) on generated C",
+    "sqp-compiled": "the same SQP with its QP data on generated C",
+    "rti-compiled": "the same real-time iteration with its QP data on generated C (the IPOPT rescue interpreted)",
 }
 
 
 VARIANTS = {"ipopt": ("ipopt", False), "ipopt-compiled": ("ipopt", True), "sqp": ("sqp", False),
-            "rti": ("rti", False), "rti-compiled": ("rti", True)}
+            "sqp-compiled": ("sqp", True), "rti": ("rti", False), "rti-compiled": ("rti", True)}
 """Benchmark name -> (controller.solver, controller.compiled)."""
 
 
@@ -108,7 +111,7 @@ def markdown(summary: dict, meta: dict) -> str:
              "Tracking columns are the worst over the seeds; the last column is the smallest ratio of "
              "open-loop replay to closed-loop cross-track RMS.", "",
              "Backends: " + "; ".join(f"`{k}` {v}" for k, v in DESCRIPTIONS.items()) + ".", "",
-             "Building the compiled tracker before the runs (compiling it, or loading it from the cache): " +
+             "Building each compiled tracker before the runs (" + meta.get("cache_note", "") + "): " +
              ", ".join(f"{k} {v:.1f} s" for k, v in meta.get("compile_s", {}).items()) + ".", "",
              "| scenario | solver | " + " | ".join(c for c, _ in cols) + " |", "|" + "---|" * (len(cols) + 2)]
     for key, s in summary.items():
@@ -123,7 +126,12 @@ def main() -> int:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--solvers", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
     ap.add_argument("--out", default="bench/results")
+    ap.add_argument("--cache", type=Path, default=None,
+                    help="compiled-code cache to use (default: a fresh temporary one, so compile times are measured)")
     args = ap.parse_args()
+    fresh = tempfile.TemporaryDirectory(prefix="nmpc-bench-cache-") if args.cache is None else None
+    # The runs build their trackers through the default cache; point it here for this process.
+    os.environ[CACHE_ENV] = str(args.cache or fresh.name)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     runs: dict[str, list[dict]] = {}
@@ -147,7 +155,9 @@ def main() -> int:
     summary = {k: summarise(v) for k, v in runs.items()}
     meta = {"when": time.strftime("%Y-%m-%d %H:%M"), "machine": f"{platform.machine()}, {platform.python_version()}",
             "command": command(), "commit": git_commit(), "seeds": args.seeds, "load_before": load_before,
-            "load_after": load_average(), "compile_s": compiled}
+            "load_after": load_average(), "compile_s": compiled,
+            "cache_note": "compiled into a fresh cache" if fresh else f"from the cache {args.cache}: a load when "
+                                                                       "it has them"}
     slim = [{k: v for k, v in r.items() if k not in ("solve_ms", "iterations")} for rs in runs.values() for r in rs]
     (out / "nmpc.json").write_text(json.dumps({"meta": meta, "summary": summary, "runs": slim}, indent=2) + "\n")
     (out / "nmpc.md").write_text(markdown(summary, meta))
