@@ -56,23 +56,11 @@ class CodeCache:
         return CodeCache(default_directory() / f"casadi-{ca.__version__}", notice, os.environ.get("CC", "cc"))
 
     def library(self, name: str, plugin: str, nlp: dict) -> Path | None:
-        """The compiled library of ``plugin``'s functions of ``nlp`` (compiled now if this machine has not compiled it yet), or None."""
-        if self.directory is None:
-            return None
-        key = _problem_key(nlp, self.compiler, self.flags)
-        target = self.directory / f"{name}-{key}.so"
-        if target.exists():
-            return target
-        if shutil.which(self.compiler) is None:
-            self._warn(f"no C compiler ({self.compiler}): {name} runs on interpreted functions (slower)")
-            return None
-        self.notice(f"compiling {name} once for this machine into {self.directory} (later runs load it)")
-        try:
-            _compile(name, plugin, nlp, target, self.compiler, self.flags)
-        except (OSError, subprocess.CalledProcessError) as e:
-            self._warn(f"compiling {name} failed ({_first_line(e)}): it runs on interpreted functions (slower)")
-            return None
-        return target
+        """The compiled library of ``plugin``'s functions of ``nlp`` (compiled now if this machine has not yet),
+        or None."""
+        inputs = [nlp["x"]] + ([nlp["p"]] if "p" in nlp else [])
+        graph = ca.Function("nlp", inputs, [nlp["f"], nlp["g"]]).serialize()
+        return self._library(name, graph, lambda tmp: _generate_solver(name, plugin, nlp, tmp))
 
     def nlpsol(self, name: str, plugin: str, nlp: dict, opts: dict) -> ca.Function:
         """``casadi.nlpsol`` on the compiled library of ``nlp``, or on ``nlp`` itself (expanded) without one."""
@@ -82,23 +70,30 @@ class CodeCache:
         return ca.nlpsol(name, plugin, str(library), {k: v for k, v in opts.items() if k != "expand"})
 
     def function(self, name: str, f: ca.Function) -> ca.Function:
-        """``f`` on its generated code (compiled now if this machine has not compiled it yet), else ``f``."""
+        """``f`` on its generated code (compiled now if this machine has not yet), else ``f`` itself."""
+        library = self._library(name, f.serialize(), lambda tmp: _generate_function(f, name, tmp))
+        return f if library is None else ca.external(f.name(), str(library))
+
+    def _library(self, name: str, graph: str, generate: Callable[[Path], Path]) -> Path | None:
+        """The library of the problem serialised as ``graph``, compiled from ``generate(tmp)``'s C when missing;
+        None when there is no directory, no compiler or the compile fails."""
         if self.directory is None:
-            return f
-        h = hashlib.sha256(f.serialize().encode())
+            return None
+        h = hashlib.sha256(graph.encode())  # CasADi's serialisation is deterministic: same problem, same key
         h.update(f"{ca.__version__}|{self.compiler}|{' '.join(self.flags)}".encode())
         target = self.directory / f"{name}-{h.hexdigest()[:20]}.so"
-        if not target.exists():
-            if shutil.which(self.compiler) is None:
-                self._warn(f"no C compiler ({self.compiler}): {name} runs interpreted (slower)")
-                return f
-            self.notice(f"compiling {name} once for this machine into {self.directory} (later runs load it)")
-            try:
-                _build_library(target, self.compiler, self.flags, lambda tmp: _generate_function(f, name, tmp))
-            except (OSError, subprocess.CalledProcessError) as e:
-                self._warn(f"compiling {name} failed ({_first_line(e)}): it runs interpreted (slower)")
-                return f
-        return ca.external(f.name(), str(target))
+        if target.exists():
+            return target
+        if shutil.which(self.compiler) is None:
+            self._warn(f"no C compiler ({self.compiler}): {name} runs on interpreted functions (slower)")
+            return None
+        self.notice(f"compiling {name} once for this machine into {self.directory} (later runs load it)")
+        try:
+            _build_library(target, self.compiler, self.flags, generate)
+        except (OSError, subprocess.CalledProcessError) as e:
+            self._warn(f"compiling {name} failed ({_first_line(e)}): it runs on interpreted functions (slower)")
+            return None
+        return target
 
     def _warn(self, line: str) -> None:
         if not self._warned:
@@ -106,30 +101,17 @@ class CodeCache:
             self.notice(line)
 
 
-def _problem_key(nlp: dict, compiler: str, flags: tuple[str, ...]) -> str:
-    """A hash of the problem's graph (serialised, which is deterministic), CasADi's version and the build."""
-    inputs = [nlp["x"]] + ([nlp["p"]] if "p" in nlp else [])
-    graph = ca.Function("nlp", inputs, [nlp["f"], nlp["g"]]).serialize()
-    h = hashlib.sha256(graph.encode())
-    h.update(f"{ca.__version__}|{compiler}|{' '.join(flags)}".encode())
-    return h.hexdigest()[:20]
-
-
-def _compile(name: str, plugin: str, nlp: dict, target: Path, compiler: str, flags: tuple[str, ...]) -> None:
-    """Generate the solver's functions as C and compile them into ``target``."""
-
-    def generate(tmp: Path) -> Path:
-        # Unexpanded: the generated code keeps the stage map as a loop (an expanded problem is ten times the code).
-        solver = ca.nlpsol(name, plugin, nlp, {"expand": False})
-        cwd = os.getcwd()
-        try:
-            os.chdir(tmp)  # generate_dependencies writes into the working directory
-            solver.generate_dependencies(f"{name}.c")
-        finally:
-            os.chdir(cwd)
-        return tmp / f"{name}.c"
-
-    _build_library(target, compiler, flags, generate)
+def _generate_solver(name: str, plugin: str, nlp: dict, tmp: Path) -> Path:
+    """The C of ``plugin``'s functions of ``nlp`` in ``tmp``."""
+    # Unexpanded: the generated code keeps a stage map as a loop (an expanded problem is ten times the code).
+    solver = ca.nlpsol(name, plugin, nlp, {"expand": False})
+    cwd = os.getcwd()
+    try:
+        os.chdir(tmp)  # generate_dependencies writes into the working directory
+        solver.generate_dependencies(f"{name}.c")
+    finally:
+        os.chdir(cwd)
+    return tmp / f"{name}.c"
 
 
 def _generate_function(f: ca.Function, name: str, tmp: Path) -> Path:
