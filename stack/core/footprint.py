@@ -100,9 +100,23 @@ class DiscCover:
     """Radius of every trailer disc [m]."""
 
     def centres(self, x: np.ndarray, p: VehicleParams) -> np.ndarray:
-        """Disc centres ``[..., Nc + Nt, 2]`` for states ``x[..., 4]`` (car discs first)."""
-        xs, ys = self.centres_xy(x[..., 0], x[..., 1], x[..., 2], x[..., 3], p)
-        return np.stack((np.stack(xs, axis=-1), np.stack(ys, axis=-1)), axis=-1)
+        """Disc centres ``[..., Nc + Nt, 2]`` for states ``x[..., 4]`` (car discs first).
+
+        :meth:`centres_xy` on whole arrays: each body's axle plus its offsets along the body's heading, by
+        broadcasting into one preallocated array (the search and the tracker call this thousands of times on a
+        few states each, where every ``np.stack`` of the list form cost more than the arithmetic).
+        """
+        x = np.asarray(x, dtype=float)
+        unit = np.empty(x.shape[:-1] + (2, 2))  # [..., body, xy]: each body's heading as a unit vector
+        unit[..., 0] = np.cos(x[..., 2:4])
+        unit[..., 1] = np.sin(x[..., 2:4])
+        car_axle = x[..., None, :2]
+        trailer_axle_ = car_axle - p.hitch_offset * unit[..., 0:1, :] - p.trailer_wheelbase * unit[..., 1:2, :]
+        n_car = len(self.car_offsets)
+        out = np.empty(x.shape[:-1] + (self.count, 2))
+        out[..., :n_car, :] = car_axle + self.car_offsets[:, None] * unit[..., 0:1, :]
+        out[..., n_car:, :] = trailer_axle_ + self.trailer_offsets[:, None] * unit[..., 1:2, :]
+        return out
 
     def centres_xy(self, x_r, y_r, psi1, psi2, p: VehicleParams, m: Any = NUMPY_MATH) -> tuple[list, list]:
         """Disc centres as two lists ``(xs, ys)``, car discs first, over any math namespace (numpy or CasADi)."""
