@@ -106,11 +106,13 @@ def _replanning(sc: Scenario, world: MapContext, vehicle: VehicleParams, clock,
 
 def run_scenario(sc: Scenario, seed: int, sinks: Iterable[Sink], progress: Callable[[str], None] = lambda s: None,
                  clock: Callable[[], float] = time.perf_counter, stop: Callable[[], bool] = lambda: False,
-                 make_tracker: TrackerFactory | None = None) -> Outcome:
+                 make_tracker: TrackerFactory | None = None, planner_cache: PlannerCache | None = None) -> Outcome:
     """Plan and run both controllers; sinks get everything. Sinks are NOT closed here (the caller does).
 
     ``stop`` is polled every tick of the runs (see :func:`stack.loop.run`); ``make_tracker`` builds the
-    closed-loop controller (default :func:`default_tracker`; a sweep worker passes one reusing its solvers).
+    closed-loop controller (default :func:`default_tracker`; a sweep worker passes one reusing its solvers);
+    ``planner_cache`` keeps the planner's built kernels and solvers (a sweep worker passes its own; default a
+    fresh one whose compile notices go to ``progress``).
     """
     make_tracker = make_tracker or functools.partial(default_tracker, code=CodeCache.default(progress))
     sinks = list(sinks)
@@ -118,7 +120,7 @@ def run_scenario(sc: Scenario, seed: int, sinks: Iterable[Sink], progress: Calla
     rig = actual_vehicle(vehicle, sc.disturbances.model_error)
     metrics: dict = {"schema": 1, "scenario": sc.name, "seed": seed}
     progress(f"planning ({sc.planner.algorithm})")
-    cache = PlannerCache.default(progress)
+    cache = planner_cache if planner_cache is not None else PlannerCache.default(progress)
 
     def begin(plan: Plan | None, explored, runs: tuple[str, ...]) -> None:
         ctx = RunContext(sc.name, seed, dump(sc), world.world, vehicle, rig, world.grid, world.inflated, plan,

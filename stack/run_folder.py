@@ -15,6 +15,7 @@ from typing import Callable
 
 from stack.core.kinematics import trailer_axle
 from stack.pipeline import Outcome, TrackerFactory, run_scenario
+from stack.planning import PlannerCache
 from stack.scenario import Scenario, ScenarioError, dump
 from stack.sinks.csv_sink import CsvSink
 from stack.sinks.files import PLAN_FILE_COLUMNS, plan_table, write_csv, write_json, write_text
@@ -51,7 +52,8 @@ def write_outputs(folder: Path, sc: Scenario, out: Outcome) -> None:
 
 def run_into_folder(folder: Path, sc: Scenario, seed: int, *, progress: Callable[[str], None] = lambda s: None,
                     stop: Callable[[], bool] = lambda: False,
-                    make_tracker: TrackerFactory | None = None) -> Outcome | None:
+                    make_tracker: TrackerFactory | None = None,
+                    planner_cache: PlannerCache | None = None) -> Outcome | None:
     """Run ``sc`` with every sink writing into the existing, empty ``folder``; None when interrupted in planning.
 
     A KeyboardInterrupt before the tick loop polls ``stop`` (planning, set-up) ends the run with None; the
@@ -62,7 +64,8 @@ def run_into_folder(folder: Path, sc: Scenario, seed: int, *, progress: Callable
              McapSink(folder / "recording.mcap")]
     out = None
     try:
-        out = run_scenario(sc, seed, sinks, progress=progress, stop=stop, make_tracker=make_tracker)
+        out = run_scenario(sc, seed, sinks, progress=progress, stop=stop, make_tracker=make_tracker,
+                           planner_cache=planner_cache)
     except KeyboardInterrupt:
         out = None
     finally:

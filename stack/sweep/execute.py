@@ -23,6 +23,7 @@ from typing import Any, Callable, Iterable
 
 from stack.control import NmpcTracker, build_tracker_problem
 from stack.pipeline import Outcome, run_scenario
+from stack.planning import PlannerCache
 from stack.run_folder import run_into_folder
 from stack.scenario import Scenario, parse
 from stack.sinks.files import json_ready
@@ -46,7 +47,8 @@ class Task:
 # --- CasADi problems built once per worker --------------------------------------------------------------------
 #
 # The NMPC's CasADi problem depends only on the vehicle and the controller config (the map enters as parameters),
-# so a worker builds it once and reuses it for every run with the same pair.
+# so a worker builds it once and reuses it for every run with the same pair; the planner's cache (search kernels,
+# refinement solvers, each keyed by what it is built from) is kept the same way.
 #
 # This is the one piece of process state in the sweep package, on purpose: "once per worker" needs a place that
 # outlives a task. It is per thread (a CasADi solver object is not to be shared between threads), bounded, and
@@ -79,10 +81,12 @@ def reusing_tracker(reference, vehicle, cfg, world) -> NmpcTracker:
 
 def _run(sc: Scenario, seed: int, folder: Path | None) -> Outcome | None:
     """Metrics only (no sinks) or, with a folder, the run folder stack-run writes."""
+    # The planner's kernels and solvers are keyed by what they are built from, so one cache serves every run.
+    planner = cached(("planner cache",), PlannerCache.default)
     if folder is None:
-        return run_scenario(sc, seed, [], make_tracker=reusing_tracker)
+        return run_scenario(sc, seed, [], make_tracker=reusing_tracker, planner_cache=planner)
     folder.mkdir(parents=True, exist_ok=False)
-    return run_into_folder(folder, sc, seed, make_tracker=reusing_tracker)
+    return run_into_folder(folder, sc, seed, make_tracker=reusing_tracker, planner_cache=planner)
 
 
 def success(metrics: dict, label: str) -> bool:
