@@ -196,7 +196,7 @@ def refine(search: Plan, world: MapContext, vehicle: VehicleParams, goal: Goal, 
     lbw, ubw = _bounds(vehicle, x_ref[0], gear)
     lbg, ubg = row_bounds(n, built.hitch_bound, *_goal_tolerance(cfg, goal))
     w = _warm_start(problem, x_ref, v_ref, search)
-    iterations, status = 0, "not solved"
+    iterations, status, solved = 0, "not solved", None
     for _ in range(cfg.linearisations):
         models = clearance.models(problem.unpack(w)[0][1:, :4])
         p = problem.params.pack(x_ref=x_ref[1:], v_ref=v_ref, margin=margin, clearance=models,
@@ -207,17 +207,18 @@ def refine(search: Plan, world: MapContext, vehicle: VehicleParams, goal: Goal, 
         status = str(stats.get("return_status", "unknown"))
         iterations += int(stats.get("iter_count", 0))
         if status not in _SOLVED or not np.all(np.isfinite(w)):
+            break  # a later solve that fails leaves the last solution that did not (checked below like any)
+        solved = w
+        if clearance.shortfall(problem.unpack(w)[0][1:, :4], models, margin) <= cfg.linearisation_tolerance:
             break
-        x = problem.unpack(w)[0][1:, :4]
-        if clearance.shortfall(x, models, margin) <= cfg.linearisation_tolerance:
-            break
-    plan = _as_plan(w, problem, search, dt, moving + extra) if np.all(np.isfinite(w)) else None
-    reason = f"IPOPT: {status}" if status not in _SOLVED else None
-    if reason is None and plan is not None:
+    plan = _as_plan(solved, problem, search, dt, moving + extra) if solved is not None else None
+    if plan is None:
+        reason = f"IPOPT: {status}" if status not in _SOLVED else "non-finite iterate"
+    else:
         reason = check_drivable(plan, world, goal, vehicle, built)
     elapsed = clock() - t0
-    if reason is not None or plan is None:
-        return _with_refine(search, RefineStats(False, reason or "non-finite iterate", elapsed, iterations, build))
+    if reason is not None:
+        return _with_refine(search, RefineStats(False, reason, elapsed, iterations, build))
     return _with_refine(plan, RefineStats(True, "refined", elapsed, iterations, build), search)
 
 
