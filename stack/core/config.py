@@ -227,10 +227,10 @@ class ControllerConfig:
                                             "to this much closer than the plan [m]", lo=0.0, hi=2.0)
     car_discs: int = param(8, "discs covering the car body in the clearance rows", lo=1, hi=50)
     trailer_discs: int = param(6, "discs covering the trailer body in the clearance rows", lo=1, hi=50)
-    compiled: bool = param(False, "run the solvers on generated C, compiled once per distinct problem into the "
-                                  "user's cache and loaded by every later run and sweep worker (IPOPT about 40 % "
-                                  "faster per step; the first compile takes about 30 s at the default horizon; "
-                                  "without a C compiler it stays interpreted)")
+    compiled: bool = param(True, "run the solvers on generated C, compiled once per distinct problem into the "
+                                 "user's cache and loaded by every later run and sweep worker (IPOPT about 40 % "
+                                 "faster per step; the first compile takes about 35 s at the default horizon; "
+                                 "without a C compiler it stays interpreted; false: always interpreted)")
     max_consecutive_failures: int = param(10, "failed solves in a row after which the tracker commands a stop and "
                                               "the run ends with outcome controller_failure", lo=1, hi=100000)
     observer: ObserverConfig = param(ObserverConfig(), "the model-error observer (with estimate_bias)")

@@ -153,7 +153,7 @@ def test_the_compiled_tracker_gives_the_interpreted_commands(s_curve, solver, tm
 
     # A short horizon keeps the compile of the test's own problem to seconds (the default horizon's takes ~30 s).
     cfg = ControllerConfig(solver=solver, horizon=6)
-    plain = NmpcTracker(s_curve, P, cfg)
+    plain = NmpcTracker(s_curve, P, dataclasses.replace(cfg, compiled=False))
     compiled = NmpcTracker(s_curve, P, dataclasses.replace(cfg, compiled=True), code=CodeCache(tmp_path))
     assert list(tmp_path.glob("*.so")), "a C compiler is on this machine, so the tracker must have been compiled"
     offset = np.array([0.0, 0.15, 0.0, 0.0])
