@@ -7,9 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stack.core.angles import wrap_angle
 from stack.core.config import PlannerConfig
-from stack.core.kinematics import trailer_axle
+from stack.core.kinematics import trailer_axle_xy
 from stack.core.vehicle import VehicleParams
 
 
@@ -34,8 +33,17 @@ class Node:
 
 
 def cell_key(x: np.ndarray, cfg: PlannerConfig, p: VehicleParams) -> tuple[int, int, int, int]:
-    """The closed-set cell of state ``x``: trailer axle position, trailer yaw and hitch angle, binned."""
-    t = trailer_axle(x, p)
-    return (int(math.floor(t[0] / cfg.xy_resolution)), int(math.floor(t[1] / cfg.xy_resolution)),
-            int(math.floor(wrap_angle(x[3]) / cfg.yaw_resolution)),
-            int(math.floor(wrap_angle(x[2] - x[3]) / cfg.hitch_resolution)))
+    """The closed-set cell of state ``x``: trailer axle position, trailer yaw and hitch angle, binned.
+
+    On Python floats with the ``math`` module as the model's math namespace: the search asks this of every
+    child, and numpy's per-call overhead on four numbers was ten times the arithmetic (measured).
+    """
+    x_r, y_r, psi1, psi2 = (float(v) for v in x)
+    tx, ty = trailer_axle_xy(x_r, y_r, psi1, psi2, p, math)
+    return (math.floor(tx / cfg.xy_resolution), math.floor(ty / cfg.xy_resolution),
+            math.floor(_wrap(psi2) / cfg.yaw_resolution), math.floor(_wrap(psi1 - psi2) / cfg.hitch_resolution))
+
+
+def _wrap(a: float) -> float:
+    """:func:`stack.core.angles.wrap_angle` of one float: to [-pi, pi)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
