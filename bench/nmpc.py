@@ -1,7 +1,7 @@
 """NMPC benchmark: per-step solve time over the closed loop of every scenario, for each solver backend, side by side.
 
-    python bench/nmpc.py [--scenarios DIR] [--seeds 0 1 2] [--solvers ipopt ipopt-compiled sqp rti]
-                         [--out bench/results]
+    python bench/nmpc.py [--scenarios DIR] [--seeds 0 1 2] [--solvers ipopt ipopt-compiled sqp sqp-compiled rti
+                         rti-compiled] [--out bench/results] [--cache DIR]
 
 Each (scenario, seed) is planned once and then driven by the NMPC tracker with every backend in turn, under
 the scenario's own disturbances with that seed, so the backends see the same reference, the same
@@ -33,7 +33,7 @@ from stack.scenario import ScenarioError, load
 
 DESCRIPTIONS = {
     "ipopt": "IPOPT (MUMPS), warm-started primal-dual, to convergence",
-    "ipopt-compiled": "the same IPOPT on generated C compiled once into the user cache",
+    "ipopt-compiled": "the same IPOPT on generated C (controller.compiled, the default)",
     "sqp": "Gauss-Newton SQP to convergence, qrqp QPs with the clearance rows (IPOPT retries a failed QP)",
     "rti": "real-time iteration: one Gauss-Newton QP (qrqp) per period (IPOPT retries a failed QP)",
     "sqp-compiled": "the same SQP with its QP data on generated C",
@@ -53,13 +53,20 @@ def variant(sc, name: str):
     return dataclasses.replace(sc, controller=dataclasses.replace(cfg, solver=solver, compiled=compiled))
 
 
-def compile_time(sc, name: str) -> float:
-    """Seconds to build the compiled tracker of variant ``name`` of ``sc`` (compiling it, or loading it when the
-    cache has it)."""
+def compile_time(sc, name: str) -> str:
+    """How long building the compiled tracker of variant ``name`` of ``sc`` took, and whether that compiled it
+    or loaded it (an earlier scenario or variant with the same problem compiled it already)."""
     cfg = variant(sc, name).controller
+    notices: list[str] = []
+
+    def notice(line: str) -> None:
+        notices.append(line)
+        print(f"  {line}", file=sys.stderr)
+
     t0 = time.perf_counter()
-    build_tracker_problem(sc.vehicle, cfg, code=CodeCache.default(lambda s: print(f"  {s}", file=sys.stderr)))
-    return time.perf_counter() - t0
+    build_tracker_problem(sc.vehicle, cfg, code=CodeCache.default(notice))
+    took = time.perf_counter() - t0
+    return f"{took:.1f} s ({'compiled' if any('compiling' in n for n in notices) else 'loaded'})"
 
 
 def bench_one(sc, seed: int, solver: str) -> dict:
@@ -111,8 +118,9 @@ def markdown(summary: dict, meta: dict) -> str:
              "Tracking columns are the worst over the seeds; the last column is the smallest ratio of "
              "open-loop replay to closed-loop cross-track RMS.", "",
              "Backends: " + "; ".join(f"`{k}` {v}" for k, v in DESCRIPTIONS.items()) + ".", "",
-             "Building each compiled tracker before the runs (" + meta.get("cache_note", "") + "): " +
-             ", ".join(f"{k} {v:.1f} s" for k, v in meta.get("compile_s", {}).items()) + ".", "",
+             "Building each compiled tracker before the runs (" + meta.get("cache_note", "") + "; 'loaded' where "
+             "an earlier scenario or variant had compiled the same problem): " +
+             ", ".join(f"{k} {v}" for k, v in meta.get("compile_s", {}).items()) + ".", "",
              "| scenario | solver | " + " | ".join(c for c, _ in cols) + " |", "|" + "---|" * (len(cols) + 2)]
     for key, s in summary.items():
         scen, solver = key.split("/")
@@ -135,7 +143,7 @@ def main() -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     runs: dict[str, list[dict]] = {}
-    compiled: dict[str, float] = {}
+    compiled: dict[str, str] = {}
     load_before = load_average()
     for path in sorted(Path(args.scenarios).glob("*.yaml")):
         try:

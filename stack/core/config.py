@@ -83,7 +83,7 @@ class RefineConfig:
     linearisation_tolerance: float = param(0.01, "solve again when a body's clearance by the field falls short of "
                                                  "the affine models' by more than this [m]", lo=0.0, hi=1.0)
     max_iter: int = param(150, "IPOPT iteration cap per solve", lo=1, hi=100000)
-    time_budget: float = param(30.0, "IPOPT wall-time cap [s], a safety net (it makes results depend on the machine; "
+    time_budget: float = param(30.0, "IPOPT wall-time cap per solve [s], a safety net (it makes results depend on the machine; "
                                      "max_iter is the deterministic cap); past it the search path is kept", lo=0.1,
                                hi=600.0)
 
@@ -230,7 +230,8 @@ class ControllerConfig:
     compiled: bool = param(True, "run the solvers on generated C, compiled once per distinct problem into the "
                                  "user's cache and loaded by every later run and sweep worker (IPOPT about 40 % "
                                  "faster per step; the first compile takes about 35 s at the default horizon; "
-                                 "without a C compiler it stays interpreted; false: always interpreted)")
+                                 "without a C compiler it stays interpreted; false: always interpreted; IPOPT "
+                                 "with the gauss-newton Hessian stays interpreted)")
     max_consecutive_failures: int = param(10, "failed solves in a row after which the tracker commands a stop and "
                                               "the run ends with outcome controller_failure", lo=1, hi=100000)
     observer: ObserverConfig = param(ObserverConfig(), "the model-error observer (with estimate_bias)")

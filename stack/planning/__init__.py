@@ -23,7 +23,7 @@ __all__ = ["PlannerCache", "clearance_cap", "plan"]
 
 @dataclass(slots=True)
 class PlannerCache:
-    """What planning builds once and reuses: the search's compiled rollouts and the refinement's solvers.
+    """What planning builds once and reuses: the search's CasADi rollouts and the refinement's solvers.
 
     Whoever plans repeatedly owns one (a run and its replans, a benchmark); :meth:`default` compiles the
     refinement into the user's cache directory (see :class:`stack.optim.compiled.CodeCache`).

@@ -1,4 +1,4 @@
-"""The search's inner loops in compiled calls: virtual-steer rollouts of several branches at once, in CasADi.
+"""The search's inner loops in one CasADi call each: virtual-steer rollouts of several branches at once.
 
 :func:`stack.planning.primitives.drive` steps all branches of a node together in numpy, but each sample is
 still a dozen small array operations, and the profile of the search on the bench grids put more than half

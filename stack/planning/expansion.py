@@ -23,7 +23,7 @@ def rollouts(x: np.ndarray, cfg: PlannerConfig, p: VehicleParams,
              kernel: DriveKernel | None = None) -> Iterator[Rollout]:
     """The node's primitives: the reverse set over its admissible virtual steers, then forward ones if allowed.
 
-    ``kernel`` (:func:`primitive_kernel`) rolls the reverse set out in one compiled call, the same numbers.
+    ``kernel`` (:func:`primitive_kernel`) rolls the reverse set out in one CasADi call, the same numbers.
     """
     steps = primitive_steps(cfg)
     delta_t = virtual_steer_set(x[2] - x[3], cfg.primitives, p)
@@ -36,7 +36,7 @@ def rollouts(x: np.ndarray, cfg: PlannerConfig, p: VehicleParams,
 
 
 def primitive_kernel(cfg: PlannerConfig, p: VehicleParams, kernels: SearchKernels) -> DriveKernel:
-    """The compiled rollout of a node's reverse primitives under ``cfg``."""
+    """The one-call (CasADi) rollout of a node's reverse primitives under ``cfg``."""
     return kernels.get(p, cfg.sample_dt, primitive_steps(cfg), cfg.primitives)
 
 

@@ -55,9 +55,9 @@ class HybridSpace:
     log: ExploredLog
     """Where every simulated branch is recorded (local to this search)."""
     kernel: DriveKernel
-    """The compiled rollout of a node's reverse primitives."""
+    """The CasADi rollout of a node's reverse primitives."""
     shot_kernel: DriveKernel
-    """The compiled rollout of the goal connections' words."""
+    """The CasADi rollout of the goal connections' words."""
 
     def key(self, node: Node) -> tuple[int, int, int, int]:
         """The node's closed-set cell."""
@@ -111,7 +111,7 @@ def plan_hybrid_astar(world: MapContext, vehicle: VehicleParams, start: StartPos
                       clock: Callable[[], float] = time.perf_counter, kernels: SearchKernels | None = None) -> Plan:
     """Plan a reverse (optionally also forward) path; raises :class:`PlanningFailed` with the reason.
 
-    ``kernels`` keeps the compiled rollouts for the next search (a fresh set when None).
+    ``kernels`` keeps the CasADi rollouts for the next search (a fresh set when None).
     """
     t0 = clock()
     kernels = kernels if kernels is not None else SearchKernels()

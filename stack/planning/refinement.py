@@ -175,7 +175,7 @@ def refine(search: Plan, world: MapContext, vehicle: VehicleParams, goal: Goal, 
     """The drivable plan refined from ``search``, or ``search`` itself with the reason refinement failed.
 
     The distance field enters the problem as affine models at the discs. They are made at the search path,
-    and remade at the solution and solved again (warm) while the solution's clearance by the field itself
+    and remade at the solution and solved again from it while the solution's clearance by the field itself
     falls short of what the models promised by more than ``cfg.linearisation_tolerance``, at most
     ``cfg.linearisations`` times. ``solvers`` keeps the built solvers for the next plan.
     """

@@ -64,11 +64,11 @@ def shot_due(expansions: int, distance: float, cfg: PlannerConfig) -> bool:
 SHOT_WORDS = 2
 """Dubins words tried per turning radius."""
 SHOT_CHUNK = 10
-"""Samples per compiled call of a goal connection's rollout."""
+"""Samples per CasADi call of a goal connection's rollout."""
 
 
 def shot_kernel(p: VehicleParams, dt: float, radii: int, kernels: SearchKernels) -> DriveKernel:
-    """The compiled rollout of the words of one goal connection (:func:`goal_shot`)."""
+    """The CasADi rollout of the words of one goal connection (:func:`goal_shot`)."""
     return kernels.get(p, dt, SHOT_CHUNK, SHOT_WORDS * radii)
 
 
@@ -78,7 +78,7 @@ def goal_shot(x0: np.ndarray, goal: Goal, radii: tuple[float, ...], speed: float
 
     Per radius only the ``words`` shortest Dubins words no longer than the distance plus half a turn are
     tried: long loops are never what a driver wants, and the search finds better ones itself. ``kernel``
-    (:func:`shot_kernel`) drives the words in compiled chunks, the same numbers.
+    (:func:`shot_kernel`) drives the words in CasADi calls of a chunk each, the same numbers.
     """
     t = trailer_axle(x0, p)
     start = (float(t[0]), float(t[1]), float(x0[3]) + math.pi)

@@ -90,3 +90,23 @@ def test_without_a_compiler_a_function_stays_interpreted(tmp_path):
     notices: list[str] = []
     assert CodeCache(tmp_path, notices.append, compiler="no-such-compiler-here").function("sq", f) is f
     assert len(notices) == 1 and "no C compiler" in notices[0]
+
+
+@needs_cc
+def test_a_library_that_will_not_load_falls_back_with_one_notice(tmp_path):
+    CodeCache(tmp_path).nlpsol("rosen", "ipopt", _problem(), OPTS)
+    (library,) = tmp_path.glob("rosen-*.so")
+    library.write_bytes(b"not a shared library")
+    notices: list[str] = []
+    cache = CodeCache(tmp_path, notices.append)
+    solver = cache.nlpsol("rosen", "ipopt", _problem(), OPTS)
+    assert len(notices) == 1 and "loading" in notices[0] and "interpreted" in notices[0]
+    np.testing.assert_allclose(_solve(solver), _solve(ca.nlpsol("rosen", "ipopt", _problem(), OPTS)), atol=1e-8)
+    cache.nlpsol("rosen", "ipopt", _problem(), OPTS)
+    assert len(notices) == 1  # not tried again by the same cache
+
+
+@needs_cc
+def test_another_solver_plugin_gets_a_library_of_its_own(tmp_path):
+    cache = CodeCache(tmp_path)
+    assert cache.library("rosen", "ipopt", _problem()) != cache.library("rosen", "sqpmethod", _problem())

@@ -64,3 +64,12 @@ def test_the_goal_tolerance_is_the_tighter_of_the_refinements_and_the_scenarios(
     tight = Goal(0.0, 0.0, 0.0, GoalTolerance(0.005, math.radians(0.1)))
     assert _goal_tolerance(cfg, loose) == (cfg.goal_position, cfg.goal_yaw)
     assert _goal_tolerance(cfg, tight) == (0.005, math.radians(0.1))
+
+
+def test_the_refined_plan_keeps_the_search_duration_plus_the_extra_time_whatever_the_padding(parallel):
+    sc, world, search = parallel
+    plan = refine(search, world, sc.vehicle, sc.goal, sc.planner.refine, time.perf_counter)
+    extra = round(sc.planner.refine.extra_time / search.dt)
+    # The solver's stages are rounded up to a multiple of 20 with rest stages; those are trimmed off again.
+    assert len(plan.t) == len(search.t) + extra
+    assert plan.refine.refined
