@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from stack.core.bounded_cache import BoundedCache
 from stack.core.inverse import rear_speed_for_trailer_speed, steer_for_virtual
 from stack.core.kinematics import casadi_math
 from stack.core.rig import hold_vector
@@ -106,11 +107,8 @@ class SearchKernels:
     """Drive kernels built on first use and kept for the next search (building one takes some 20 ms, about a
     search's worth of time on an easy start)."""
 
-    _built: dict = field(default_factory=dict)
+    _built: BoundedCache = field(default_factory=lambda: BoundedCache(16))
 
     def get(self, p: VehicleParams, dt: float, chunk: int, width: int) -> DriveKernel:
         """The kernel of ``width`` branches of ``chunk`` samples of ``dt`` for rig ``p``."""
-        key = (p, dt, chunk, width)
-        if key not in self._built:
-            self._built[key] = DriveKernel.build(p, dt, chunk, width)
-        return self._built[key]
+        return self._built.get((p, dt, chunk, width), lambda: DriveKernel.build(p, dt, chunk, width))

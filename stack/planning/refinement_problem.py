@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from stack.core.bounded_cache import BoundedCache
 from stack.core.config import RefineConfig
 from stack.core.footprint import DiscCover, disc_cover, hitch_limit
 from stack.core.kinematics import casadi_math, trailer_axle_xy
@@ -189,18 +190,17 @@ class RefinementSolvers:
 
     code: CodeCache = field(default_factory=CodeCache.default)
     """Where the compiled problems are kept (:class:`stack.optim.compiled.CodeCache`)."""
-    _built: dict = field(default_factory=dict)
+    _built: BoundedCache = field(default_factory=lambda: BoundedCache(8))
 
     def get(self, shape: Shape) -> Built:
-        """What is built for ``shape``."""
-        if shape not in self._built:
-            problem = declare(shape)
-            solver = self.code.nlpsol("refine", "ipopt", problem.nlp, _ipopt_options(shape.cfg))
-            self._built[shape] = Built(problem, solver,
-                                       hitch_limit(shape.vehicle),
-                                       replay_function(shape.vehicle, shape.dt, shape.cfg.check_substeps,
-                                                       shape.stages))
-        return self._built[shape]
+        """What is built for ``shape`` (the least recently used of more than eight shapes is dropped)."""
+        return self._built.get(shape, lambda: self._build(shape))
+
+    def _build(self, shape: Shape) -> Built:
+        problem = declare(shape)
+        solver = self.code.nlpsol("refine", "ipopt", problem.nlp, _ipopt_options(shape.cfg))
+        return Built(problem, solver, hitch_limit(shape.vehicle),
+                     replay_function(shape.vehicle, shape.dt, shape.cfg.check_substeps, shape.stages))
 
 
 def bucketed(stages: int) -> int:

@@ -15,13 +15,13 @@ import socket
 import threading
 import time
 import traceback
-from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
 
 from stack.control import NmpcTracker, build_tracker_problem
+from stack.core.bounded_cache import BoundedCache
 from stack.pipeline import Outcome, run_scenario
 from stack.planning import PlannerCache
 from stack.run_folder import run_into_folder
@@ -62,15 +62,8 @@ def cached(key: Any, build: Callable[[], Any]) -> Any:
     """``build()``'s value for ``key`` from this thread's cache (built on first use, least recently used dropped)."""
     cache = getattr(_PROBLEMS, "cache", None)
     if cache is None:
-        cache = _PROBLEMS.cache = OrderedDict()
-    if key in cache:
-        cache.move_to_end(key)
-        return cache[key]
-    value = build()
-    cache[key] = value
-    while len(cache) > PROBLEM_CACHE_SIZE:
-        cache.popitem(last=False)
-    return value
+        cache = _PROBLEMS.cache = BoundedCache(PROBLEM_CACHE_SIZE)
+    return cache.get(key, build)
 
 
 def reusing_tracker(reference, vehicle, cfg, world) -> NmpcTracker:
