@@ -65,14 +65,20 @@ def _wait_for_first_record(proc: subprocess.Popen, results: Path, timeout: float
 
 def test_ctrl_c_exits_130_keeping_what_finished_and_resume_completes_it(small_sweep, pool_sweep, tmp_path, run_cli,
                                                                        read_rows, comparable):
-    folder = tmp_path / "interrupted"
-    # One worker: when the first run is recorded the next ones are still queued or running.
-    proc = subprocess.Popen([sys.executable, "-m", "stack.sweep.cli", str(small_sweep), "--workers", "1", "--out",
-                             str(folder)], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "PYTHONPATH": str(ROOT)})
-    _wait_for_first_record(proc, folder / "results.jsonl")
-    proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=180)
+    # One worker: when the first run is recorded the next ones are still queued or running. The runs take
+    # about a second each, so on a loaded machine the test's own process can be descheduled for as long as
+    # the sweep needs to finish before the signal lands; such an attempt tests nothing, and is made again.
+    for attempt in range(3):
+        folder = tmp_path / f"interrupted{attempt}"
+        proc = subprocess.Popen([sys.executable, "-m", "stack.sweep.cli", str(small_sweep), "--workers", "1",
+                                 "--out", str(folder)], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+        _wait_for_first_record(proc, folder / "results.jsonl")
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=180)
+        outran = proc.returncode == 0 and len(read_records(folder / "results.jsonl").done()) == 4
+        if not outran:
+            break
     assert proc.returncode == 130, (out, err)
     assert "interrupted: waiting for the" in out
     assert "interrupted; rerun with --resume to run the rest" in err and "Traceback" not in err
