@@ -38,11 +38,16 @@ def _wait_for_closed_loop(proc: subprocess.Popen, out: Path, rows: int = 20, tim
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_interrupted_run_leaves_valid_files(tmp_path, sig):
-    out = tmp_path / "run"
-    proc = _start(out)
-    _wait_for_closed_loop(proc, out)
-    proc.send_signal(sig)
-    _, err = proc.communicate(timeout=120)
+    # The closed loop runs for about a second after its 20th row; on a loaded machine this process can be
+    # descheduled that long, the run then ends before the signal lands, and the attempt is made again.
+    for attempt in range(3):
+        out = tmp_path / f"run{attempt}"
+        proc = _start(out)
+        _wait_for_closed_loop(proc, out)
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=120)
+        if proc.returncode != 0:
+            break
     assert proc.returncode == 130, err
     assert "interrupted" in err and "Traceback" not in err
 
