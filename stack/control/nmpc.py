@@ -90,7 +90,8 @@ class NmpcTracker:
                  distance_field: DistanceField | None = None, *, problem: TrackerProblem | None = None,
                  initial_steer: float | None = None, clock: Callable[[], float] = time.perf_counter,
                  code: CodeCache | None = None) -> None:
-        """Build the problem and the solver, or take ``problem`` built for this vehicle and config.
+        """Build the problem and the solver (compiled through ``code`` with ``cfg.compiled``), or take ``problem``
+        built for this vehicle and config (``code`` then plays no part).
 
         Clearance rows are on when ``cfg.clearance`` is and a ``distance_field`` is given; with
         ``cfg.clearance_model`` 'interpolant' the field is built into the problem (slower; never shared).
