@@ -114,13 +114,15 @@ def run_scenario(sc: Scenario, seed: int, sinks: Iterable[Sink], progress: Calla
     ``planner_cache`` keeps the planner's built kernels and solvers (a sweep worker passes its own; default a
     fresh one whose compile notices go to ``progress``).
     """
-    make_tracker = make_tracker or functools.partial(default_tracker, code=CodeCache.default(progress))
+    # One cache for the run's compiled code, so a missing compiler is said once, not once per user.
+    code = CodeCache.default(progress)
+    make_tracker = make_tracker or functools.partial(default_tracker, code=code)
     sinks = list(sinks)
     vehicle, world = sc.vehicle, build_map(sc)
     rig = actual_vehicle(vehicle, sc.disturbances.model_error)
     metrics: dict = {"schema": 1, "scenario": sc.name, "seed": seed}
     progress(f"planning ({sc.planner.algorithm})")
-    cache = planner_cache if planner_cache is not None else PlannerCache.default(progress)
+    cache = planner_cache if planner_cache is not None else PlannerCache.default(code=code)
 
     def begin(plan: Plan | None, explored, runs: tuple[str, ...]) -> None:
         ctx = RunContext(sc.name, seed, dump(sc), world.world, vehicle, rig, world.grid, world.inflated, plan,

@@ -30,7 +30,7 @@ from stack.core.grid import DistanceField
 from stack.core.records import ControlOutput, Diagnostics
 from stack.core.reference import Reference
 from stack.core.vehicle import VehicleParams
-from stack.optim.blocks import linearise_clearance, soft_min_np, stage_model
+from stack.optim.blocks import affine_clearance, body_soft_min_np, linearise_clearance, stage_model
 from stack.optim.compiled import CodeCache
 
 TWO_PI = 2.0 * np.pi
@@ -283,12 +283,11 @@ class NmpcTracker:
         k = self._cfg.clearance_sharpness
         centres = self._cover.centres(w[self._ocp.layout.z[1:, :4]], self._vehicle)
         models = linearise_clearance(self._field, centres)
-        gap = models[..., 2] + np.einsum("...i,...i->...", models[..., :2], centres) \
-            - self._cover.radii - self._cfg.clearance_margin
+        gap = affine_clearance(models, centres) - self._cover.radii - self._cfg.clearance_margin
         shift = np.stack((gap[:, :n_car].min(axis=1), gap[:, n_car:].min(axis=1)), axis=1)
         _, plan_gap = self._body_gaps(x_ref[1:])
-        relax = np.maximum(self._cfg.clearance_tolerance - _body_soft_min(plan_gap, n_car, k), 0.0)
-        return models, shift, relax, _body_soft_min(gap, n_car, k) + relax
+        relax = np.maximum(self._cfg.clearance_tolerance - body_soft_min_np(plan_gap, n_car, k), 0.0)
+        return models, shift, relax, body_soft_min_np(gap, n_car, k) + relax
 
     def _shift_map(self, k: int) -> tuple[np.ndarray, np.ndarray]:
         """Index maps moving every stage block ``k`` stages earlier (the tail repeats the last stage)."""
@@ -325,7 +324,3 @@ class NmpcTracker:
                 w[lay.z[j + 1]] = np.concatenate((x_next, [z[4]]))
         return w, lam_x, lam_g
 
-
-def _body_soft_min(gap: np.ndarray, n_car: int, sharpness: float) -> np.ndarray:
-    """``[N, 2]`` the soft-min of each body's disc gaps ``gap[N, D]`` (car discs first), as the OCP's rows take it."""
-    return np.stack((soft_min_np(gap[:, :n_car], sharpness), soft_min_np(gap[:, n_car:], sharpness)), axis=1)

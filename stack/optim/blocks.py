@@ -83,6 +83,17 @@ def linearise_clearance(field: DistanceField, points: np.ndarray) -> np.ndarray:
     return np.stack((gx, gy, a), axis=-1)
 
 
+def affine_clearance(models: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """The clearance ``[...]`` the affine models ``[..., 3]`` of :func:`linearise_clearance` give at ``points[..., 2]``."""
+    return np.einsum("...i,...i->...", models[..., :2], points) + models[..., 2]
+
+
+def body_soft_min_np(gaps: np.ndarray, n_car: int, sharpness: float) -> np.ndarray:
+    """``[..., 2]`` :func:`body_soft_min` in numpy: the soft-min of each body's disc gaps ``gaps[..., D]`` (car
+    discs first)."""
+    return np.stack((soft_min_np(gaps[..., :n_car], sharpness), soft_min_np(gaps[..., n_car:], sharpness)), axis=-1)
+
+
 def disc_gaps(z, cover: DiscCover, p: VehicleParams, margin: float, clearance) -> list:
     """Each disc's clearance beyond its radius and ``margin`` at state ``z[:4]``; ``clearance(j, x, y)`` measures."""
     xs, ys = cover.centres_xy(z[0], z[1], z[2], z[3], p, casadi_math())

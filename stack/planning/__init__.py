@@ -33,9 +33,9 @@ class PlannerCache:
     kernels: SearchKernels = field(default_factory=SearchKernels)
 
     @staticmethod
-    def default(notice: Callable[[str], None] = lambda s: None) -> "PlannerCache":
-        """A cache whose compile notices go to ``notice``."""
-        return PlannerCache(RefinementSolvers(CodeCache.default(notice)))
+    def default(notice: Callable[[str], None] = lambda s: None, code: CodeCache | None = None) -> "PlannerCache":
+        """A cache compiling into ``code`` (default the user's, its notices going to ``notice``)."""
+        return PlannerCache(RefinementSolvers(code if code is not None else CodeCache.default(notice)))
 
 
 def plan(world: MapContext, vehicle: VehicleParams, start: StartPose, goal: Goal, cfg: PlannerConfig,

@@ -38,7 +38,7 @@ from stack.core.map_context import MapContext
 from stack.core.plan import Plan, RefineStats
 from stack.core.rig import steer_after
 from stack.core.vehicle import VehicleParams
-from stack.optim.blocks import linearise_clearance, soft_min_np
+from stack.optim.blocks import affine_clearance, body_soft_min_np, linearise_clearance
 from stack.planning.refinement_problem import Built, Problem, RefinementSolvers, Shape, bucketed, row_bounds
 
 INF = np.inf
@@ -122,11 +122,8 @@ class _Clearance:
         if models is None:
             dist = self.world.field.at(centres)
         else:
-            dist = np.einsum("...i,...i->...", models[..., :2], centres) + models[..., 2]
-        gap = dist - self.cover.radii
-        n_car = len(self.cover.car_offsets)
-        body = np.stack((soft_min_np(gap[:, :n_car], self.sharpness), soft_min_np(gap[:, n_car:], self.sharpness)),
-                        axis=1)
+            dist = affine_clearance(models, centres)
+        body = body_soft_min_np(dist - self.cover.radii, len(self.cover.car_offsets), self.sharpness)
         return body + self.cover.body_excess(self.vehicle)
 
 
