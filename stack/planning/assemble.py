@@ -64,6 +64,28 @@ def join_branches(entries, tip) -> tuple[np.ndarray, np.ndarray]:
     return x, np.concatenate(us + [np.array([[0.0, us[-1][-1][1]]])])
 
 
+def with_stops(path: tuple[np.ndarray, np.ndarray], dt: float,
+               max_steer_rate: float) -> tuple[np.ndarray, np.ndarray]:
+    """``path = (x[N, 4], u[N, 2])`` with the rig at rest at each change of gear, long enough for the steering to
+    turn from the last leg's wheel angle to the next one's at ``max_steer_rate`` [rad/s] (one sample at least).
+
+    The search turns back within a sample; a driver, the refinement and the tracker stop there, and the
+    steer swings at a standstill.
+    """
+    x, u = path
+    moving = np.sign(u[:, 0])
+    cusps = [k for k in range(1, len(u)) if moving[k] != 0 and moving[k - 1] == -moving[k]]
+    if not cusps:
+        return path
+    xs, us, last = [], [], 0
+    for k in cusps:
+        rest = max(1, int(np.ceil(abs(u[k, 1] - u[k - 1, 1]) / (max_steer_rate * dt) - 1e-9)))
+        xs += [x[last:k], np.repeat(x[k:k + 1], rest, axis=0)]
+        us += [u[last:k], np.tile([0.0, u[k, 1]], (rest, 1))]
+        last = k
+    return np.concatenate(xs + [x[last:]]), np.concatenate(us + [u[last:]])
+
+
 def assemble_plan(path: tuple[np.ndarray, np.ndarray], dt: float, explored: ExploredTree, stats: PlanStats) -> Plan:
     """The read-only :class:`Plan` of a joined ``path = (x[N, 4], u[N, 2])`` sampled at ``dt``."""
     x, u = path

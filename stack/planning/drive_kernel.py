@@ -9,7 +9,8 @@ mapped over a fixed number of branches and a fixed chunk of samples, and evaluat
 
 - a node's reverse primitives (:meth:`DriveKernel.primitives`): one call;
 - a goal connection's Dubins words (:meth:`DriveKernel.schedule`): one call per chunk of samples, the
-  words padded to the kernel's width.
+  words padded to the kernel's width;
+- a node's forward primitives (:class:`ForwardKernel`, the car leading at constant front steer): one call.
 """
 
 from __future__ import annotations
@@ -82,7 +83,8 @@ class DriveKernel:
     def schedule(self, x0: np.ndarray, delta_t: np.ndarray, v_t: np.ndarray,
                  active: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:func:`~stack.planning.primitives.drive` of ``B <= W`` branches from ``x0`` with per-sample virtual
-        steer ``delta_t[B, S]``, trailer speed ``v_t[B]`` and ``active[B, S]`` (the rig stands where not):
+        steer ``delta_t[B, S]``, trailer speed ``v_t[B]`` (or per sample, ``[B, S]``) and ``active[B, S]`` (the
+        rig stands where not):
         ``(x[B, S + 1, 4], u[B, S, 2], feasible[B])``."""
         b, s = delta_t.shape
         w, c = self.width, self.chunk
@@ -91,7 +93,7 @@ class DriveKernel:
         chunks = -(-s // c)
         pad = ((0, w - b), (0, chunks * c - s))
         dt_, act = np.pad(delta_t, pad), np.pad(active.astype(float), pad)
-        vt = np.pad(np.repeat(np.asarray(v_t, dtype=float)[:, None], s, axis=1), pad)
+        vt = np.pad(np.broadcast_to(np.asarray(v_t, dtype=float).reshape(b, -1), (b, s)), pad)
         xs, us, peak = np.empty((w, chunks * c + 1, 4)), np.empty((w, chunks * c, 2)), np.zeros(w)
         xs[:, 0] = x0
         for i in range(chunks):
@@ -100,6 +102,42 @@ class DriveKernel:
             xs[:, i * c + 1:(i + 1) * c + 1], us[:, cut] = x, u
             peak = np.maximum(peak, pk)
         return xs[:b, :s + 1], us[:b, :s], peak[:b] <= self.max_steer + STEER_TOLERANCE
+
+
+@dataclass(frozen=True, slots=True)
+class ForwardKernel:
+    """:func:`~stack.planning.primitives.forward_rollout` in one CasADi call: ``count`` constant front steers from
+    the left limit to the right over ``steps`` samples."""
+
+    function: ca.Function
+    """``(x0[4], speed) -> x[4, W S]``, branch j's samples in columns ``j S .. j S + S - 1``."""
+    steer: np.ndarray
+    """``[W]`` the front steers [rad]."""
+    steps: int
+    """Samples per branch S."""
+
+    @staticmethod
+    def build(p: VehicleParams, dt: float, steps: int, count: int) -> "ForwardKernel":
+        """The kernel of ``count`` forward primitives of ``steps`` samples of ``dt``."""
+        m = casadi_math()
+        steer = np.linspace(p.max_steer, -p.max_steer, count)
+        x0, speed = ca.SX.sym("x0", 4), ca.SX.sym("speed")
+        cols = []
+        for delta in steer:
+            x = x0
+            for _ in range(steps):
+                x = hold_vector(x, speed, float(delta), dt, p, m)
+                cols.append(x)
+        return ForwardKernel(ca.Function("forward", [x0, speed], [ca.horzcat(*cols)]), steer, steps)
+
+    def primitives(self, x0: np.ndarray, speed: float) -> Rollout:
+        """The forward primitives from ``x0`` at rear speed ``speed`` (all realisable: the steer is at its limits
+        or within)."""
+        w, s = len(self.steer), self.steps
+        x = np.asarray(self.function(x0, speed)).reshape(4, w, s).transpose(1, 2, 0)
+        xs = np.concatenate((np.broadcast_to(x0, (w, 1, 4)), x), axis=1)
+        u = np.broadcast_to(np.stack((np.full(w, speed), self.steer), axis=-1)[:, None], (w, s, 2)).copy()
+        return Rollout(xs, u, self.steer.copy(), np.ones(w, dtype=np.int8), np.ones(w, dtype=bool))
 
 
 @dataclass(slots=True)
@@ -112,3 +150,7 @@ class SearchKernels:
     def get(self, p: VehicleParams, dt: float, chunk: int, width: int) -> DriveKernel:
         """The kernel of ``width`` branches of ``chunk`` samples of ``dt`` for rig ``p``."""
         return self._built.get((p, dt, chunk, width), lambda: DriveKernel.build(p, dt, chunk, width))
+
+    def forward(self, p: VehicleParams, dt: float, steps: int, count: int) -> ForwardKernel:
+        """The forward-primitive kernel of ``count`` steers over ``steps`` samples of ``dt`` for rig ``p``."""
+        return self._built.get(("forward", p, dt, steps, count), lambda: ForwardKernel.build(p, dt, steps, count))

@@ -10,7 +10,7 @@ from stack.core.config import PlannerConfig
 from stack.core.vehicle import VehicleParams
 from stack.planning.assemble import ExploredLog
 from stack.planning.primitives import Rollout, forward_rollout, reverse_rollout, virtual_steer_set
-from stack.planning.drive_kernel import DriveKernel, SearchKernels
+from stack.planning.drive_kernel import DriveKernel, ForwardKernel, SearchKernels
 from stack.planning.safety import SafetyChecker
 
 
@@ -19,11 +19,12 @@ def primitive_steps(cfg: PlannerConfig) -> int:
     return max(1, int(round(cfg.step_length / (cfg.speed * cfg.sample_dt))))
 
 
-def rollouts(x: np.ndarray, cfg: PlannerConfig, p: VehicleParams,
-             kernel: DriveKernel | None = None) -> Iterator[Rollout]:
+def rollouts(x: np.ndarray, cfg: PlannerConfig, p: VehicleParams, kernel: DriveKernel | None = None,
+             forward: ForwardKernel | None = None) -> Iterator[Rollout]:
     """The node's primitives: the reverse set over its admissible virtual steers, then forward ones if allowed.
 
-    ``kernel`` (:func:`primitive_kernel`) rolls the reverse set out in one CasADi call, the same numbers.
+    ``kernel`` (:func:`primitive_kernel`) rolls the reverse set out in one CasADi call, ``forward``
+    (:func:`forward_kernel`) the forward set, the same numbers.
     """
     steps = primitive_steps(cfg)
     delta_t = virtual_steer_set(x[2] - x[3], cfg.primitives, p)
@@ -32,7 +33,8 @@ def rollouts(x: np.ndarray, cfg: PlannerConfig, p: VehicleParams,
     else:
         yield reverse_rollout(x, delta_t, cfg.speed, cfg.sample_dt, steps, p)
     if cfg.allow_forward:
-        yield forward_rollout(x, cfg.primitives, cfg.speed, cfg.sample_dt, steps, p)
+        yield forward.primitives(x, cfg.speed) if forward is not None else \
+            forward_rollout(x, cfg.primitives, cfg.speed, cfg.sample_dt, steps, p)
 
 
 def primitive_kernel(cfg: PlannerConfig, p: VehicleParams, kernels: SearchKernels) -> DriveKernel:
@@ -40,8 +42,14 @@ def primitive_kernel(cfg: PlannerConfig, p: VehicleParams, kernels: SearchKernel
     return kernels.get(p, cfg.sample_dt, primitive_steps(cfg), cfg.primitives)
 
 
+def forward_kernel(cfg: PlannerConfig, p: VehicleParams, kernels: SearchKernels) -> ForwardKernel:
+    """The one-call (CasADi) rollout of a node's forward primitives under ``cfg``."""
+    return kernels.forward(p, cfg.sample_dt, primitive_steps(cfg), cfg.primitives)
+
+
 def expand(x: np.ndarray, cfg: PlannerConfig, p: VehicleParams, safety: SafetyChecker,
-           log: ExploredLog, kernel: DriveKernel | None = None) -> Iterator[Rollout]:
+           log: ExploredLog, kernel: DriveKernel | None = None,
+           forward: ForwardKernel | None = None) -> Iterator[Rollout]:
     """The admissible branches out of state ``x``, one gear at a time (reverse first), each gear only when asked.
 
     Each gear's admissible branches come as a :class:`Rollout` of those alone (so ``feasible`` is all True).
@@ -49,7 +57,7 @@ def expand(x: np.ndarray, cfg: PlannerConfig, p: VehicleParams, safety: SafetyCh
     the safety checks; every simulated branch goes to ``log``, the refused ones marked. A search that stops
     at a reverse child never simulates (or logs) the forward gear.
     """
-    for roll in rollouts(x, cfg, p, kernel):
+    for roll in rollouts(x, cfg, p, kernel, forward):
         if len(roll.steer) == 0:
             continue
         ok = roll.feasible.copy()

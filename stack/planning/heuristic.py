@@ -4,8 +4,8 @@ The 2-D part is Dijkstra from the goal over the grid cells where the trailer axl
 at least :func:`prune_radius`, which no state the search accepts lacks), 8-connected, at the map's
 resolution, computed once per goal. It knows walls and gaps that a Euclidean distance does not; the pose
 bound knows the trailer's minimum turning radius, which the grid does not: the length of the shortest
-reverse Dubins curve of the trailer when only reverse gear is allowed, else the distance and the heading
-change at that radius. The search uses the maximum of the two.
+reverse Dubins curve of the trailer when only reverse gear is allowed, else of the shortest Reeds-Shepp
+path (forward and reverse, :mod:`~stack.planning.reeds_shepp`). The search uses the maximum of the two.
 """
 
 from __future__ import annotations
@@ -17,12 +17,12 @@ import numpy as np
 from scipy import sparse
 from scipy.sparse.csgraph import dijkstra
 
-from stack.core.angles import wrap_angle
 from stack.core.cells import cell_lookup
 from stack.core.config import PlannerConfig
 from stack.core.grid import DistanceField
 from stack.core.vehicle import VehicleParams
 from stack.planning.dubins import dubins_length
+from stack.planning.reeds_shepp import ReedsShepp
 
 _NEIGHBOURS = ((0, 1, 1.0), (1, 0, 1.0), (1, 1, np.sqrt(2.0)), (1, -1, np.sqrt(2.0)))
 
@@ -41,18 +41,18 @@ class Heuristic:
     """Goal trailer pose (x, y, yaw)."""
     min_radius: float
     """Smallest trailer turning radius [m], for the heading bound."""
-    reverse_only: bool
-    """Whether the trailer only ever reverses, which makes the reverse Dubins length a lower bound."""
+    reeds_shepp: ReedsShepp | None
+    """The forward-and-reverse bound when both gears are allowed; None: the trailer only ever reverses, which
+    makes the reverse Dubins length the bound."""
 
     def __call__(self, xy: np.ndarray, yaw: np.ndarray) -> np.ndarray:
         """Estimated remaining trailer travel [m] for poses ``xy[..., 2]``, ``yaw[...]``."""
         h2d = cell_lookup(self.cost2d, self.origin, self.resolution, xy, np.inf)
-        euclid = np.hypot(xy[..., 0] - self.goal[0], xy[..., 1] - self.goal[1])
-        if self.reverse_only:
+        if self.reeds_shepp is None:
             gx, gy, gyaw = self.goal
             pose = dubins_length(xy[..., 0], xy[..., 1], yaw + np.pi, (gx, gy, gyaw + np.pi), self.min_radius)
         else:
-            pose = np.maximum(euclid, self.min_radius * np.abs(wrap_angle(yaw - self.goal[2])))
+            pose = self.reeds_shepp.lengths(xy[..., 0], xy[..., 1], yaw, self.goal)
         return np.maximum(h2d, pose)
 
 
@@ -111,4 +111,5 @@ def build_heuristic(field: DistanceField, goal_xy_yaw: tuple[float, float, float
     passable[iy, ix] = True  # the goal itself was checked exactly; the grid must not disown it
     cost = grid_dijkstra(passable, (iy, ix), field.resolution)
     cost.setflags(write=False)
-    return Heuristic(field.origin, field.resolution, cost, goal_xy_yaw, min_radius, reverse_only)
+    return Heuristic(field.origin, field.resolution, cost, goal_xy_yaw, min_radius,
+                     None if reverse_only else ReedsShepp(min_radius))

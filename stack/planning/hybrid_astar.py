@@ -10,6 +10,7 @@ and the safety checks live in modules of their own.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -24,13 +25,13 @@ from stack.core.map_context import MapContext
 from stack.core.plan import Plan
 from stack.core.vehicle import VehicleParams
 from stack.core.world import FootprintChecker
-from stack.planning.assemble import ExploredLog, conclude, join_branches
+from stack.planning.assemble import ExploredLog, conclude, join_branches, with_stops
 from stack.planning.cost import cost_to_come, priority, proximity_cost
-from stack.planning.expansion import expand, primitive_kernel
+from stack.planning.expansion import expand, forward_kernel, primitive_kernel
 from stack.planning.goal_test import GoalTest, precise_goal
 from stack.planning.heuristic import Heuristic, build_heuristic, prune_radius
 from stack.planning.node import Node, cell_key
-from stack.planning.drive_kernel import DriveKernel, SearchKernels
+from stack.planning.drive_kernel import DriveKernel, ForwardKernel, SearchKernels
 from stack.planning.safety import SafetyChecker
 from stack.planning.search import Budget, Path, SearchEnd, best_first
 from stack.planning.shot import goal_shot, shot_due, shot_kernel, shot_radii
@@ -58,6 +59,8 @@ class HybridSpace:
     """The CasADi rollout of a node's reverse primitives."""
     shot_kernel: DriveKernel
     """The CasADi rollout of the goal connections' words."""
+    forward: ForwardKernel | None
+    """The CasADi rollout of a node's forward primitives (None when only reverse gear is allowed)."""
 
     def key(self, node: Node) -> tuple[int, int, int, int]:
         """The node's closed-set cell."""
@@ -80,7 +83,7 @@ class HybridSpace:
     def children(self, nodes: list[Node], idx: int) -> Iterator[tuple[Node, float]]:
         """The admissible branches of ``nodes[idx]`` with a finite cost-to-go, each with its priority."""
         node = nodes[idx]
-        for b in expand(node.state, self.cfg, self.vehicle, self.safety, self.log, self.kernel):
+        for b in expand(node.state, self.cfg, self.vehicle, self.safety, self.log, self.kernel, self.forward):
             ends = b.x[:, -1]
             h = self.heuristic(trailer_axle(ends, self.vehicle), ends[:, 3])
             g = cost_to_come(node.g, node.gear, node.steer, b.steer, b.gear, self.cfg)
@@ -130,7 +133,10 @@ def plan_hybrid_astar(world: MapContext, vehicle: VehicleParams, start: StartPos
     space = HybridSpace(cfg, p, safety, heuristic,
                         GoalTest(precise_goal(goal, cfg), safety, cfg.sample_dt, cfg.recheck_substeps, p),
                         radii, log, primitive_kernel(cfg, p, kernels),
-                        shot_kernel(p, cfg.sample_dt, len(radii), kernels))
+                        shot_kernel(p, cfg.sample_dt, len(radii), kernels),
+                        forward_kernel(cfg, p, kernels) if cfg.allow_forward else None)
     root = Node(x0, -1, 0.0, 0.0, 0, x0[None], np.zeros((0, 2)))
     end = best_first(space, root, priority(0.0, h0, cfg), Budget(cfg.max_expansions, cfg.time_budget, clock, t0))
+    if end.path is not None:
+        end = dataclasses.replace(end, path=with_stops(end.path, cfg.sample_dt, p.max_steer_rate))
     return conclude("hybrid_astar", end, cfg.sample_dt, log, clock() - t0)

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from stack.core.vehicle import VehicleParams
-from stack.planning.drive_kernel import DriveKernel
-from stack.planning.primitives import drive, reverse_rollout, virtual_command, virtual_steer_set
+from stack.planning.drive_kernel import DriveKernel, ForwardKernel
+from stack.planning.primitives import drive, forward_rollout, reverse_rollout, virtual_command, virtual_steer_set
 
 P = VehicleParams()
 
@@ -59,3 +59,16 @@ def test_a_kernel_refuses_more_branches_than_it_is_wide():
         kernel.primitives(np.zeros(4), np.zeros(5), 1.0)
     with pytest.raises(ValueError, match="at most 3"):
         kernel.schedule(np.zeros(4), np.zeros((4, 6)), np.ones(4), np.ones((4, 6), dtype=bool))
+
+
+def test_the_forward_kernel_reproduces_the_numpy_forward_primitives_over_random_states():
+    kernel = ForwardKernel.build(P, 0.1, 10, 7)
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        x0, speed = _random_state(rng), rng.uniform(0.3, 1.5)
+        a, b = forward_rollout(x0, 7, speed, 0.1, 10, P), kernel.primitives(x0, speed)
+        np.testing.assert_allclose(b.x, a.x, atol=1e-12)
+        np.testing.assert_allclose(b.u, a.u, atol=1e-15)
+        np.testing.assert_array_equal(b.steer, a.steer)
+        np.testing.assert_array_equal(b.gear, a.gear)
+        np.testing.assert_array_equal(b.feasible, a.feasible)

@@ -9,6 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from stack.core.angles import wrap_angle
+
 from stack.core.cells import cell_lookup
 from stack.core.config import Goal, GoalTolerance, PlannerConfig, StartPose
 from stack.core.geometry import box_polygon
@@ -19,6 +21,7 @@ from stack.core.vehicle import VehicleParams
 from stack.core.world import World
 from stack.planning import clearance_cap
 from stack.planning.dubins import dubins_length
+from stack.planning.reeds_shepp import ReedsShepp
 from stack.planning.heuristic import (
     Heuristic,
     build_heuristic,
@@ -127,17 +130,28 @@ def test_dijkstra_on_the_perpendicular_scenario():
     assert np.isinf(h(np.array([[4.0, -5.0]]), np.array([math.pi / 2]))[0])
 
 
-def test_pose_bound_without_reverse_only_uses_distance_and_heading():
-    h = Heuristic((0.0, 0.0), 1.0, np.zeros((10, 10)), (5.0, 5.0, 0.0), 4.0, reverse_only=False)
-    xy = np.array([[5.0, 5.0], [8.0, 9.0]])
-    out = h(xy, np.array([math.pi / 2, 0.0]))
-    assert out[0] == pytest.approx(4.0 * math.pi / 2)  # on the goal, turned a quarter: r * |dyaw|
-    assert out[1] == pytest.approx(5.0)  # aligned, 3-4-5 away: the distance
+def test_pose_bound_with_both_gears_is_reeds_shepp_between_the_simple_bounds_and_the_reverse_dubins_length():
+    g = (5.0, 5.0, 0.3)
+    both = Heuristic((-50.0, -50.0), 1.0, np.zeros((100, 100)), g, R_MIN, reeds_shepp=ReedsShepp(R_MIN))
+    rng = np.random.default_rng(11)
+    xy = rng.uniform(-15, 15, (200, 2))
+    yaw = rng.uniform(-math.pi, math.pi, 200)
+    out = both(xy, yaw)
+    # Any path turns through the heading change at no more than 1 / R_MIN and covers the distance.
+    simple = np.maximum(np.hypot(xy[:, 0] - g[0], xy[:, 1] - g[1]), R_MIN * np.abs(wrap_angle(yaw - g[2])))
+    assert np.all(out >= simple - 1e-9)
+    # Reverse-only paths are among those Reeds-Shepp picks from, so it is never longer, and often much shorter.
+    reverse = dubins_length(xy[:, 0], xy[:, 1], yaw + math.pi, (g[0], g[1], g[2] + math.pi), R_MIN)
+    assert np.all(out <= reverse + 1e-9)
+    assert np.mean(out < 0.8 * reverse) > 0.3
+    # Straight ahead of or behind the goal on its heading: the distance exactly.
+    line = np.array([[g[0] + d * math.cos(g[2]), g[1] + d * math.sin(g[2])] for d in (-4.0, 6.0)])
+    np.testing.assert_allclose(both(line, np.full(2, g[2])), [4.0, 6.0], rtol=1e-9)
 
 
 def test_reverse_pose_bound_is_the_reverse_dubins_length():
     g = (2.0, -1.0, 0.7)
-    h = Heuristic((-50.0, -50.0), 1.0, np.zeros((100, 100)), g, R_MIN, reverse_only=True)
+    h = Heuristic((-50.0, -50.0), 1.0, np.zeros((100, 100)), g, R_MIN, reeds_shepp=None)
     rng = np.random.default_rng(3)
     xy = rng.uniform(-15, 15, (50, 2))
     yaw = rng.uniform(-math.pi, math.pi, 50)
@@ -182,7 +196,7 @@ def test_reverse_dubins_bound_never_exceeds_a_feasible_reverse_path(open_plans):
         tr, remaining = _remaining_trailer_travel(plan, sc.vehicle)
         # The bound towards where the path really ends, so the path is an exact feasible reverse connection.
         end = (float(tr[-1, 0]), float(tr[-1, 1]), float(plan.x[-1, 3]))
-        pose = Heuristic((-30.0, -30.0), 0.1, np.zeros((600, 600)), end, R_MIN, reverse_only=True)
+        pose = Heuristic((-30.0, -30.0), 0.1, np.zeros((600, 600)), end, R_MIN, reeds_shepp=None)
         h = pose(tr, plan.x[:, 3])
         assert np.all(h <= remaining * (1.0 + POSE_BOUND_SLACK) + 1e-3), (h - remaining).max()
         assert h[0] >= 0.7 * remaining[0]  # and it is a useful bound, not a trivially small one

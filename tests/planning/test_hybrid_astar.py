@@ -268,8 +268,19 @@ def test_goal_in_collision(goal):
 # --- Forward gear -----------------------------------------------------------------------------------------
 
 def _gear_changes(p) -> int:
-    g = p.gear[:-1]
+    g = p.gear[p.gear != 0]
     return int(np.count_nonzero(g[1:] != g[:-1]))
+
+
+def assert_stops_at_every_gear_change(p, vehicle) -> None:
+    """Between legs the rig rests, long enough for the wheels to turn to the next leg's angle at the rate limit."""
+    k = np.flatnonzero(p.gear != 0)
+    for a, b in zip(k[:-1], k[1:]):
+        if p.gear[a] != p.gear[b]:
+            assert b - a >= 2, f"no stop between samples {a} and {b}"
+            rest = p.u[a + 1:b]
+            assert np.all(rest[:, 0] == 0.0) and np.ptp(p.x[a + 1:b + 1], axis=0).max() < 1e-12
+            assert (b - a - 1) * p.dt * vehicle.max_steer_rate >= abs(p.u[b, 1] - p.u[a, 1]) - 1e-9
 
 
 def test_forward_gear_reaches_a_goal_ahead():
@@ -280,10 +291,11 @@ def test_forward_gear_reaches_a_goal_ahead():
     cfg = dataclasses.replace(sc.planner, allow_forward=True, max_expansions=2000)  # measured: 425 expansions
     p = plan_hybrid_astar(_map(sc), sc.vehicle, sc.start, sc.goal, cfg)
     assert_plan_is_sound(sc, p, cfg)
-    assert set(np.unique(p.gear[:-1])) == {-1, 1}
+    assert set(np.unique(p.gear[:-1])) == {-1, 0, 1}
     assert p.gear[0] == 1 and p.gear[-2] == -1  # out forward, back in reverse
     assert _gear_changes(p) == 1
     assert np.all(p.u[p.gear == 1, 0] > 0.0) and np.all(p.u[p.gear == -1, 0] < 0.0)
+    assert_stops_at_every_gear_change(p, sc.vehicle)
 
 
 def test_start_facing_away_from_the_bay_fails_reverse_only():
