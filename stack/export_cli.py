@@ -70,11 +70,12 @@ def recomputed_result(session: LoggedSession, run: LoggedRun, scenario: Scenario
     """The logged run with ``e_ct``, ``e_yaw`` and ``clearance`` recomputed as the live loop computes them.
 
     From the logged true states against the logged plans, piecewise (:func:`plan_segments`; references built with
-    the believed rig, the logged ``vehicle``), with the simulated rig's geometry (:func:`simulated_rig`) and the
-    scenario's map.
+    the believed rig, the logged ``vehicle``), each tick against the leg its delivered speed drove, with the
+    simulated rig's geometry (:func:`simulated_rig`) and the scenario's map.
     """
     e_ct, e_yaw, clearance = tick_errors(run.result.t, run.result.x, plan_segments(session, run), scenario.world,
-                                         session.vehicle, simulated_rig(session, scenario))
+                                         session.vehicle, simulated_rig(session, scenario),
+                                         run.result.u_applied[:, 0], scenario.sim.stop_speed)
     return dataclasses.replace(run.result, e_ct=e_ct, e_yaw=e_yaw, clearance=clearance)
 
 

@@ -15,7 +15,8 @@ from stack.core.config import Goal, ReplanConfig, SimConfig
 from stack.core.goal import in_goal
 from stack.core.plan import Plan
 from stack.core.records import Controller, Diagnostics, Retargetable, RunResult, Sink, StepRecord
-from stack.core.reference import Reference, tracking_errors
+from stack.core.kinematics import trailer_axle
+from stack.core.reference import Reference, next_leg, tracking_errors
 from stack.sim.disturbances import Realisation
 from stack.sim.plant import Plant, PlantState, TickInput
 
@@ -64,7 +65,7 @@ class _ReplanState:
         self.times: list[float] = []
         """When a new plan was adopted."""
 
-    def due(self, t: float, reference: Reference, measured: np.ndarray, last: Diagnostics | None) -> bool:
+    def due(self, t: float, reference: Reference, leg: int, measured: np.ndarray, last: Diagnostics | None) -> bool:
         """Whether to replan now: drifted too far, or the tracker kept missing its clearance margin."""
         r = self.replanning
         if r is None or not r.cfg.enabled or not np.all(np.isfinite(measured)):
@@ -74,7 +75,7 @@ class _ReplanState:
             else 0
         if self.attempts >= cfg.max_replans or t - self.last < cfg.min_interval or t >= reference.duration:
             return False
-        e_ct, e_yaw = tracking_errors(reference, measured, r.believed)
+        e_ct, e_yaw = tracking_errors(reference, measured, r.believed, np.array([leg]))
         drifted = abs(e_ct[0]) > cfg.max_cross_track or abs(e_yaw[0]) > cfg.max_yaw_error
         return drifted or self.slack_ticks >= cfg.slack_ticks
 
@@ -150,7 +151,7 @@ def run(label: str, setup: LoopSetup, controller: Controller, sinks: Iterable[Si
     rows: list[StepRecord] = []
     outcome, last_u, last_diag = "time_limit", np.array([0.0, state.steer]), None
     replans = _ReplanState(replanning if isinstance(controller, Retargetable) else None)
-    k = 0
+    k, leg = 0, 0  # leg: which leg of the plan the rig drives (:func:`stack.core.reference.next_leg`)
     try:
         while k < setup.max_ticks(reference):
             if stop():
@@ -159,14 +160,15 @@ def run(label: str, setup: LoopSetup, controller: Controller, sinks: Iterable[Si
             t = k * dt
             state = _pushed(state, real, k)
             measured = state.x + real.measurement_noise[k]
-            new_plan = replans.attempt(t, measured) if replans.due(t, reference, measured, last_diag) else None
+            new_plan = replans.attempt(t, measured) if replans.due(t, reference, leg, measured, last_diag) else None
             if new_plan is not None:
-                reference = _retarget(controller, new_plan, t, replanning.believed)
+                reference, leg = _retarget(controller, new_plan, t, replanning.believed), 0
             out = controller.step(t, measured)
             u, diag = _checked(out.u, out.diagnostics, last_u)
             tick = _tick_input(real, k)
             speed, wheel = plant.delivered(state, u, tick)
-            e_ct, e_yaw = tracking_errors(reference, state.x, p)
+            leg = next_leg(reference, leg, speed, setup.sim.stop_speed, trailer_axle(state.x, p))
+            e_ct, e_yaw = tracking_errors(reference, state.x, p, np.array([leg]))
             rec = StepRecord(label, k, t, state.x.copy(), measured, u.copy(), np.array([speed, wheel]),
                              reference.state_at(t), float(e_ct[0]), float(e_yaw[0]),
                              float(plant.checker.clearance(state.x)), diag, new_plan)

@@ -12,7 +12,7 @@ from stack.core.goal import goal_errors
 from stack.core.kinematics import trailer_axle
 from stack.core.plan import Plan, PlanStats
 from stack.core.records import RunResult
-from stack.core.reference import Reference, tracking_errors
+from stack.core.reference import Reference, legs_driven, tracking_errors
 from stack.core.vehicle import VehicleParams
 from stack.core.world import FootprintChecker, World
 
@@ -96,13 +96,14 @@ ADOPTION_TOLERANCE_S = 1e-9
 """A tick counts as at or after a segment's start when it is at most this much earlier [s] (float round-off)."""
 
 
-def tick_errors(t: np.ndarray, x: np.ndarray, segments, world: World, believed: VehicleParams,
-                actual: VehicleParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def tick_errors(t: np.ndarray, x: np.ndarray, segments, world: World, believed: VehicleParams, actual: VehicleParams,
+                speed: np.ndarray | None = None, stop_speed: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per tick of the true states ``x[N, 4]`` at ``t[N]``: cross-track error [m], yaw error [rad], clearance [m].
 
     As the live loop computes them: piecewise, each tick against the reference of the last
     :class:`PlanSegment` of ``segments`` (ordered by ``t_start``) adopted at or before it, the first segment also
-    covering any earlier tick. The references are built from the plans with the ``believed`` rig (the one the
+    covering any earlier tick; within a segment, against the leg the delivered rear speeds ``speed[N]`` show the
+    rig driving (:func:`stack.core.reference.legs_driven` at ``stop_speed``), or the whole path without them. The references are built from the plans with the ``believed`` rig (the one the
     planner and the tracker use), while the true rig's trailer position and bodies come from the ``actual`` one
     (the plant's, :func:`stack.core.rig.actual_vehicle`).
     """
@@ -122,9 +123,12 @@ def tick_errors(t: np.ndarray, x: np.ndarray, segments, world: World, believed: 
         if len(ticks) == 0:
             continue
         reference = Reference.from_samples(seg.t, seg.x, seg.u, believed)
+        legs = None if speed is None else legs_driven(reference, np.asarray(speed, dtype=float)[ticks], stop_speed,
+                                                      trailer_axle(x[ticks], actual))
         for j in range(0, len(ticks), _TICK_BLOCK):
-            block = ticks[j:j + _TICK_BLOCK]
-            e_ct[block], e_yaw[block] = tracking_errors(reference, x[block], actual)
+            block = slice(j, j + _TICK_BLOCK)
+            e_ct[ticks[block]], e_yaw[ticks[block]] = tracking_errors(reference, x[ticks[block]], actual,
+                                                                      None if legs is None else legs[block])
     for i in range(0, len(x), _TICK_BLOCK):
         clearance[i:i + _TICK_BLOCK] = checker.clearance(x[i:i + _TICK_BLOCK])
     return e_ct, e_yaw, clearance

@@ -21,12 +21,14 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
+from stack.control.cusp_gate import CuspGate
 from stack.control.observer import ModelErrorObserver
 from stack.control.ocp import TrackingOcp, build_tracking_ocp
 from stack.control.solvers import Backend, make_backend
 from stack.core.config import ControllerConfig
 from stack.core.footprint import DiscCover, disc_cover
 from stack.core.grid import DistanceField
+from stack.core.kinematics import trailer_axle
 from stack.core.records import ControlOutput, Diagnostics
 from stack.core.reference import Reference
 from stack.core.vehicle import VehicleParams
@@ -104,6 +106,7 @@ class NmpcTracker:
         elif problem.vehicle != vehicle or problem.cfg != cfg or (problem.cover is not None) != use_clearance:
             raise ValueError("the tracker problem was built for another vehicle, config or clearance setting")
         self._reference = reference
+        self._gate = CuspGate(reference, cfg.cusp)
         self._vehicle = vehicle
         self._cfg = cfg
         self._field = distance_field
@@ -144,9 +147,14 @@ class NmpcTracker:
 
     def step(self, t: float, measured: np.ndarray) -> ControlOutput:
         """Solve for the command to apply from ``t``; on failure apply the shifted previous solution."""
-        x_ref, u_ref = self._reference.window(t, self._cfg.horizon, self._cfg.dt)
         y = np.asarray(measured, dtype=float).reshape(4)
         valid = bool(np.all(np.isfinite(y)))
+        if valid:
+            tau, until = self._gate.advance(t, trailer_axle(y, self._vehicle),
+                                            0.0 if self._u_prev is None else float(self._u_prev[0]))
+        else:
+            tau, until = self._gate.advance(t, np.full(2, np.inf), 0.0)
+        x_ref, u_ref = self._reference.window(tau, self._cfg.horizon, self._cfg.dt, until)
         if valid:
             y = align_yaws(y, x_ref[0])
             self._observe(t, y)
@@ -186,6 +194,7 @@ class NmpcTracker:
         The next solve starts from a rollout of the new reference, as the first one did.
         """
         self._reference = reference
+        self._gate = CuspGate(reference, self._cfg.cusp)
         self._w = None
         self._lam_x = np.zeros(self._ocp.layout.n_w)
         self._lam_g = np.zeros(self._ocp.layout.n_g)

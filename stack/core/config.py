@@ -194,6 +194,17 @@ class ReplanConfig:
 
 
 @dataclass(frozen=True, slots=True)
+class CuspConfig:
+    """How the tracker's time-indexed reference waits at a change of gear for the rig to get there and stop."""
+
+    tolerance: float = param(0.15, "the rig has reached a cusp when its trailer axle is this close to the planned one "
+                                   "[m]", lo=0.0, hi=10.0)
+    stop_speed: float = param(0.1, "and its commanded speed is at most this [m/s]", lo=0.0, hi=5.0)
+    max_wait: float = param(5.0, "the reference moves on past a cusp the rig has not reached after this long [s]",
+                            lo=0.0, hi=600.0)
+
+
+@dataclass(frozen=True, slots=True)
 class ControllerConfig:
     """The NMPC tracker (multiple shooting, IPOPT by default)."""
 
@@ -237,6 +248,7 @@ class ControllerConfig:
     observer: ObserverConfig = param(ObserverConfig(), "the model-error observer (with estimate_bias)")
     ipopt: IpoptConfig = param(IpoptConfig(), "IPOPT options")
     replan: ReplanConfig = param(ReplanConfig(), "replanning in the closed loop")
+    cusp: CuspConfig = param(CuspConfig(), "waiting at the plan's changes of gear")
 
 
 @dataclass(frozen=True, slots=True)

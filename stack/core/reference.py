@@ -66,17 +66,84 @@ class Reference:
         u[..., 0] = np.where(times >= self.t[-1], 0.0, u[..., 0])
         return u
 
-    def window(self, t0: float, n: int, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """States ``[n + 1, 4]`` and inputs ``[n, 2]`` at ``t0 + k dt``: the reference over a horizon."""
+    def window(self, t0: float, n: int, dt: float, until: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
+        """States ``[n + 1, 4]`` and inputs ``[n, 2]`` at ``t0 + k dt``: the reference over a horizon.
+
+        Beyond ``until`` the window holds the state there at rest (a tracker that has not reached a cusp yet).
+        """
         times = t0 + dt * np.arange(n + 1)
-        return self.state_at(times), self.input_at(times[:-1])
+        x, u = self.state_at(np.minimum(times, until)), self.input_at(np.minimum(times[:-1], until))
+        u[times[:-1] >= until - 1e-9, 0] = 0.0
+        return x, u
+
+    @property
+    def segment_legs(self) -> np.ndarray:
+        """``[N - 1]`` the leg each segment ``x[k] -> x[k + 1]`` belongs to: legs are counted from 0 at each change
+        of gear; a segment at rest belongs to the leg before it."""
+        gear = np.sign(self.u[:-1, 0])
+        moving = gear[gear != 0]
+        change = np.zeros(len(gear), dtype=int)
+        idx = np.flatnonzero(gear != 0)
+        change[idx[1:]] = moving[1:] != moving[:-1]
+        return np.cumsum(change)
+
+    @property
+    def leg_gears(self) -> np.ndarray:
+        """``[L]`` each leg's gear (+1 forward, -1 reverse); one leg of gear 0 for a reference at rest."""
+        gear = np.sign(self.u[:-1, 0])
+        moving = gear[gear != 0].astype(int)
+        if len(moving) == 0:
+            return np.zeros(1, dtype=int)
+        return moving[np.r_[0, np.flatnonzero(moving[1:] != moving[:-1]) + 1]]
+
+    @property
+    def cusps(self) -> np.ndarray:
+        """``[C, 2]`` per change of gear the times [s] the rig arrives at the cusp and drives off again."""
+        gear = np.sign(self.u[:-1, 0])
+        idx = np.flatnonzero(gear != 0)
+        turn = np.flatnonzero(gear[idx[1:]] != gear[idx[:-1]])
+        return np.column_stack((self.t[idx[turn] + 1], self.t[idx[turn + 1]])) if len(turn) else np.zeros((0, 2))
+
+    @property
+    def cusp_xy(self) -> np.ndarray:
+        """``[C, 2]`` the trailer axle's planned position at each cusp."""
+        k = np.rint((self.cusps[:, 0] - self.t[0]) / self.dt).astype(int)
+        return self.trailer_xy[k].reshape(-1, 2)
 
 
-def tracking_errors(ref: Reference, x: np.ndarray, p: VehicleParams) -> tuple[np.ndarray, np.ndarray]:
+CUSP_REACH = 1.0
+"""A rig counts as having left a leg for the next only within this distance [m] of the cusp between them."""
+
+
+def next_leg(ref: Reference, leg: int, speed: float, threshold: float, trailer_xy: np.ndarray) -> int:
+    """The leg the rig is on after driving at ``speed`` (the delivered rear speed) while on ``leg`` with its trailer
+    axle at ``trailer_xy``: the next one once it moves faster than ``threshold`` [m/s] in the next leg's gear
+    within :data:`CUSP_REACH` of the cusp (a tracker nudging backwards at the start is still on the first leg)."""
+    gears = ref.leg_gears
+    if leg + 1 < len(gears) and abs(speed) > threshold and np.sign(speed) == gears[leg + 1]:
+        if np.hypot(*(np.asarray(trailer_xy, dtype=float) - ref.cusp_xy[leg])) <= CUSP_REACH:
+            return leg + 1
+    return leg
+
+
+def legs_driven(ref: Reference, speed: np.ndarray, threshold: float, trailer_xy: np.ndarray) -> np.ndarray:
+    """``[N]`` the leg of each tick of a run whose delivered rear speeds were ``speed[N]`` with the trailer axle at
+    ``trailer_xy[N, 2]`` (:func:`next_leg`)."""
+    out, leg = np.empty(len(speed), dtype=int), 0
+    for i, v in enumerate(np.asarray(speed, dtype=float)):
+        leg = next_leg(ref, leg, v, threshold, trailer_xy[i])
+        out[i] = leg
+    return out
+
+
+def tracking_errors(ref: Reference, x: np.ndarray, p: VehicleParams,
+                    legs: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Signed trailer cross-track error [m] (left of the planned path positive) and trailer yaw error [rad].
 
     Errors are to the nearest point of the planned trailer path (a polyline), not to the time-indexed
-    sample, so a run that lags behind the plan but stays on the path has no cross-track error.
+    sample, so a run that lags behind the plan but stays on the path has no cross-track error. With ``legs``
+    (one per row of ``x``, :func:`legs_driven`), only the segments of that leg count: an out-and-back plan
+    passes the same ground twice, and the rig is measured against the leg it drives.
     """
     x = np.atleast_2d(x)
     pts = trailer_axle(x, p)
@@ -88,7 +155,10 @@ def tracking_errors(ref: Reference, x: np.ndarray, p: VehicleParams) -> tuple[np
     rel = pts[:, None, :] - a[None]  # [M, S, 2]
     s = np.clip(np.sum(rel * d[None], axis=-1) / np.maximum(np.sum(d * d, axis=1), 1e-12), 0.0, 1.0)
     off_all = rel - s[..., None] * d[None]
-    j = np.argmin(np.sum(off_all**2, axis=-1), axis=1)
+    dist2 = np.sum(off_all**2, axis=-1)
+    if legs is not None:
+        dist2 = np.where(ref.segment_legs[None, :] == np.asarray(legs).reshape(-1, 1), dist2, np.inf)
+    j = np.argmin(dist2, axis=1)
     m = np.arange(len(pts))
     s_j, off = s[m, j], off_all[m, j]
     psi_ref = ref.x[j, 3] + s_j * (ref.x[j + 1, 3] - ref.x[j, 3])

@@ -5,7 +5,8 @@ at least :func:`prune_radius`, which no state the search accepts lacks), 8-conne
 resolution, computed once per goal. It knows walls and gaps that a Euclidean distance does not; the pose
 bound knows the trailer's minimum turning radius, which the grid does not: the length of the shortest
 reverse Dubins curve of the trailer when only reverse gear is allowed, else of the shortest Reeds-Shepp
-path (forward and reverse, :mod:`~stack.planning.reeds_shepp`). The search uses the maximum of the two.
+path (forward and reverse, :mod:`~stack.planning.reeds_shepp`) at the radius the goal connections turn at.
+The search uses the maximum of the two.
 """
 
 from __future__ import annotations
@@ -94,8 +95,15 @@ def grid_dijkstra(passable: np.ndarray, goal_cell: tuple[int, int], resolution: 
 
 
 def build_heuristic(field: DistanceField, goal_xy_yaw: tuple[float, float, float], clearance: float,
-                    min_radius: float, reverse_only: bool) -> Heuristic:
+                    min_radius: float, reverse_only: bool, turn_radius: float | None = None) -> Heuristic:
     """Dijkstra over cells with at least ``clearance`` to obstacles, seeded at the goal's cell.
+
+    With both gears (not ``reverse_only``) the pose bound is the Reeds-Shepp length at ``turn_radius``
+    (default ``min_radius``). The search passes the radius its goal connections turn at, about twice the
+    steady-turn ``min_radius``: a trailer turns that tightly only once its hitch has settled into the turn,
+    and at the tight radius the bound calls the poses in front of a bay, facing the wrong way, a few metres
+    from the goal. On the 12 starts facing away from the bay of bench/planner.py (``three_point``) the
+    median expansions went from 5068 (3 of 12 out of a 6000 budget) to 812 (none), measured.
 
     The cost is the eight-connected (octile) grid distance, which overestimates a straight line by up to
     1/cos(22.5 deg) - 1 = 8 %, plus up to a cell diagonal for the cell-centre evaluation. Scaling it down
@@ -112,4 +120,4 @@ def build_heuristic(field: DistanceField, goal_xy_yaw: tuple[float, float, float
     cost = grid_dijkstra(passable, (iy, ix), field.resolution)
     cost.setflags(write=False)
     return Heuristic(field.origin, field.resolution, cost, goal_xy_yaw, min_radius,
-                     None if reverse_only else ReedsShepp(min_radius))
+                     None if reverse_only else ReedsShepp(turn_radius or min_radius))

@@ -124,12 +124,12 @@ def plan_hybrid_astar(world: MapContext, vehicle: VehicleParams, start: StartPos
     reason = invalid_ends(world.checker, x0, start.hitch, goal, p)
     if reason is not None:
         return conclude("hybrid_astar", SearchEnd(None, reason, 0), cfg.sample_dt, log, clock() - t0)
+    radii = shot_radii(p, cfg.shot_steer_fraction)
     heuristic = build_heuristic(world.field, (goal.x, goal.y, goal.yaw), prune_radius(p, cfg, world.field.resolution),
-                                p.trailer_wheelbase / math.tan(p.max_virtual_steer), not cfg.allow_forward)
+                                p.trailer_wheelbase / math.tan(p.max_virtual_steer), not cfg.allow_forward, max(radii))
     h0 = float(heuristic(trailer_axle(x0, p)[None], np.array([x0[3]]))[0])
     if not math.isfinite(h0):
         return conclude("hybrid_astar", SearchEnd(None, "unreachable", 0), cfg.sample_dt, log, clock() - t0)
-    radii = shot_radii(p, cfg.shot_steer_fraction)
     space = HybridSpace(cfg, p, safety, heuristic,
                         GoalTest(precise_goal(goal, cfg), safety, cfg.sample_dt, cfg.recheck_substeps, p),
                         radii, log, primitive_kernel(cfg, p, kernels),

@@ -127,12 +127,43 @@ class _Clearance:
         return body + self.cover.body_excess(self.vehicle)
 
 
-def _as_plan(w: np.ndarray, problem: Problem, search: Plan, dt: float, stages: int) -> Plan:
+MIN_LEG = 0.05
+"""A leg of the refined plan along which the car's rear axle travels less than this [m] is dropped (driven at
+zero speed): the search's small shunts that the refinement found it did not need shrink to nothing but keep
+their gear, and a tracker would be asked to stop and turn back twice for a millimetre."""
+
+
+def _vanishing_legs(speed: np.ndarray, dt: float) -> np.ndarray:
+    """``[N]`` True on the stages of legs (runs of one sign between rests) whose travel is below :data:`MIN_LEG`."""
+    gear = np.where(np.abs(speed) > 1e-6, np.sign(speed), 0)
+    out = np.zeros(len(speed), dtype=bool)
+    k = 0
+    while k < len(gear):
+        if gear[k] == 0:
+            k += 1
+            continue
+        end = k
+        while end < len(gear) and gear[end] == gear[k]:
+            end += 1
+        if np.sum(np.abs(speed[k:end])) * dt < MIN_LEG:
+            out[k:end] = True
+        k = end
+    return out
+
+
+def _as_plan(w: np.ndarray, built: Built, search: Plan, dt: float, stages: int) -> Plan:
     """The first ``stages`` stages of the refined trajectory as a Plan (the rest are the bucket's padding, at
-    rest): row k's command ``(v_k, steer_{k+1})`` holds from ``t_k`` to ``t_{k+1}``."""
-    z, u = problem.unpack(w)
+    rest): row k's command ``(v_k, steer_{k+1})`` holds from ``t_k`` to ``t_{k+1}``. Vanishing legs
+    (:data:`MIN_LEG`) are driven at zero speed and the states replayed from the commands."""
+    z, u = built.problem.unpack(w)
     x, steer = z[:stages + 1, :4], z[:stages + 1, 4]
     commands = np.column_stack((u[:stages, 0], steer[1:]))
+    vanishing = _vanishing_legs(commands[:, 0], dt)
+    if vanishing.any():
+        commands[vanishing, 0] = 0.0
+        padded = np.concatenate((commands, np.tile([0.0, steer[-1]], (built.problem.n - stages, 1))))
+        replayed = np.asarray(built.replay(np.append(x[0], steer[0]), padded.T))[:4, :stages].T
+        x = np.concatenate((x[:1], replayed))
     inputs = np.concatenate((commands, [[0.0, steer[-1]]]))
     speed = inputs[:, 0]
     gear = np.where(np.abs(speed) > 1e-6, np.sign(speed), 0).astype(np.int8)
@@ -208,7 +239,7 @@ def refine(search: Plan, world: MapContext, vehicle: VehicleParams, goal: Goal, 
         solved = w
         if clearance.shortfall(problem.unpack(w)[0][1:, :4], models, margin) <= cfg.linearisation_tolerance:
             break
-    plan = _as_plan(solved, problem, search, dt, moving + extra) if solved is not None else None
+    plan = _as_plan(solved, built, search, dt, moving + extra) if solved is not None else None
     if plan is None:
         reason = f"IPOPT: {status}" if status not in _SOLVED else "non-finite iterate"
     else:

@@ -9,7 +9,7 @@ import pytest
 
 from stack.core.plan import PlanningFailed
 from stack.core.vehicle import VehicleParams
-from stack.planning.assemble import ExploredLog, assemble_plan, conclude, join_branches
+from stack.planning.assemble import ExploredLog, assemble_plan, conclude, join_branches, with_stops
 from stack.planning.search import SearchEnd
 
 
@@ -60,3 +60,22 @@ def test_conclude_raises_with_the_reason_and_what_was_explored():
     assert e.value.stats.planning_time_s == 1.5 and e.value.explored.collided.tolist() == [True, False]
     plan = conclude("paper", SearchEnd(join_branches(ENTRIES, A), "found", 3), 0.1, log, 0.5)
     assert (plan.stats.algorithm, plan.stats.reason, plan.stats.expansions, len(plan.t)) == ("paper", "found", 3, 3)
+
+
+def test_a_gear_change_gets_a_stop_long_enough_to_turn_the_wheels():
+    x = np.arange(7.0)[:, None] * np.ones((1, 4))
+    u = np.array([[1.0, 0.2], [1.0, 0.2], [1.0, 0.2], [-1.0, -0.3], [-1.0, -0.3], [-1.0, -0.3], [0.0, -0.3]])
+    xs, us = with_stops((x, u), 0.1, 0.6)  # 0.5 rad to turn at 0.6 rad/s: 0.83 s, 9 samples
+    assert len(xs) == len(us) == 7 + 9
+    np.testing.assert_array_equal(xs[:4], x[:4])
+    np.testing.assert_array_equal(xs[3:13], np.repeat(x[3:4], 10, axis=0))  # the cusp sample, held
+    np.testing.assert_array_equal(us[3:12], np.tile([0.0, -0.3], (9, 1)))  # at rest, the wheels at the next angle
+    np.testing.assert_array_equal(us[12:], u[3:])
+    np.testing.assert_array_equal(xs[12:], x[3:])
+
+
+def test_a_path_in_one_gear_and_its_final_rest_get_no_stop():
+    x = np.zeros((4, 4))
+    u = np.array([[-1.0, 0.1], [-1.0, 0.2], [-1.0, 0.2], [0.0, 0.2]])
+    xs, us = with_stops((x, u), 0.1, 0.6)
+    assert xs is x and us is u

@@ -306,20 +306,15 @@ def test_start_facing_away_from_the_bay_fails_reverse_only():
     assert e.value.reason in ("budget", "unreachable")
 
 
-@pytest.mark.xfail(strict=True, raises=PlanningFailed, reason=(
-    "BUG/limitation: allow_forward does not find the forward-then-reverse manoeuvre into the perpendicular "
-    "bay from the shipped start turned to yaw 180 deg: 'budget' after 2000 expansions here and after the "
-    "default 20000 (59 s). The explored tree shows the search trapped in front of the bay (trailer axle x "
-    "-3..5 m, y 2.5..5 m, facing the wrong way) where the 2-D cost-to-go is small: with forward allowed the "
-    "pose bound is only max(distance, r*|dyaw|) and the goal connection is reverse-only, so thousands of "
-    "(0.3 m, 5 deg, 5 deg hitch) cells fill there; forward_penalty 1 or heuristic_weight 4 did not help "
-    "within 3000. Fix: a Reeds-Shepp (forward+reverse) pose bound for the trailer and a forward-then-"
-    "reverse analytic expansion (pull forward along the aisle, then the reverse shot)."))
 def test_start_facing_away_from_the_bay_succeeds_with_forward_gear():
     sc = load(SCENARIOS / "perpendicular.yaml")
     away = dataclasses.replace(sc.start, yaw=math.pi)
+    """Pull forward past the bay, stop, reverse the trailer in: the Reeds-Shepp pose bound at the goal connections'
+    radius finds it in 1107 expansions (measured; 'budget' after 20000 with the distance-and-heading bound)."""
     cfg = dataclasses.replace(sc.planner, allow_forward=True, max_expansions=2000)
     p = plan_hybrid_astar(_map(sc), sc.vehicle, away, sc.goal, cfg)
     sc_away = dataclasses.replace(sc, start=away)
     assert_plan_is_sound(sc_away, p, cfg)
-    assert set(np.unique(p.gear[:-1])) == {-1, 1} and _gear_changes(p) >= 1
+    assert set(np.unique(p.gear[:-1])) == {-1, 0, 1} and _gear_changes(p) >= 1
+    assert p.gear[0] == 1 and p.gear[-2] == -1  # it starts forward, as it must, and backs into the bay
+    assert_stops_at_every_gear_change(p, sc.vehicle)

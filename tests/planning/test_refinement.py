@@ -15,7 +15,7 @@ from stack.core.map_context import MapContext
 from stack.core.rig import advance_np
 from stack.planning import clearance_cap
 from stack.planning.hybrid_astar import plan_hybrid_astar
-from stack.planning.refinement import _goal_tolerance, refine
+from stack.planning.refinement import MIN_LEG, _goal_tolerance, _vanishing_legs, refine
 from stack.scenario import load
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -73,3 +73,30 @@ def test_the_refined_plan_keeps_the_search_duration_plus_the_extra_time_whatever
     # The solver's stages are rounded up to a multiple of 20 with rest stages; those are trimmed off again.
     assert len(plan.t) == len(search.t) + extra
     assert plan.refine.refined
+
+
+def test_a_forward_then_reverse_plan_keeps_its_cusp_and_stops_there():
+    sc = load(ROOT / "scenarios" / "three_point.yaml")
+    cfg = sc.planner
+    world = MapContext.build(sc.world, sc.vehicle, clearance_cap(sc.vehicle, cfg))
+    search = plan_hybrid_astar(world, sc.vehicle, sc.start, sc.goal, cfg)
+    plan = refine(search, world, sc.vehicle, sc.goal, cfg.refine, time.perf_counter)
+    assert plan.refine.refined, plan.refine.reason
+    moving = plan.gear[plan.gear != 0]
+    assert moving[0] == 1 and moving[-1] == -1 and np.count_nonzero(np.diff(moving)) == 1  # out, then back
+    cusp = np.flatnonzero(plan.gear == -1)[0]
+    assert plan.gear[cusp - 1] == 0 and plan.u[cusp - 1, 0] == 0.0  # at rest before it drives off in reverse
+    x, steer = plan.x[0], plan.steer[0]
+    for k in range(len(plan.t) - 1):
+        x, steer = advance_np(x, steer, plan.u[k], plan.dt, 10, sc.vehicle)
+    np.testing.assert_allclose(x, plan.x[-1], atol=1e-4)
+
+
+def test_legs_too_short_to_matter_are_found_for_dropping():
+    dt = 0.1
+    speed = np.concatenate((np.full(20, 1.0), np.zeros(5), np.full(3, 1e-3), np.zeros(4), np.full(10, -1.0),
+                            np.full(2, 0.2), [0.0]))
+    out = _vanishing_legs(speed, dt)
+    assert not out[:20].any() and out[25:28].all() and not out[32:42].any()  # 3 mm dropped, 2 m and 1 m kept
+    assert 2 * 0.2 * dt < MIN_LEG and out[42:44].all()  # 4 cm forward at the end: dropped too
+    assert not out[[20, 24, 28, 31, 44]].any()  # the rests are no legs
