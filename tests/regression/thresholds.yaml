@@ -12,6 +12,13 @@
 #                    final <= 0.080 m / 0.61 deg, min clearance >= 1.16 m; replay jackknifes, ratio 8.2 / 7.2 / 7.0
 #   bay_narrow_lane  closed loop RMS 0.069 / 0.072 / 0.074 m, settled 0.033 / 0.043 / 0.043 m, max 0.203 m,
 #                    final <= 0.081 m / 0.87 deg, min clearance >= 0.188 m; replay jackknifes, ratio 7.0 / 5.8 / 6.0
+#   three_point      (measured 2026-12-17, stop 11: forward gear, one cusp) closed loop RMS 0.125 / 0.139 / 0.128 m,
+#                    settled 0.086 / 0.100 / 0.087 m, max 0.338 / 0.393 / 0.360 m, final <= 0.086 m / 0.28 deg,
+#                    min clearance >= 0.129 m; replay jackknifes or collides, ratio 21.8 / 18.9 / 20.5. Its errors
+#                    are larger than the reverse-only scenarios': the 0.2 m initial offset grows to 0.34-0.39 m in the
+#                    first 3 s of the forward pull (a trailer that follows the car can only be corrected through it)
+#                    and the reverse turn into the bay runs at a 46 deg hitch, where the trailer lags the plan by up
+#                    to 0.1 m.
 # Before model error and refinement (stop 8) parallel / perpendicular had RMS <= 0.063 / 0.060 m: the model
 # error (the tracker computes its trailer's position with a hitch offset 5 cm off) and the refined plans' start
 # from rest (the initial offset decays with distance travelled, and a plan that accelerates from rest covers less
@@ -38,3 +45,8 @@ scenarios:
     rms_cross_track_settled_max_m: 0.052
     max_cross_track_max_m: 0.233
     ratio_open_over_closed_min: 4.6
+  three_point:
+    rms_cross_track_max_m: 0.167
+    rms_cross_track_settled_max_m: 0.120
+    max_cross_track_max_m: 0.423
+    ratio_open_over_closed_min: 15.1
