@@ -16,6 +16,7 @@ from stack.planning.paper import plan_paper
 from stack.planning.refinement import refine
 from stack.planning.refinement_problem import RefinementSolvers
 from stack.planning.drive_kernel import SearchKernels
+from stack.planning.heuristic import CostToGoGrids
 from stack.planning.safety import clearance_cap
 
 __all__ = ["PlannerCache", "clearance_cap", "plan"]
@@ -23,7 +24,8 @@ __all__ = ["PlannerCache", "clearance_cap", "plan"]
 
 @dataclass(slots=True)
 class PlannerCache:
-    """What planning builds once and reuses: the search's CasADi rollouts and the refinement's solvers.
+    """What planning builds once and reuses: the search's CasADi rollouts and cost-to-go grids, and the
+    refinement's solvers.
 
     Whoever plans repeatedly owns one (a run and its replans, a benchmark); :meth:`default` compiles the
     refinement into the user's cache directory (see :class:`stack.optim.compiled.CodeCache`).
@@ -31,6 +33,7 @@ class PlannerCache:
 
     refinement: RefinementSolvers = field(default_factory=RefinementSolvers)
     kernels: SearchKernels = field(default_factory=SearchKernels)
+    grids: CostToGoGrids = field(default_factory=CostToGoGrids)
 
     @staticmethod
     def default(notice: Callable[[str], None] = lambda s: None, code: CodeCache | None = None) -> "PlannerCache":
@@ -51,7 +54,7 @@ def plan(world: MapContext, vehicle: VehicleParams, start: StartPose, goal: Goal
     """
     cache = cache if cache is not None else PlannerCache()
     if cfg.algorithm == "hybrid_astar":
-        search = plan_hybrid_astar(world, vehicle, start, goal, cfg, clock, cache.kernels)
+        search = plan_hybrid_astar(world, vehicle, start, goal, cfg, clock, cache.kernels, cache.grids)
     elif cfg.algorithm == "paper":
         return plan_paper(world, vehicle, start, goal, cfg, clock)
     else:

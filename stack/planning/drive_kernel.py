@@ -25,6 +25,7 @@ from stack.core.inverse import rear_speed_for_trailer_speed, steer_for_virtual
 from stack.core.kinematics import casadi_math
 from stack.core.rig import hold_vector
 from stack.core.vehicle import VehicleParams
+from stack.optim.buffered import BufferedFunction
 from stack.planning.primitives import STEER_TOLERANCE, Rollout
 
 
@@ -32,7 +33,7 @@ from stack.planning.primitives import STEER_TOLERANCE, Rollout
 class DriveKernel:
     """``width`` branches of ``chunk`` samples each per call, under per-sample virtual steer and speed."""
 
-    function: ca.Function
+    function: BufferedFunction
     """``(x0[4, W], delta_t[C, W], v_t[C, W], active[C, W]) -> (x[4, W C], u[2, W C], steer_peak[1, W])``."""
     width: int
     """Branches per call W."""
@@ -58,15 +59,15 @@ class DriveKernel:
             xs.append(x)
             us.append(ca.vertcat(v_r, steer))
         one = ca.Function("drive", [x0, delta_t, v_t, active], [ca.horzcat(*xs), ca.horzcat(*us), peak])
-        return DriveKernel(one.map(width), width, chunk, p.max_steer)
+        return DriveKernel(BufferedFunction(one.map(width)), width, chunk, p.max_steer)
 
     def _call(self, x0: np.ndarray, delta_t: np.ndarray, v_t: np.ndarray, active: np.ndarray):
         """One call on ``W`` branches: ``x0[W, 4]``, the rest ``[W, C]`` -> ``(x[W, C, 4], u[W, C, 2], peak[W])``."""
         w, c = self.width, self.chunk
-        xs, us, peak = self.function(x0.T, delta_t.T, v_t.T, active.T)
+        # Column-major [4, W] is C-ordered [W, 4]: the arrays go in as they are.
+        xs, us, peak = self.function(x0, delta_t, v_t, active)
         # Mapped outputs are the branches' blocks side by side: column j C + k is branch j, sample k.
-        return (np.asarray(xs).reshape(4, w, c).transpose(1, 2, 0), np.asarray(us).reshape(2, w, c).transpose(1, 2, 0),
-                np.asarray(peak).ravel())
+        return xs.reshape(w, c, 4), us.reshape(w, c, 2), peak
 
     def primitives(self, x0: np.ndarray, delta_t: np.ndarray, speed: float) -> Rollout:
         """:func:`~stack.planning.primitives.reverse_rollout` of ``delta_t[W]`` from ``x0`` at trailer speed
@@ -109,7 +110,7 @@ class ForwardKernel:
     """:func:`~stack.planning.primitives.forward_rollout` in one CasADi call: ``count`` constant front steers from
     the left limit to the right over ``steps`` samples."""
 
-    function: ca.Function
+    function: BufferedFunction
     """``(x0[4], speed) -> x[4, W S]``, branch j's samples in columns ``j S .. j S + S - 1``."""
     steer: np.ndarray
     """``[W]`` the front steers [rad]."""
@@ -128,13 +129,13 @@ class ForwardKernel:
             for _ in range(steps):
                 x = hold_vector(x, speed, float(delta), dt, p, m)
                 cols.append(x)
-        return ForwardKernel(ca.Function("forward", [x0, speed], [ca.horzcat(*cols)]), steer, steps)
+        return ForwardKernel(BufferedFunction(ca.Function("forward", [x0, speed], [ca.horzcat(*cols)])), steer, steps)
 
     def primitives(self, x0: np.ndarray, speed: float) -> Rollout:
         """The forward primitives from ``x0`` at rear speed ``speed`` (all realisable: the steer is at its limits
         or within)."""
         w, s = len(self.steer), self.steps
-        x = np.asarray(self.function(x0, speed)).reshape(4, w, s).transpose(1, 2, 0)
+        x = self.function(x0, speed)[0].reshape(w, s, 4)
         xs = np.concatenate((np.broadcast_to(x0, (w, 1, 4)), x), axis=1)
         u = np.broadcast_to(np.stack((np.full(w, speed), self.steer), axis=-1)[:, None], (w, s, 2)).copy()
         return Rollout(xs, u, self.steer.copy(), np.ones(w, dtype=np.int8), np.ones(w, dtype=bool))

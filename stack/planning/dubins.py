@@ -1,4 +1,5 @@
-"""Shortest forward paths of bounded curvature (Dubins), used for the trailer's goal connection.
+"""Shortest forward paths of bounded curvature (Dubins) as words with their segments, for the trailer's goal
+connection (OMPL's Dubins, the search's pose bound in :mod:`~stack.planning.curve_length`, gives lengths only).
 
 Reverse travel of the trailer from A to B is forward travel from A to B with both headings turned by
 pi, so one implementation serves.
@@ -7,8 +8,6 @@ pi, so one implementation serves.
 from __future__ import annotations
 
 import math
-
-import numpy as np
 from dataclasses import dataclass
 
 
@@ -85,42 +84,3 @@ def dubins_paths(start: tuple[float, float, float], goal: tuple[float, float, fl
     alpha, beta = _mod2pi(start[2] - th), _mod2pi(goal[2] - th)
     paths = [DubinsPath(w, (a * radius, b * radius, c * radius), radius) for w, a, b, c in _words(alpha, beta, d)]
     return sorted(paths, key=lambda q: q.length)
-
-
-def dubins_length(x: np.ndarray, y: np.ndarray, th: np.ndarray, goal: tuple[float, float, float],
-                  radius: float) -> np.ndarray:
-    """Length of the shortest Dubins path from each pose to ``goal``, vectorised (a lower bound for search)."""
-    dx, dy = goal[0] - x, goal[1] - y
-    d = np.hypot(dx, dy) / radius
-    phi = np.where(d > 0, np.arctan2(dy, dx), th)
-    a = np.mod(th - phi, 2 * np.pi)
-    b = np.mod(goal[2] - phi, 2 * np.pi)
-    sa, sb, ca, cb = np.sin(a), np.sin(b), np.cos(a), np.cos(b)
-    cab = np.cos(a - b)
-    m = lambda v: np.mod(v, 2 * np.pi)  # noqa: E731
-    inf = np.full(np.shape(d), np.inf)
-    out = inf.copy()
-    with np.errstate(invalid="ignore"):
-        p2 = 2 + d * d - 2 * cab + 2 * d * (sa - sb)
-        t = np.arctan2(cb - ca, d + sa - sb)
-        out = np.minimum(out, np.where(p2 >= 0, m(-a + t) + np.sqrt(p2) + m(b - t), inf))
-        p2 = 2 + d * d - 2 * cab + 2 * d * (sb - sa)
-        t = np.arctan2(ca - cb, d - sa + sb)
-        out = np.minimum(out, np.where(p2 >= 0, m(a - t) + np.sqrt(p2) + m(-b + t), inf))
-        p2 = -2 + d * d + 2 * cab + 2 * d * (sa + sb)
-        p = np.sqrt(np.maximum(p2, 0))
-        t = np.arctan2(-ca - cb, d + sa + sb) - np.arctan2(-2.0, p)
-        out = np.minimum(out, np.where(p2 >= 0, m(-a + t) + p + m(-b + t), inf))
-        p2 = d * d - 2 + 2 * cab - 2 * d * (sa + sb)
-        p = np.sqrt(np.maximum(p2, 0))
-        t = np.arctan2(ca + cb, d - sa - sb) - np.arctan2(2.0, p)
-        out = np.minimum(out, np.where(p2 >= 0, m(a - t) + p + m(b - t), inf))
-        tmp = (6.0 - d * d + 2 * cab + 2 * d * (sa - sb)) / 8.0
-        p = m(2 * np.pi - np.arccos(np.clip(tmp, -1, 1)))
-        t = m(a - np.arctan2(ca - cb, d - sa + sb) + p / 2.0)
-        out = np.minimum(out, np.where(np.abs(tmp) <= 1, t + p + m(a - b - t + p), inf))
-        tmp = (6.0 - d * d + 2 * cab + 2 * d * (sb - sa)) / 8.0
-        p = m(2 * np.pi - np.arccos(np.clip(tmp, -1, 1)))
-        t = m(-a - np.arctan2(ca - cb, d + sa - sb) + p / 2.0)
-        out = np.minimum(out, np.where(np.abs(tmp) <= 1, t + p + m(b - a - t + p), inf))
-    return out * radius

@@ -5,7 +5,8 @@ at least :func:`prune_radius`, which no state the search accepts lacks), 8-conne
 resolution, computed once per goal. It knows walls and gaps that a Euclidean distance does not; the pose
 bound knows the trailer's minimum turning radius, which the grid does not: the length of the shortest
 reverse Dubins curve of the trailer when only reverse gear is allowed, else of the shortest Reeds-Shepp
-path (forward and reverse, :mod:`~stack.planning.reeds_shepp`) at the radius the goal connections turn at.
+path (forward and reverse) at the radius the goal connections turn at (both from OMPL,
+:mod:`~stack.planning.curve_length`).
 The search uses the maximum of the two.
 """
 
@@ -13,17 +14,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from dataclasses import field as dataclass_field
 
 import numpy as np
 from scipy import sparse
 from scipy.sparse.csgraph import dijkstra
 
+from stack.core.bounded_cache import BoundedCache
 from stack.core.cells import cell_lookup
 from stack.core.config import PlannerConfig
 from stack.core.grid import DistanceField
 from stack.core.vehicle import VehicleParams
-from stack.planning.dubins import dubins_length
-from stack.planning.reeds_shepp import ReedsShepp
+from stack.planning.curve_length import CurveLength
 
 _NEIGHBOURS = ((0, 1, 1.0), (1, 0, 1.0), (1, 1, np.sqrt(2.0)), (1, -1, np.sqrt(2.0)))
 
@@ -40,20 +42,18 @@ class Heuristic:
     """``[ny, nx]`` obstacle-aware distance to the goal [m], inf where unreachable."""
     goal: tuple[float, float, float]
     """Goal trailer pose (x, y, yaw)."""
-    min_radius: float
-    """Smallest trailer turning radius [m], for the heading bound."""
-    reeds_shepp: ReedsShepp | None
-    """The forward-and-reverse bound when both gears are allowed; None: the trailer only ever reverses, which
-    makes the reverse Dubins length the bound."""
+    pose_bound: CurveLength
+    """The trailer's shortest path to the goal: Reeds-Shepp when both gears are allowed, else Dubins, driven with
+    the headings turned (the trailer only ever reverses)."""
 
     def __call__(self, xy: np.ndarray, yaw: np.ndarray) -> np.ndarray:
         """Estimated remaining trailer travel [m] for poses ``xy[..., 2]``, ``yaw[...]``."""
         h2d = cell_lookup(self.cost2d, self.origin, self.resolution, xy, np.inf)
-        if self.reeds_shepp is None:
-            gx, gy, gyaw = self.goal
-            pose = dubins_length(xy[..., 0], xy[..., 1], yaw + np.pi, (gx, gy, gyaw + np.pi), self.min_radius)
+        gx, gy, gyaw = self.goal
+        if self.pose_bound.both_directions:
+            pose = self.pose_bound.lengths(xy[..., 0], xy[..., 1], yaw, self.goal)
         else:
-            pose = self.reeds_shepp.lengths(xy[..., 0], xy[..., 1], yaw, self.goal)
+            pose = self.pose_bound.lengths(xy[..., 0], xy[..., 1], yaw + np.pi, (gx, gy, gyaw + np.pi))
         return np.maximum(h2d, pose)
 
 
@@ -94,9 +94,34 @@ def grid_dijkstra(passable: np.ndarray, goal_cell: tuple[int, int], resolution: 
     return dist.reshape(ny, nx)
 
 
+@dataclass(slots=True)
+class CostToGoGrids:
+    """2-D cost-to-go grids kept for the next search towards the same goal cell on the same distance field (a
+    run's replans, a benchmark's grid of starts): Dijkstra over a shipped map takes 15-25 ms, more than a
+    search from an easy start (measured)."""
+
+    _built: BoundedCache = dataclass_field(default_factory=lambda: BoundedCache(4))
+
+    def get(self, field: DistanceField, goal_cell: tuple[int, int], clearance: float) -> np.ndarray:
+        """The grid of :func:`build_heuristic` for ``field`` (by identity: the cache holds it, so its id stays its
+        own), the goal's ``(iy, ix)`` and the passability ``clearance``."""
+        key = (id(field), goal_cell, clearance)
+        return self._built.get(key, lambda: (field, _cost_grid(field, goal_cell, clearance)))[1]
+
+
+def _cost_grid(field: DistanceField, goal_cell: tuple[int, int], clearance: float) -> np.ndarray:
+    passable = field.distance >= clearance
+    passable[goal_cell] = True  # the goal itself was checked exactly; the grid must not disown it
+    cost = grid_dijkstra(passable, goal_cell, field.resolution)
+    cost.setflags(write=False)
+    return cost
+
+
 def build_heuristic(field: DistanceField, goal_xy_yaw: tuple[float, float, float], clearance: float,
-                    min_radius: float, reverse_only: bool, turn_radius: float | None = None) -> Heuristic:
-    """Dijkstra over cells with at least ``clearance`` to obstacles, seeded at the goal's cell.
+                    min_radius: float, reverse_only: bool, turn_radius: float | None = None,
+                    grids: CostToGoGrids | None = None) -> Heuristic:
+    """Dijkstra over cells with at least ``clearance`` to obstacles, seeded at the goal's cell (kept in ``grids``
+    for the next search when given).
 
     With both gears (not ``reverse_only``) the pose bound is the Reeds-Shepp length at ``turn_radius``
     (default ``min_radius``). The search passes the radius its goal connections turn at, about twice the
@@ -111,13 +136,10 @@ def build_heuristic(field: DistanceField, goal_xy_yaw: tuple[float, float, float
     bench/planner.py the median expansions went from 105 to 472 (heuristic weights 2-5 did not recover
     it), so the search uses the octile distance as it is; the search is weighted (inflated) anyway.
     """
-    passable = field.distance >= clearance
     gx, gy, _ = goal_xy_yaw
-    ix = int(np.clip(np.floor((gx - field.origin[0]) / field.resolution), 0, passable.shape[1] - 1))
-    iy = int(np.clip(np.floor((gy - field.origin[1]) / field.resolution), 0, passable.shape[0] - 1))
-    passable = passable.copy()
-    passable[iy, ix] = True  # the goal itself was checked exactly; the grid must not disown it
-    cost = grid_dijkstra(passable, (iy, ix), field.resolution)
-    cost.setflags(write=False)
-    return Heuristic(field.origin, field.resolution, cost, goal_xy_yaw, min_radius,
-                     None if reverse_only else ReedsShepp(turn_radius or min_radius))
+    ny, nx = field.distance.shape
+    ix = int(np.clip(np.floor((gx - field.origin[0]) / field.resolution), 0, nx - 1))
+    iy = int(np.clip(np.floor((gy - field.origin[1]) / field.resolution), 0, ny - 1))
+    cost = (grids or CostToGoGrids()).get(field, (iy, ix), clearance)
+    bound = CurveLength(min_radius, False) if reverse_only else CurveLength(turn_radius or min_radius, True)
+    return Heuristic(field.origin, field.resolution, cost, goal_xy_yaw, bound)

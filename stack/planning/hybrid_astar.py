@@ -29,7 +29,7 @@ from stack.planning.assemble import ExploredLog, conclude, join_branches, with_s
 from stack.planning.cost import cost_to_come, priority, proximity_cost
 from stack.planning.expansion import expand, forward_kernel, primitive_kernel
 from stack.planning.goal_test import GoalTest, precise_goal
-from stack.planning.heuristic import Heuristic, build_heuristic, prune_radius
+from stack.planning.heuristic import CostToGoGrids, Heuristic, build_heuristic, prune_radius
 from stack.planning.node import Node, cell_key
 from stack.planning.drive_kernel import DriveKernel, ForwardKernel, SearchKernels
 from stack.planning.safety import SafetyChecker
@@ -111,10 +111,12 @@ def invalid_ends(checker: FootprintChecker, x0: np.ndarray, hitch: float, goal: 
 
 
 def plan_hybrid_astar(world: MapContext, vehicle: VehicleParams, start: StartPose, goal: Goal, cfg: PlannerConfig,
-                      clock: Callable[[], float] = time.perf_counter, kernels: SearchKernels | None = None) -> Plan:
+                      clock: Callable[[], float] = time.perf_counter, kernels: SearchKernels | None = None,
+                      grids: CostToGoGrids | None = None) -> Plan:
     """Plan a reverse (optionally also forward) path; raises :class:`PlanningFailed` with the reason.
 
-    ``kernels`` keeps the CasADi rollouts for the next search (a fresh set when None).
+    ``kernels`` keeps the CasADi rollouts and ``grids`` the 2-D cost-to-go for the next search (fresh ones when
+    None).
     """
     t0 = clock()
     kernels = kernels if kernels is not None else SearchKernels()
@@ -126,7 +128,8 @@ def plan_hybrid_astar(world: MapContext, vehicle: VehicleParams, start: StartPos
         return conclude("hybrid_astar", SearchEnd(None, reason, 0), cfg.sample_dt, log, clock() - t0)
     radii = shot_radii(p, cfg.shot_steer_fraction)
     heuristic = build_heuristic(world.field, (goal.x, goal.y, goal.yaw), prune_radius(p, cfg, world.field.resolution),
-                                p.trailer_wheelbase / math.tan(p.max_virtual_steer), not cfg.allow_forward, max(radii))
+                                p.trailer_wheelbase / math.tan(p.max_virtual_steer), not cfg.allow_forward, max(radii),
+                                grids)
     h0 = float(heuristic(trailer_axle(x0, p)[None], np.array([x0[3]]))[0])
     if not math.isfinite(h0):
         return conclude("hybrid_astar", SearchEnd(None, "unreachable", 0), cfg.sample_dt, log, clock() - t0)

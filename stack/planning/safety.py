@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from stack.core.config import PlannerConfig
-from stack.core.footprint import DiscCover, disc_cover, hitch_limit
+from stack.core.footprint import DiscCover, disc_cover
 from stack.core.map_context import MapContext
 from stack.core.rig import hold
 from stack.core.vehicle import VehicleParams
@@ -48,7 +48,7 @@ class SafetyChecker:
         if world.clearance.cap < need:
             raise ValueError(f"the map's clearance grid is capped at {world.clearance.cap:.2f} m; the planner "
                              f"needs {need:.2f} m (build the MapContext with planning.clearance_cap)")
-        return SafetyChecker(world.checker, cfg.safety_margin, hitch_limit(p),
+        return SafetyChecker(world.checker, cfg.safety_margin, world.hitch_bound,
                              disc_cover(p, cfg.car_discs, cfg.trailer_discs), world.clearance)
 
     def safe(self, x: np.ndarray) -> np.ndarray:

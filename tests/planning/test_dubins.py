@@ -8,7 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from stack.planning.dubins import DubinsPath, dubins_length, dubins_paths
+from stack.planning.curve_length import CurveLength
+from stack.planning.dubins import DubinsPath, dubins_paths
 
 WORDS = {"LSL", "RSR", "LSR", "RSL", "RLR", "LRL"}
 
@@ -103,8 +104,14 @@ def test_paths_are_sorted_shortest_first():
         assert lengths == sorted(lengths)
 
 
+def dubins_length(x, y, yaw, goal, radius):
+    """OMPL's Dubins lengths, the search's pose bound (:class:`CurveLength`)."""
+    return CurveLength(radius, both_directions=False).lengths(x, y, yaw, goal)
+
+
 @pytest.mark.parametrize("radius", RADII)
-def test_vectorised_length_is_the_shortest_word(radius):
+def test_the_pose_bound_s_length_is_our_shortest_word(radius):
+    """OMPL's lengths (the heuristic) and our words (the goal connections) are two implementations of one thing."""
     starts = np.array([s for s, _ in PAIRS])
     for _, goal in PAIRS[:10]:
         got = dubins_length(starts[:, 0], starts[:, 1], starts[:, 2], goal, radius)
@@ -113,7 +120,7 @@ def test_vectorised_length_is_the_shortest_word(radius):
     assert got.shape == (len(starts),)
 
 
-def test_vectorised_length_keeps_the_input_shape():
+def test_the_lengths_keep_the_input_shape():
     x = np.zeros((3, 4))
     out = dubins_length(x, x + 1.0, x, (5.0, 0.0, 0.0), 2.0)
     assert out.shape == (3, 4) and np.all(np.isfinite(out))

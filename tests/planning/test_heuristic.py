@@ -20,8 +20,8 @@ from stack.core.map_context import MapContext
 from stack.core.vehicle import VehicleParams
 from stack.core.world import World
 from stack.planning import clearance_cap
-from stack.planning.dubins import dubins_length
-from stack.planning.reeds_shepp import ReedsShepp
+from stack.planning.curve_length import CurveLength
+from stack.planning.dubins import dubins_paths
 from stack.planning.heuristic import (
     Heuristic,
     build_heuristic,
@@ -132,7 +132,7 @@ def test_dijkstra_on_the_perpendicular_scenario():
 
 def test_pose_bound_with_both_gears_is_reeds_shepp_between_the_simple_bounds_and_the_reverse_dubins_length():
     g = (5.0, 5.0, 0.3)
-    both = Heuristic((-50.0, -50.0), 1.0, np.zeros((100, 100)), g, R_MIN, reeds_shepp=ReedsShepp(R_MIN))
+    both = Heuristic((-50.0, -50.0), 1.0, np.zeros((100, 100)), g, pose_bound=CurveLength(R_MIN, True))
     rng = np.random.default_rng(11)
     xy = rng.uniform(-15, 15, (200, 2))
     yaw = rng.uniform(-math.pi, math.pi, 200)
@@ -141,7 +141,7 @@ def test_pose_bound_with_both_gears_is_reeds_shepp_between_the_simple_bounds_and
     simple = np.maximum(np.hypot(xy[:, 0] - g[0], xy[:, 1] - g[1]), R_MIN * np.abs(wrap_angle(yaw - g[2])))
     assert np.all(out >= simple - 1e-9)
     # Reverse-only paths are among those Reeds-Shepp picks from, so it is never longer, and often much shorter.
-    reverse = dubins_length(xy[:, 0], xy[:, 1], yaw + math.pi, (g[0], g[1], g[2] + math.pi), R_MIN)
+    reverse = CurveLength(R_MIN, False).lengths(xy[:, 0], xy[:, 1], yaw + math.pi, (g[0], g[1], g[2] + math.pi))
     assert np.all(out <= reverse + 1e-9)
     assert np.mean(out < 0.8 * reverse) > 0.3
     # Straight ahead of or behind the goal on its heading: the distance exactly.
@@ -151,11 +151,12 @@ def test_pose_bound_with_both_gears_is_reeds_shepp_between_the_simple_bounds_and
 
 def test_reverse_pose_bound_is_the_reverse_dubins_length():
     g = (2.0, -1.0, 0.7)
-    h = Heuristic((-50.0, -50.0), 1.0, np.zeros((100, 100)), g, R_MIN, reeds_shepp=None)
+    h = Heuristic((-50.0, -50.0), 1.0, np.zeros((100, 100)), g, pose_bound=CurveLength(R_MIN, False))
     rng = np.random.default_rng(3)
     xy = rng.uniform(-15, 15, (50, 2))
     yaw = rng.uniform(-math.pi, math.pi, 50)
-    want = dubins_length(xy[:, 0], xy[:, 1], yaw + math.pi, (g[0], g[1], g[2] + math.pi), R_MIN)
+    want = [dubins_paths((x, y, a + math.pi), (g[0], g[1], g[2] + math.pi), R_MIN)[0].length
+            for (x, y), a in zip(xy, yaw)]
     np.testing.assert_allclose(h(xy, yaw), want, rtol=1e-12)
     # Reversing a trailer that points away from the goal's travel needs more than the distance.
     behind = h(np.array([[g[0] - 3 * math.cos(g[2]), g[1] - 3 * math.sin(g[2])]]), np.array([g[2]]))[0]
@@ -196,7 +197,7 @@ def test_reverse_dubins_bound_never_exceeds_a_feasible_reverse_path(open_plans):
         tr, remaining = _remaining_trailer_travel(plan, sc.vehicle)
         # The bound towards where the path really ends, so the path is an exact feasible reverse connection.
         end = (float(tr[-1, 0]), float(tr[-1, 1]), float(plan.x[-1, 3]))
-        pose = Heuristic((-30.0, -30.0), 0.1, np.zeros((600, 600)), end, R_MIN, reeds_shepp=None)
+        pose = Heuristic((-30.0, -30.0), 0.1, np.zeros((600, 600)), end, pose_bound=CurveLength(R_MIN, False))
         h = pose(tr, plan.x[:, 3])
         assert np.all(h <= remaining * (1.0 + POSE_BOUND_SLACK) + 1e-3), (h - remaining).max()
         assert h[0] >= 0.7 * remaining[0]  # and it is a useful bound, not a trivially small one

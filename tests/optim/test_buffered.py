@@ -1,0 +1,35 @@
+"""A CasADi function called through its buffer (stack.optim.buffered) gives the numbers of a plain call."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from stack.optim.buffered import BufferedFunction
+
+
+def test_a_buffered_call_equals_a_plain_call_with_column_major_arguments_and_fresh_outputs():
+    a, b = ca.SX.sym("a", 3, 2), ca.SX.sym("b")
+    f = ca.Function("f", [a, b], [ca.sin(a) * b, ca.sum1(a)])
+    buffered = BufferedFunction(f)
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        a_val, b_val = rng.normal(size=(3, 2)), rng.normal()
+        # A [3, 2] argument is a C-ordered [2, 3] array: its transpose.
+        got = buffered(a_val.T.copy(), b_val)
+        want = [np.asarray(v) for v in f(a_val, b_val)]
+        np.testing.assert_allclose(got[0], want[0].ravel(order="F"), rtol=1e-15)
+        np.testing.assert_allclose(got[1], want[1].ravel(order="F"), rtol=1e-15)
+    first = buffered(np.ones(6), 1.0)[0]
+    buffered(np.zeros(6), 1.0)
+    assert np.all(first == np.sin(1.0))  # outputs are copies, not views of the buffer
+
+
+def test_a_buffered_call_refuses_a_wrong_number_of_inputs_and_sparse_inputs():
+    a = ca.SX.sym("a", 2)
+    with pytest.raises(TypeError, match="takes 1 inputs"):
+        BufferedFunction(ca.Function("g", [a], [2 * a]))(np.ones(2), np.ones(2))
+    s = ca.SX.sym("s", ca.Sparsity.diag(3))
+    with pytest.raises(ValueError, match="sparse"):
+        BufferedFunction(ca.Function("h", [s], [s * 2]))
