@@ -120,7 +120,9 @@ class PlannerConfig:
     clearance_weight: float = param(2.0, "cost per metre of travel in contact, falling quadratically to 0 at the "
                                          "target [m-equivalent/m]", lo=0.0, hi=1e4)
     recheck_substeps: int = param(5, "sub-steps per sample when the final path is re-checked", lo=1, hi=100)
-    shot_every: int = param(10, "try a goal connection every this many expansions", lo=1, hi=100000)
+    shot_every: int = param(1, "try a goal connection every this many expansions (1: at every one; on the "
+                               "perpendicular grid of bench/planner.py the median search took 105 expansions at 10, "
+                               "8 at 1, measured)", lo=1, hi=100000)
     shot_radius: float = param(12.0, "and at every expansion within this distance of the goal [m]", lo=0.0,
                                hi=1e4)
     shot_steer_fraction: float = param(0.95, "goal connections turn at this fraction of the sharpest virtual "
