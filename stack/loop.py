@@ -115,10 +115,10 @@ def _checked(u, diag: Diagnostics, last_u: np.ndarray) -> tuple[np.ndarray, Diag
     return u, diag
 
 
-def _end(setup: LoopSetup, reference: Reference, state: PlantState, t: float, u: np.ndarray,
+def _end(setup: LoopSetup, reference: Reference, state: PlantState, clearance: float, t: float, u: np.ndarray,
          diag: Diagnostics) -> str | None:
-    """Why the run ends at this tick, or None."""
-    event = setup.plant.event(state) or ("controller_failure" if diag.abort else None)
+    """Why the run ends at this tick (the state's exact ``clearance`` given), or None."""
+    event = setup.plant.event(state, clearance) or ("controller_failure" if diag.abort else None)
     if event is not None:
         return event
     # At a standstill or creeping: a tracker holding the last reference point answers measurement noise with
@@ -169,13 +169,13 @@ def run(label: str, setup: LoopSetup, controller: Controller, sinks: Iterable[Si
             speed, wheel = plant.delivered(state, u, tick)
             leg = next_leg(reference, leg, speed, setup.sim.stop_speed, trailer_axle(state.x, p))
             e_ct, e_yaw = tracking_errors(reference, state.x, p, np.array([leg]))
+            clearance = float(plant.checker.clearance(state.x))
             rec = StepRecord(label, k, t, state.x.copy(), measured, u.copy(), np.array([speed, wheel]),
-                             reference.state_at(t), float(e_ct[0]), float(e_yaw[0]),
-                             float(plant.checker.clearance(state.x)), diag, new_plan)
+                             reference.state_at(t), float(e_ct[0]), float(e_yaw[0]), clearance, diag, new_plan)
             rows.append(rec)
             for s in sinks:
                 s.step(rec)
-            outcome = _end(setup, reference, state, t, u, diag) or outcome
+            outcome = _end(setup, reference, state, clearance, t, u, diag) or outcome
             if outcome != "time_limit":
                 break
             state = plant.step(state, u, tick)

@@ -16,7 +16,7 @@ import numpy as np
 from stack.optim.blocks import plant_function
 from stack.core.vehicle import VehicleParams
 from stack.core.world import FootprintChecker, bounds_clearance
-from stack.core.footprint import body_polygons, self_overlap
+from stack.core.footprint import body_polygons, fold_angle
 
 
 @dataclass(frozen=True, slots=True)
@@ -58,9 +58,13 @@ class Plant:
     """First-order time constant of the steering actuator [s] (a model error; 0: it ramps as commanded)."""
     _advance: ca.Function = field(init=False, repr=False, compare=False)
     """One period of the one rig model (:func:`stack.optim.blocks.plant_function`)."""
+    _fold: float = field(init=False, repr=False, compare=False)
+    """The |hitch| at which the bodies touch (:func:`stack.core.footprint.fold_angle`): self-overlap depends on the
+    hitch alone, so one number found here replaces a polygon test per tick."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_advance", plant_function(self.params, self.period, self.substeps, self.steer_lag))
+        object.__setattr__(self, "_fold", fold_angle(self.params))
 
     def delivered(self, state: PlantState, u_cmd: np.ndarray, tick: TickInput) -> tuple[float, float]:
         """(speed, wheel angle) the rig sees at the start of a period under command ``u_cmd``."""
@@ -74,13 +78,17 @@ class Plant:
                                      tick.rate)).ravel()
         return PlantState(z[:4], float(z[4]))
 
-    def event(self, state: PlantState) -> str | None:
-        """'jackknife' (hitch past its limit or the bodies folded onto each other), 'left_map' or 'collision'."""
+    def event(self, state: PlantState, clearance: float | None = None) -> str | None:
+        """'jackknife' (hitch past its limit or the bodies folded onto each other), 'left_map' or 'collision'.
+
+        ``clearance`` is the state's exact clearance (:meth:`FootprintChecker.clearance`) when the caller has it.
+        """
         x = state.x
-        if abs(x[2] - x[3]) > self.params.max_hitch or bool(self_overlap(x, self.params)):
+        hitch = abs(x[2] - x[3])
+        if hitch > self.params.max_hitch or hitch >= self._fold:
             return "jackknife"
         if float(bounds_clearance(body_polygons(x, self.params), self.checker.world.bounds).min()) < 0.0:
             return "left_map"
-        if float(self.checker.clearance(x)) < 0.0:
+        if (float(self.checker.clearance(x)) if clearance is None else clearance) < 0.0:
             return "collision"
         return None

@@ -5,19 +5,19 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+# The figure is drawn on an Agg canvas of its own, not through pyplot: no global figure manager, no GUI backend,
+# and pyplot's import (0.12 s, measured) stays out of every run.
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import LineCollection
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.collections import LineCollection  # noqa: E402
-
-from stack.core.footprint import car_polygon, trailer_polygon  # noqa: E402
-from stack.core.grid import OccupancyGrid  # noqa: E402
-from stack.core.kinematics import trailer_axle  # noqa: E402
-from stack.core.plan import ExploredTree, Plan  # noqa: E402
-from stack.core.vehicle import VehicleParams  # noqa: E402
-from stack.core.world import World  # noqa: E402
+from stack.core.footprint import car_polygon, trailer_polygon
+from stack.core.grid import OccupancyGrid
+from stack.core.kinematics import trailer_axle
+from stack.core.plan import ExploredTree, Plan
+from stack.core.vehicle import VehicleParams
+from stack.core.world import World
 
 
 def _draw_map(ax, world: World, grid: OccupancyGrid, inflated: OccupancyGrid) -> None:
@@ -107,7 +107,8 @@ def write_summary_png(path: Path, title: str, world: World, grid: OccupancyGrid,
     map_h = 15.0 * (y1 - y0) / (x1 - x0) if wide else 6.5
     heights = ([map_h, map_h] if wide else [map_h]) + [3.6] * (2 if runs else 1)
     total = sum(heights) + 1.0
-    fig = plt.figure(figsize=(15, total))
+    fig = Figure(figsize=(15, total))
+    FigureCanvasAgg(fig)
     # Fixed margins instead of constrained layout, which measured 0.6 s of the figure's 1.5 s.
     gs = fig.add_gridspec(len(heights), 2, height_ratios=heights, left=0.05, right=0.99, bottom=0.5 / total,
                           top=1.0 - 1.0 / total, hspace=0.9 / (sum(heights) / len(heights)), wspace=0.12)
@@ -144,4 +145,3 @@ def write_summary_png(path: Path, title: str, world: World, grid: OccupancyGrid,
         ax.legend(loc="upper left", fontsize=8, ncols=3 if wide else 1)
     fig.suptitle(title, y=1.0 - 0.25 / total, va="top")
     fig.savefig(path, dpi=100)
-    plt.close(fig)

@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from stack.core.footprint import self_overlap
 from stack.core.geometry import box_polygon
 from stack.core.kinematics import state_from_trailer
 from stack.core.rig import hold
@@ -103,3 +104,19 @@ def test_every_disturbance_enters_as_the_numpy_rig_model_applies_it():
                                wheel_offset=tick.steer_offset, rate=tuple(tick.rate), steer_lag=lag)
             np.testing.assert_allclose(s.x, x, atol=1e-12)
             assert s.steer == pytest.approx(float(st), abs=1e-12)
+    # A clearance the caller already measured is used as given.
+    assert pl.event(PlantState(start(), 0.0), clearance=-0.01) == "collision"
+
+
+def test_folded_bodies_are_a_jackknife_exactly_where_the_polygons_overlap():
+    """The plant tests the hitch against the fold angle found once; it must agree with the polygon test."""
+    rig = dataclasses.replace(P, hitch_offset=0.5, max_hitch=math.radians(89.0))  # folds well before 89 deg
+    world = World.build((-30.0, -30.0, 30.0, 30.0), [], 0.1)
+    pl = Plant(rig, 0.1, 10, FootprintChecker.build(world, rig))
+    folded = 0
+    for hitch in np.radians(np.linspace(-88.0, 88.0, 353)):
+        x = state_from_trailer(0.0, 0.0, 0.0, float(hitch), rig)
+        overlap = bool(self_overlap(x, rig))
+        folded += overlap
+        assert (pl.event(PlantState(x, 0.0)) == "jackknife") == overlap, math.degrees(hitch)
+    assert folded > 0
