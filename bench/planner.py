@@ -34,7 +34,7 @@ from stack.core.map_context import MapContext
 from stack.core.plan import PlanningFailed
 from stack.metrics import plan_metrics
 from stack.planning import PlannerCache, clearance_cap, plan
-from stack.scenario import ScenarioError, load
+from stack.scenario import ScenarioError, load, parse
 
 # Start grids: four aisle positions times three lateral offsets with headings, per shipped scenario.
 GRIDS = {
@@ -53,7 +53,49 @@ PAPER_ON_PARALLEL = (
     "The paper's planner on `parallel` is its honest result: it has no clearance-aware cost, no goal connection "
     "beyond its own and a fixed set of three primitives, and the kerbside gap needs a long S-curve of the trailer "
     "that its primitive set reaches only by chance within its {budget:.0f} s wall-time budget (so the count "
-    "depends on the machine's speed as well as on the start). The default planner finds every start.")
+    "depends on the machine's speed as well as on the start). The default planner finds every start. On "
+    "`three_point` (facing away from the bay) reverse gear alone finds only long loops round the aisle, and "
+    "their refinement fails its replay check (a long reverse drive replayed open loop amplifies the solution's "
+    "tolerance-sized gaps: reversing a trailer is unstable), so they stay search paths; both gears pull forward "
+    "and reverse in.")
+
+
+NARROW_BAY_WIDTHS = (3.0, 2.6, 2.4)
+"""Bay widths [m] for the 2.0 m trailer: the shipped perpendicular bay with both neighbours moved inwards."""
+
+
+def narrowed_perpendicular(path: Path, width: float):
+    """``perpendicular.yaml`` with its two neighbouring cars moved to leave a bay ``width`` wide (as
+    tests/planning/test_hybrid_astar.py builds it)."""
+    import yaml
+
+    data = yaml.safe_load(path.read_text())
+    left, right = data["map"]["obstacles"][0]["box"], data["map"]["obstacles"][1]["box"]
+    half_car = 0.5 * right[3]  # the boxes are turned 90 deg, so their 'width' runs along x
+    left[0], right[0] = -(0.5 * width + half_car), 0.5 * width + half_car
+    return parse(data, f"<perpendicular, {width} m bay>", f"bay_{width:.1f}m")
+
+
+def bench_narrow(path: Path, budget: float, cache: PlannerCache) -> list[dict]:
+    """The shipped start into ever narrower bays, reverse gear only (the search alone; each map is new, so the
+    2-D cost-to-go is built inside the timed search)."""
+    rows = []
+    for width in NARROW_BAY_WIDTHS:
+        sc = narrowed_perpendicular(path, width)
+        world = MapContext.build(sc.world, sc.vehicle, clearance_cap(sc.vehicle, sc.planner))
+        cfg = dataclasses.replace(sc.planner, time_budget=budget, refine=dataclasses.replace(sc.planner.refine,
+                                                                                            enabled=False))
+        row = {"width_m": width}
+        try:
+            pl = plan(world, sc.vehicle, sc.start, sc.goal, cfg, cache=cache)
+            row.update(found=True, planning_time_s=pl.stats.planning_time_s, expansions=pl.stats.expansions)
+        except PlanningFailed as e:
+            row.update(found=False, reason=e.reason, planning_time_s=e.stats.planning_time_s,
+                       expansions=e.stats.expansions)
+        print(f"  narrow bay {width:.1f} m: {'ok' if row['found'] else row['reason']} {row['planning_time_s']:.2f} s",
+              file=sys.stderr)
+        rows.append(row)
+    return rows
 
 
 def default_grid(sc) -> list[tuple[float, float, float]]:
@@ -122,7 +164,7 @@ def summarise(rows: list[dict]) -> dict:
     }
 
 
-def markdown(summary: dict, meta: dict) -> str:
+def markdown(summary: dict, meta: dict, narrow: list[dict] | None = None) -> str:
     cols = [("success", "{}"), ("time_median_s", "{:.3f}"), ("time_max_s", "{:.3f}"), ("refined", "{}"),
             ("refine_median_s", "{:.3f}"), ("refine_max_s", "{:.3f}"), ("refine_build_total_s", "{:.1f}"), ("max_steer_rate_deg_s", "{:.1f}"),
             ("expansions_median", "{:.0f}"),
@@ -145,6 +187,12 @@ def markdown(summary: dict, meta: dict) -> str:
     for key, s in summary.items():
         scen, alg = key.split("/")
         lines.append(f"| {scen} | {alg} | " + " | ".join(fmt.format(s[c]) for c, fmt in cols) + " |")
+    if narrow:
+        lines += ["", "Narrow bays: `perpendicular` from its shipped start, both neighbours moved inwards to leave the "
+                  "width given for the 2.0 m trailer; the default planner in reverse gear, the search alone.", "",
+                  "| bay width [m] | found | search time [s] | expansions |", "|---|---|---|---|"]
+        lines += [f"| {r['width_m']:.1f} | {'yes' if r['found'] else r['reason']} | {r['planning_time_s']:.3f} | "
+                  f"{r['expansions']} |" for r in narrow]
     return "\n".join(lines) + "\n"
 
 
@@ -157,7 +205,7 @@ def main() -> int:
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    rows, summary = [], {}
+    rows, summary, narrow = [], {}, []
     cache = PlannerCache.default(lambda s: print(s, file=sys.stderr))
     load_before = load_average()
     for path in sorted(Path(args.scenarios).glob("*.yaml")):
@@ -172,12 +220,15 @@ def main() -> int:
             r = bench_one(sc, world, label, algorithm, allow_forward, budget, cache)
             rows += r
             summary[f"{sc.name}/{label}"] = summarise(r)
+        if sc.name == "perpendicular":
+            narrow = bench_narrow(path, args.budget, cache)
     meta = {"paper_budget_s": args.paper_budget, "when": time.strftime("%Y-%m-%d %H:%M"), "machine": f"{platform.machine()}, {platform.python_version()}",
             "command": command(), "argv": sys.argv, "commit": git_commit(), "load_before": load_before,
             "load_after": load_average(), "max_steer_rate_deg_s": math.degrees(sc.vehicle.max_steer_rate)}
-    (out / "planner.json").write_text(json.dumps({"meta": meta, "summary": summary, "runs": rows}, indent=2) + "\n")
-    (out / "planner.md").write_text(markdown(summary, meta))
-    print(markdown(summary, meta))
+    (out / "planner.json").write_text(json.dumps({"meta": meta, "summary": summary, "runs": rows,
+                                                  "narrow_bays": narrow}, indent=2) + "\n")
+    (out / "planner.md").write_text(markdown(summary, meta, narrow))
+    print(markdown(summary, meta, narrow))
     return 0
 
 

@@ -1,6 +1,7 @@
 # Three-point manoeuvre: the perpendicular bay of perpendicular.yaml, but the rig starts in the aisle facing away
-# from it, past the bay, so no reverse-only path reaches the bay without leaving the map. The planner may pull
-# forward (planner.allow_forward), stop, and reverse the trailer in; the plan has at least one gear change.
+# from it. In reverse gear alone the planner needs a 40-55 m loop round the aisle (found in 3.5-20 s, measured by
+# bench/planner.py); with both gears (planner.allow_forward) the rig pulls forward past the bay, stops, and reverses
+# the trailer in: 21-34 m, the plan has at least one gear change.
 name: three_point
 map:
   bounds: [-12.0, -8.0, 30.0, 12.0]
