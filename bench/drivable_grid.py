@@ -1,7 +1,7 @@
 """Drivable-plans targets over the shipped start grids: the replay with nothing disturbing it, then both runs at
 default disturbances, for every start of every grid in scenarios/sweeps/*_start_grid.yaml.
 
-    python bench/drivable_grid.py [--workers 2] [--grids parallel perpendicular bay_narrow_lane] [--out bench/results]
+    python bench/drivable_grid.py [--workers 2] [--grids parallel perpendicular bay_narrow_lane three_point] [--out bench/results]
 
 Per start: (1) every disturbance off (model error too): how far the open-loop replay ends from the plan's end,
 and the plan's fastest steering; (2) the scenario's default disturbances (seed 0): closed-loop success (goal,
@@ -116,7 +116,7 @@ def markdown(summary: dict, meta: dict) -> str:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--grids", nargs="+", default=["parallel", "perpendicular", "bay_narrow_lane"])
+    ap.add_argument("--grids", nargs="+", default=["parallel", "perpendicular", "bay_narrow_lane", "three_point"])
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results")
     args = ap.parse_args()
     tasks = []
