@@ -74,6 +74,8 @@ class RefineConfig:
                               hi=60.0)
     substeps: int = param(2, "RK4 steps per period of the refinement's rig model", lo=1, hi=100)
     check_substeps: int = param(10, "RK4 steps per period of the replay that checks the result", lo=1, hi=1000)
+    replay_tolerance: float = param(0.02, "the replay of the refined inputs (whose states become the plan) may leave "
+                                          "the solution's states by this much [m, rad]", lo=0.0, hi=1.0)
     car_discs: int = param(8, "discs covering the car body in the clearance rows", lo=1, hi=50)
     trailer_discs: int = param(6, "discs covering the trailer body in the clearance rows", lo=1, hi=50)
     margin_gain: float = param(0.1, "where the search path has less than the margin, ask this much more than it "

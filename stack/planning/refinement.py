@@ -18,8 +18,9 @@ The distance field enters as affine models at the discs (:mod:`stack.planning.re
 plan-specific quantity is a parameter, so the solver is built, and compiled, once per shape). IPOPT starts
 from the search path; the models are remade at its solution and the problem solved again while they promised
 more clearance than the field gives. Whatever IPOPT returns is accepted only when a re-simulation of its
-inputs through the plant's integration stays on its states, keeps the exact footprints clear of the map,
-respects the hitch bound and ends in the goal; otherwise the search path is kept and the reason is returned.
+inputs through the plant's integration stays within ``replay_tolerance`` of its states (the replayed states
+are the plan), keeps the exact footprints clear of the map, respects the hitch bound and ends in the goal;
+otherwise the search path is kept and the reason is returned.
 """
 
 from __future__ import annotations
@@ -174,21 +175,37 @@ def _as_plan(w: np.ndarray, built: Built, search: Plan, dt: float, stages: int) 
     return Plan(t, x, inputs, gear, search.explored, search.stats, steer=steer)
 
 
-def check_drivable(plan: Plan, world: MapContext, goal: Goal, vehicle: VehicleParams, built: Built) -> str | None:
-    """Why ``plan`` is not drivable as it stands (None when it is): replayed through the plant's integration
-    (``built.replay``, limits applied) its states must be reproduced, the exact footprints clear by the floor,
-    the hitch within its bound and the end in the goal."""
+def replayed(plan: Plan, built: Built) -> tuple[Plan, float]:
+    """``plan`` with its states replaced by the plant's replay of its inputs (``built.replay``, limits applied),
+    and how far [m, rad] the replay left the solution's states.
+
+    The solution's states come from the refinement's coarser integration; reversing a trailer is unstable, so
+    over a long reverse drive their small differences grow (to centimetres over 40-55 m of reverse loops,
+    measured). The replayed states are what the rig does with these inputs, so they are the plan.
+    """
     n = built.problem.n
     steps = len(plan.t) - 1
     commands = np.concatenate((plan.u[:steps], np.tile([0.0, plan.steer[-1]], (n - steps, 1))))
-    z = np.asarray(built.replay(np.append(plan.x[0], plan.steer[0]), commands.T))[:4, :steps].T
-    drift = float(np.abs(z - plan.x[1:]).max())
-    if drift > 1e-3:
+    z = np.asarray(built.replay(np.append(plan.x[0], plan.steer[0]), commands.T))[:5, :steps].T
+    drift = float(np.abs(z[:, :4] - plan.x[1:]).max())
+    x, steer = np.concatenate((plan.x[:1], z[:, :4])), np.concatenate((plan.steer[:1], z[:, 4]))
+    for a in (x, steer):
+        a.setflags(write=False)
+    return dataclasses.replace(plan, x=x, steer=steer), drift
+
+
+def check_drivable(plan: Plan, world: MapContext, goal: Goal, vehicle: VehicleParams, built: Built,
+                   drift: float = 0.0) -> str | None:
+    """Why ``plan`` (:func:`replayed`, ``drift`` from the solution) is not drivable as it stands (None when it is):
+    the replay stays within the refinement's ``replay_tolerance`` of the solution, the exact footprints clear by
+    the floor, the hitch within its bound and the end in the goal."""
+    cfg = built.problem.shape.cfg
+    if drift > cfg.replay_tolerance:
         return f"its inputs do not reproduce its states (drift {drift:.2g})"
     hitch = np.abs(plan.x[:, 2] - plan.x[:, 3]).max()
     if hitch > built.hitch_bound + 1e-6:
         return f"hitch {math.degrees(hitch):.1f} deg beyond the bound"
-    floor = built.problem.shape.cfg.clearance_floor
+    floor = cfg.clearance_floor
     clear = float(world.checker.clearance(plan.x).min())
     if clear < floor:
         return f"footprint clearance {clear:.3f} m below the floor {floor:.3f} m"
@@ -243,7 +260,8 @@ def refine(search: Plan, world: MapContext, vehicle: VehicleParams, goal: Goal, 
     if plan is None:
         reason = f"IPOPT: {status}" if status not in _SOLVED else "non-finite iterate"
     else:
-        reason = check_drivable(plan, world, goal, vehicle, built)
+        plan, drift = replayed(plan, built)
+        reason = check_drivable(plan, world, goal, vehicle, built, drift)
     elapsed = clock() - t0
     if reason is not None:
         return _with_refine(search, RefineStats(False, reason, elapsed, iterations, build))

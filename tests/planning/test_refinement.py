@@ -100,3 +100,21 @@ def test_legs_too_short_to_matter_are_found_for_dropping():
     assert not out[:20].any() and out[25:28].all() and not out[32:42].any()  # 3 mm dropped, 2 m and 1 m kept
     assert 2 * 0.2 * dt < MIN_LEG and out[42:44].all()  # 4 cm forward at the end: dropped too
     assert not out[[20, 24, 28, 31, 44]].any()  # the rests are no legs
+
+
+def test_a_long_reverse_loop_is_refined_and_its_states_are_the_replay_of_its_inputs():
+    """Reverse gear alone from a start facing away from the bay: a 39 m loop round the aisle. The refinement's
+    coarser integration and the plant's part by 1.4 mm over it (measured; reversing is unstable, so the gap
+    grows along the way); the plan's states are the plant's replay of its inputs, exactly."""
+    sc = load(ROOT / "scenarios" / "three_point.yaml")
+    cfg = dataclasses.replace(sc.planner, allow_forward=False)
+    start = dataclasses.replace(sc.start, x=18.0, y=4.5)
+    world = MapContext.build(sc.world, sc.vehicle, clearance_cap(sc.vehicle, cfg))
+    search = plan_hybrid_astar(world, sc.vehicle, start, sc.goal, cfg)
+    assert np.all(search.gear[:-1] == -1)
+    plan = refine(search, world, sc.vehicle, sc.goal, cfg.refine, time.perf_counter)
+    assert plan.refine.refined, plan.refine.reason
+    x, steer = plan.x[0], plan.steer[0]
+    for k in range(len(plan.t) - 1):
+        x, steer = advance_np(x, steer, plan.u[k], plan.dt, cfg.refine.check_substeps, sc.vehicle)
+        np.testing.assert_allclose(x, plan.x[k + 1], atol=1e-9)
