@@ -103,8 +103,10 @@ def run(args, interrupt: "_Interrupt") -> int:
         print(f"no plan: {pm['reason']} ({pm['expansions']} expansions, {pm['planning_time_s']:.2f} s)",
               file=sys.stderr)
         return EXIT_NO_PLAN
+    gears = pm.get("gear_changes", 0)
+    gear_note = f", {gears} change{'s' if gears != 1 else ''} of gear" if gears else ""
     print(f"plan: {pm['algorithm']}, {pm['planning_time_s']:.2f} s, {pm['expansions']} expansions, "
-          f"{pm['length_m']:.1f} m, goal error {pm['goal_position_error_m']:.3f} m / "
+          f"{pm['length_m']:.1f} m{gear_note}, goal error {pm['goal_position_error_m']:.3f} m / "
           f"{pm['goal_yaw_error_deg']:.2f} deg, min clearance {pm['min_clearance_m']:.2f} m, "
           f"max |hitch| {pm['max_abs_hitch_deg']:.1f} deg")
     if pm.get("refined"):

@@ -44,6 +44,13 @@ def _draw_tree(ax, tree: ExploredTree) -> None:
         ax.add_collection(LineCollection(hit, colors="tab:red", linewidths=0.4, alpha=0.25))
 
 
+def _cusp_samples(plan: Plan) -> np.ndarray:
+    """Indices of the samples where the plan stops to change gear (the first sample at rest after a leg)."""
+    moving = np.flatnonzero(plan.gear != 0)
+    turn = np.flatnonzero(plan.gear[moving[1:]] != plan.gear[moving[:-1]])
+    return moving[turn] + 1
+
+
 def _draw_bodies(ax, plan: Plan, p: VehicleParams, every_s: float = 1.5) -> None:
     step = max(1, int(round(every_s / max(plan.dt, 1e-9))))
     idx = list(range(0, len(plan.t), step))
@@ -131,6 +138,10 @@ def write_summary_png(path: Path, title: str, world: World, grid: OccupancyGrid,
             st = trailer_axle(plan.search.x, p)
             ax_path.plot(st[:, 0], st[:, 1], color="0.5", lw=1.0, ls=":", label="trailer axle (search path)")
         ax_path.plot(tr[:, 0], tr[:, 1], color="tab:green", lw=1.4, label="trailer axle (plan)")
+        cusps = _cusp_samples(plan)
+        if len(cusps):
+            ax_path.plot(tr[cusps, 0], tr[cusps, 1], "D", color="tab:red", ms=6, zorder=6,
+                         label="change of gear (trailer axle)")
         ax_path.plot(plan.x[:, 0], plan.x[:, 1], color="tab:orange", lw=1.4, label="car rear axle (plan)")
         for (label, run), color in zip((runs or {}).items(), ("tab:blue", "tab:purple")):
             ax_path.plot(run["trailer_xy"][:, 0], run["trailer_xy"][:, 1], lw=1.8, ls="--", color=color,
