@@ -35,10 +35,14 @@ class LoopSetup:
     """Where the trailer must end."""
     sim: SimConfig
     """Stop rules."""
+    cusp_wait: float = 0.0
+    """How long a tracker may wait at each of the plan's cusps [s] (``controller.cusp.max_wait``): its reference
+    then runs late by up to that much per cusp."""
 
     def max_ticks(self, reference: Reference) -> int:
-        """Ticks until the time limit: the reference's end plus the settle time, capped."""
-        horizon = min(reference.duration + self.sim.settle_time, self.sim.time_limit)
+        """Ticks until the time limit: the reference's end plus the settle time and the waits at its cusps, capped."""
+        horizon = min(reference.duration + self.sim.settle_time + len(reference.cusps) * self.cusp_wait,
+                      self.sim.time_limit)
         return min(int(np.ceil(horizon / self.plant.period)) + 1, self.realisation.ticks)
 
 

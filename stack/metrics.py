@@ -10,7 +10,7 @@ import numpy as np
 from stack.core.config import Goal
 from stack.core.goal import goal_errors
 from stack.core.kinematics import trailer_axle
-from stack.core.plan import Plan, PlanStats
+from stack.core.plan import Plan, PlanStats, cusp_samples
 from stack.core.records import RunResult
 from stack.core.reference import Reference, legs_driven, tracking_errors
 from stack.core.vehicle import VehicleParams
@@ -32,7 +32,6 @@ def plan_metrics(plan: Plan, goal: Goal, vehicle: VehicleParams, checker: Footpr
     """The ``plan`` object of metrics.json for a found plan."""
     pos, yaw = goal_errors(plan.x[-1], goal, vehicle)
     hitch = plan.x[:, 2] - plan.x[:, 3]
-    gears = plan.gear[plan.gear != 0]
     return {
         "found": True,
         "algorithm": plan.stats.algorithm,
@@ -42,7 +41,7 @@ def plan_metrics(plan: Plan, goal: Goal, vehicle: VehicleParams, checker: Footpr
         "primitives": plan.stats.generated,
         "duration_s": float(plan.t[-1]),
         "length_m": path_length(trailer_axle(plan.x, vehicle)),
-        "gear_changes": int(np.count_nonzero(np.diff(gears))) if len(gears) else 0,
+        "gear_changes": len(cusp_samples(plan.gear)),
         "goal_position_error_m": float(pos),
         "goal_yaw_error_deg": math.degrees(float(yaw)),
         "max_abs_hitch_deg": math.degrees(float(np.abs(hitch).max())),

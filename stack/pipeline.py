@@ -74,9 +74,11 @@ def _loop_setup(sc: Scenario, world: MapContext, rig: VehicleParams, reference: 
     period = sc.controller.dt
     plant = Plant(rig, period, sc.sim.substeps, world.checker_for(rig), sc.disturbances.model_error.steer_lag)
     # Room for replans to lengthen the run (each kind's samples do not depend on how many are drawn).
-    ticks = int(np.ceil(min(3.0 * (reference.duration + sc.sim.settle_time), sc.sim.time_limit) / period)) + 2
+    wait = sc.controller.cusp.max_wait
+    horizon = reference.duration + sc.sim.settle_time + len(reference.cusps) * wait
+    ticks = int(np.ceil(min(3.0 * horizon, sc.sim.time_limit) / period)) + 2
     realisation = realise(sc.disturbances, ticks, period, np.random.SeedSequence(seed))
-    return LoopSetup(reference, plant, realisation, sc.goal, sc.sim)
+    return LoopSetup(reference, plant, realisation, sc.goal, sc.sim, wait)
 
 
 def start_from_state(x: np.ndarray, vehicle: VehicleParams) -> StartPose | None:

@@ -133,3 +133,13 @@ def test_a_controller_that_cannot_retarget_is_never_replanned_for():
     res = run("closed_loop", setup(dataclasses.replace(NONE, initial_offset=0.8)), OpenLoopReplay(REF), [],
               replanning=_replanning(3, calls))
     assert calls == [] and len(res.replan_times) == 0
+
+
+def test_the_run_gets_room_to_wait_at_each_cusp(out_and_back):
+    """A tracker may hold its reference at a cusp for controller.cusp.max_wait: the run's tick budget allows it."""
+    ref = out_and_back()
+    long_enough = realise(NONE, 400, 0.1, np.random.SeedSequence(0))
+    plain = dataclasses.replace(setup(), reference=ref, realisation=long_enough)
+    waiting = dataclasses.replace(plain, cusp_wait=5.0)
+    assert len(ref.cusps) == 1 and waiting.max_ticks(ref) < long_enough.ticks
+    assert waiting.max_ticks(ref) == plain.max_ticks(ref) + 50  # 5 s at 0.1 s

@@ -40,7 +40,7 @@ class CuspGate:
         command drove it at ``speed``."""
         tau = t - self._lag
         if self._next < len(self._cusps):
-            arrive = float(self._cusps[self._next, 0])
+            arrive = float(self._cusps[self._next])
             if tau >= arrive - 1e-9:
                 self._held_since = t if self._held_since is None else self._held_since
                 gap = math.hypot(*(np.asarray(trailer_xy, dtype=float) - self._cusp_xy[self._next]))
@@ -49,5 +49,5 @@ class CuspGate:
                 self._lag, tau = t - arrive, arrive
                 if reached or t - self._held_since >= self._cfg.max_wait:
                     self._next, self._held_since = self._next + 1, None
-        until = float(self._cusps[self._next, 0]) if self._next < len(self._cusps) else math.inf
+        until = float(self._cusps[self._next]) if self._next < len(self._cusps) else math.inf
         return tau, until

@@ -122,9 +122,10 @@ class PlannerConfig:
     clearance_weight: float = param(2.0, "cost per metre of travel in contact, falling quadratically to 0 at the "
                                          "target [m-equivalent/m]", lo=0.0, hi=1e4)
     recheck_substeps: int = param(5, "sub-steps per sample when the final path is re-checked", lo=1, hi=100)
-    shot_every: int = param(1, "try a goal connection every this many expansions (1: at every one; on the "
-                               "perpendicular grid of bench/planner.py the median search took 105 expansions at 10, "
-                               "8 at 1, measured)", lo=1, hi=100000)
+    # 1 by default: on the perpendicular grid of bench/planner.py the median search took 105 expansions at 10 and
+    # 8 at 1 (measured 2026-12-17); a connection that fails costs about one expansion.
+    shot_every: int = param(1, "try a goal connection every this many expansions (1: at every one)", lo=1,
+                            hi=100000)
     shot_radius: float = param(12.0, "and at every expansion within this distance of the goal [m]", lo=0.0,
                                hi=1e4)
     shot_steer_fraction: float = param(0.95, "goal connections turn at this fraction of the sharpest virtual "
@@ -132,7 +133,7 @@ class PlannerConfig:
     goal_position: float = param(0.1, "goal connections must end this close (and within the scenario's "
                                       "tolerance) [m]", lo=0.001, hi=10.0)
     goal_yaw: float = param(2.0, "and within this trailer heading error", deg=True, lo=0.01, hi=180.0)
-    allow_forward: bool = param(False, "both gears: forward primitives (the car leads), a Reeds-Shepp pose bound and a "
+    allow_forward: bool = param(False, "both gears: forward primitives (the car leads), a Reeds-Shepp cost-to-go and a "
                                        "stop at each change of gear, for starts that reverse alone cannot get from")
     forward_penalty: float = param(2.0, "cost multiplier on forward travel", lo=1.0, hi=100.0)
     gear_change_penalty: float = param(5.0, "cost of a change of gear [m]", lo=0.0, hi=1e4)

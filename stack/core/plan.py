@@ -6,6 +6,32 @@ from dataclasses import dataclass
 
 import numpy as np
 
+REST_SPEED = 1e-6
+"""A speed at or below this [m/s] is rest: an optimiser's solution sits within its tolerance of a zero bound."""
+
+
+def gears_of(speed: np.ndarray) -> np.ndarray:
+    """``[N]`` the gear of each speed: +1 forward, -1 reverse, 0 at rest (|v| <= :data:`REST_SPEED`)."""
+    speed = np.asarray(speed, dtype=float)
+    return np.where(np.abs(speed) > REST_SPEED, np.sign(speed), 0).astype(np.int8)
+
+
+def cusp_samples(gear: np.ndarray) -> np.ndarray:
+    """Indices of the samples where the rig arrives at a change of gear: the sample after the last one driven in
+    the old gear (rests in between belong to neither leg). ``gear[k]`` is the gear from sample k to k + 1."""
+    moving = np.flatnonzero(gear != 0)
+    turn = np.flatnonzero(gear[moving[1:]] != gear[moving[:-1]])
+    return moving[turn] + 1
+
+
+def leg_gears(gear: np.ndarray) -> np.ndarray:
+    """``[L]`` the gear of each leg (a run of one gear between changes, rests ignored); ``[0]`` when it never
+    moves."""
+    moving = gear[gear != 0].astype(int)
+    if len(moving) == 0:
+        return np.zeros(1, dtype=int)
+    return moving[np.r_[0, np.flatnonzero(moving[1:] != moving[:-1]) + 1]]
+
 
 @dataclass(frozen=True, slots=True)
 class ExploredTree:

@@ -8,6 +8,7 @@ import numpy as np
 
 from stack.core.angles import wrap_angle
 from stack.core.kinematics import trailer_axle
+from stack.core.plan import cusp_samples, gears_of, leg_gears
 from stack.core.vehicle import VehicleParams
 
 
@@ -77,53 +78,62 @@ class Reference:
         return x, u
 
     @property
+    def gears(self) -> np.ndarray:
+        """``[N - 1]`` the gear of each segment ``x[k] -> x[k + 1]`` (:func:`stack.core.plan.gears_of`)."""
+        return gears_of(self.u[:-1, 0])
+
+    @property
     def segment_legs(self) -> np.ndarray:
-        """``[N - 1]`` the leg each segment ``x[k] -> x[k + 1]`` belongs to: legs are counted from 0 at each change
-        of gear; a segment at rest belongs to the leg before it."""
-        gear = np.sign(self.u[:-1, 0])
-        moving = gear[gear != 0]
+        """``[N - 1]`` the leg each segment belongs to: legs are counted from 0 at each change of gear; a segment at
+        rest belongs to the leg before it."""
+        gear = self.gears
+        moving = np.flatnonzero(gear != 0)
         change = np.zeros(len(gear), dtype=int)
-        idx = np.flatnonzero(gear != 0)
-        change[idx[1:]] = moving[1:] != moving[:-1]
+        change[moving[1:][gear[moving[1:]] != gear[moving[:-1]]]] = 1  # the first segment driven in a new gear
         return np.cumsum(change)
 
     @property
     def leg_gears(self) -> np.ndarray:
         """``[L]`` each leg's gear (+1 forward, -1 reverse); one leg of gear 0 for a reference at rest."""
-        gear = np.sign(self.u[:-1, 0])
-        moving = gear[gear != 0].astype(int)
-        if len(moving) == 0:
-            return np.zeros(1, dtype=int)
-        return moving[np.r_[0, np.flatnonzero(moving[1:] != moving[:-1]) + 1]]
+        return leg_gears(self.gears)
 
     @property
     def cusps(self) -> np.ndarray:
-        """``[C, 2]`` per change of gear the times [s] the rig arrives at the cusp and drives off again."""
-        gear = np.sign(self.u[:-1, 0])
-        idx = np.flatnonzero(gear != 0)
-        turn = np.flatnonzero(gear[idx[1:]] != gear[idx[:-1]])
-        return np.column_stack((self.t[idx[turn] + 1], self.t[idx[turn + 1]])) if len(turn) else np.zeros((0, 2))
+        """``[C]`` the times [s] at which the rig arrives at each change of gear."""
+        return self.t[cusp_samples(self.gears)]
 
     @property
     def cusp_xy(self) -> np.ndarray:
-        """``[C, 2]`` the trailer axle's planned position at each cusp."""
-        k = np.rint((self.cusps[:, 0] - self.t[0]) / self.dt).astype(int)
-        return self.trailer_xy[k].reshape(-1, 2)
+        """``[C, 2]`` the trailer axle's planned position at each change of gear."""
+        return self.trailer_xy[cusp_samples(self.gears)].reshape(-1, 2)
 
 
 CUSP_REACH = 1.0
-"""A rig counts as having left a leg for the next only within this distance [m] of the cusp between them."""
+"""A rig counts as having left a leg for the next within this distance [m] of the cusp between them, or once it is
+nearer the next leg than the rest of its own."""
 
 
 def next_leg(ref: Reference, leg: int, speed: float, threshold: float, trailer_xy: np.ndarray) -> int:
     """The leg the rig is on after driving at ``speed`` (the delivered rear speed) while on ``leg`` with its trailer
-    axle at ``trailer_xy``: the next one once it moves faster than ``threshold`` [m/s] in the next leg's gear
-    within :data:`CUSP_REACH` of the cusp (a tracker nudging backwards at the start is still on the first leg)."""
+    axle at ``trailer_xy``: the next one once it moves faster than ``threshold`` [m/s] in the next leg's gear, near
+    the cusp (:data:`CUSP_REACH`) or nearer the next leg than its own (a rig released from a cusp it never reached);
+    a tracker nudging backwards at the start is still on the first leg."""
     gears = ref.leg_gears
-    if leg + 1 < len(gears) and abs(speed) > threshold and np.sign(speed) == gears[leg + 1]:
-        if np.hypot(*(np.asarray(trailer_xy, dtype=float) - ref.cusp_xy[leg])) <= CUSP_REACH:
-            return leg + 1
-    return leg
+    if leg + 1 >= len(gears) or abs(speed) <= threshold or np.sign(speed) != gears[leg + 1]:
+        return leg
+    xy = np.asarray(trailer_xy, dtype=float)
+    if np.hypot(*(xy - ref.cusp_xy[leg])) <= CUSP_REACH:
+        return leg + 1
+    return leg + 1 if _leg_distance(ref, xy, leg + 1) < _leg_distance(ref, xy, leg) else leg
+
+
+def _leg_distance(ref: Reference, xy: np.ndarray, leg: int) -> float:
+    """Distance [m] from ``xy`` to the trailer path of ``leg``."""
+    a, b = ref.trailer_xy[:-1], ref.trailer_xy[1:]
+    mask = ref.segment_legs == leg
+    a, d = a[mask], (b - a)[mask]
+    s = np.clip(np.sum((xy - a) * d, axis=1) / np.maximum(np.sum(d * d, axis=1), 1e-12), 0.0, 1.0)
+    return float(np.min(np.hypot(*(xy - a - s[:, None] * d).T))) if len(a) else np.inf
 
 
 def legs_driven(ref: Reference, speed: np.ndarray, threshold: float, trailer_xy: np.ndarray) -> np.ndarray:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from stack.core.kinematics import trailer_axle
-from stack.core.plan import ExploredTree, Plan, PlanningFailed, PlanStats
+from stack.core.plan import ExploredTree, Plan, PlanningFailed, PlanStats, gears_of
 from stack.core.vehicle import VehicleParams
 
 
@@ -73,7 +73,7 @@ def with_stops(path: tuple[np.ndarray, np.ndarray], dt: float,
     steer swings at a standstill.
     """
     x, u = path
-    moving = np.sign(u[:, 0])
+    moving = gears_of(u[:, 0])
     cusps = [k for k in range(1, len(u)) if moving[k] != 0 and moving[k - 1] == -moving[k]]
     if not cusps:
         return path
@@ -89,7 +89,7 @@ def with_stops(path: tuple[np.ndarray, np.ndarray], dt: float,
 def assemble_plan(path: tuple[np.ndarray, np.ndarray], dt: float, explored: ExploredTree, stats: PlanStats) -> Plan:
     """The read-only :class:`Plan` of a joined ``path = (x[N, 4], u[N, 2])`` sampled at ``dt``."""
     x, u = path
-    gear = np.sign(u[:, 0]).astype(np.int8)
+    gear = gears_of(u[:, 0])
     t = np.arange(len(x)) * dt
     for a in (t, x, u, gear):
         a.setflags(write=False)

@@ -1,9 +1,10 @@
 """Lengths of the shortest paths of bounded curvature to a goal pose, from OMPL: Dubins (one direction of travel)
-and Reeds-Shepp (forward and reverse), the search's pose bounds.
+and Reeds-Shepp (forward and reverse), the search's pose estimates.
 
 With reverse gear only, the trailer's remaining travel is at least the reverse Dubins length of its axle's pose
-at its smallest turning radius; with both gears it may pull forward, stop and reverse, and the Reeds-Shepp
-length is the bound. OMPL's ``DubinsStateSpace`` and ``ReedsSheppStateSpace`` are the reference
+at its smallest turning radius (a lower bound); with both gears it may pull forward, stop and reverse, and the
+search uses the Reeds-Shepp length at its goal connections' wider radius (an estimate, not a bound:
+:func:`stack.planning.heuristic.build_heuristic` says why). OMPL's ``DubinsStateSpace`` and ``ReedsSheppStateSpace`` are the reference
 implementations of the 6 and 48 words; a length takes about 5 us here, against 40 us per pose for the
 vectorised numpy Dubins on a node's few children (measured), so the search calls OMPL per child.
 """
@@ -11,14 +12,13 @@ vectorised numpy Dubins on a node's few children (measured), so the search calls
 from __future__ import annotations
 
 import numpy as np
+from ompl import base
 
 
 class CurveLength:
     """Shortest-path lengths at one turning radius (one per search: it reuses its OMPL states)."""
 
     def __init__(self, radius: float, both_directions: bool) -> None:
-        from ompl import base  # imported here: a run that never searches (a replay of a log) needs no OMPL
-
         self.radius = radius
         self.both_directions = both_directions
         self._space = base.ReedsSheppStateSpace(radius) if both_directions else base.DubinsStateSpace(radius, False)

@@ -4,10 +4,10 @@ The 2-D part is Dijkstra from the goal over the grid cells where the trailer axl
 at least :func:`prune_radius`, which no state the search accepts lacks), 8-connected, at the map's
 resolution, computed once per goal. It knows walls and gaps that a Euclidean distance does not; the pose
 bound knows the trailer's minimum turning radius, which the grid does not: the length of the shortest
-reverse Dubins curve of the trailer when only reverse gear is allowed, else of the shortest Reeds-Shepp
-path (forward and reverse) at the radius the goal connections turn at (both from OMPL,
-:mod:`~stack.planning.curve_length`).
-The search uses the maximum of the two.
+reverse Dubins curve of the trailer when only reverse gear is allowed; else the length of the shortest
+Reeds-Shepp path (forward and reverse) at the radius the goal connections turn at, which is an estimate
+rather than a bound (both from OMPL, :mod:`~stack.planning.curve_length`). The search uses the maximum of
+the two.
 """
 
 from __future__ import annotations
@@ -43,8 +43,8 @@ class Heuristic:
     goal: tuple[float, float, float]
     """Goal trailer pose (x, y, yaw)."""
     pose_bound: CurveLength
-    """The trailer's shortest path to the goal: Reeds-Shepp when both gears are allowed, else Dubins, driven with
-    the headings turned (the trailer only ever reverses)."""
+    """The trailer's shortest path to the goal: Reeds-Shepp when both gears are allowed (at the goal connections'
+    radius: an estimate), else Dubins, driven with the headings turned (the trailer only ever reverses)."""
 
     def __call__(self, xy: np.ndarray, yaw: np.ndarray) -> np.ndarray:
         """Estimated remaining trailer travel [m] for poses ``xy[..., 2]``, ``yaw[...]``."""
@@ -123,8 +123,9 @@ def build_heuristic(field: DistanceField, goal_xy_yaw: tuple[float, float, float
     """Dijkstra over cells with at least ``clearance`` to obstacles, seeded at the goal's cell (kept in ``grids``
     for the next search when given).
 
-    With both gears (not ``reverse_only``) the pose bound is the Reeds-Shepp length at ``turn_radius``
-    (default ``min_radius``). The search passes the radius its goal connections turn at, about twice the
+    With both gears (not ``reverse_only``) the pose term is the Reeds-Shepp length at ``turn_radius``
+    (default ``min_radius``, where it is a lower bound). The search passes the radius its goal connections turn
+    at, which makes it an overestimate in open space (the search is weighted anyway), about twice the
     steady-turn ``min_radius``: a trailer turns that tightly only once its hitch has settled into the turn,
     and at the tight radius the bound calls the poses in front of a bay, facing the wrong way, a few metres
     from the goal. On the 12 starts facing away from the bay of bench/planner.py (``three_point``) the

@@ -36,7 +36,7 @@ from stack.core.config import Goal, RefineConfig
 from stack.core.footprint import DiscCover
 from stack.core.goal import goal_errors
 from stack.core.map_context import MapContext
-from stack.core.plan import Plan, RefineStats
+from stack.core.plan import Plan, RefineStats, gears_of
 from stack.core.rig import steer_after
 from stack.core.vehicle import VehicleParams
 from stack.optim.blocks import affine_clearance, body_soft_min_np, linearise_clearance
@@ -136,7 +136,7 @@ their gear, and a tracker would be asked to stop and turn back twice for a milli
 
 def _vanishing_legs(speed: np.ndarray, dt: float) -> np.ndarray:
     """``[N]`` True on the stages of legs (runs of one sign between rests) whose travel is below :data:`MIN_LEG`."""
-    gear = np.where(np.abs(speed) > 1e-6, np.sign(speed), 0)
+    gear = gears_of(speed)
     out = np.zeros(len(speed), dtype=bool)
     k = 0
     while k < len(gear):
@@ -152,22 +152,17 @@ def _vanishing_legs(speed: np.ndarray, dt: float) -> np.ndarray:
     return out
 
 
-def _as_plan(w: np.ndarray, built: Built, search: Plan, dt: float, stages: int) -> Plan:
+def _as_plan(w: np.ndarray, problem: Problem, search: Plan, dt: float, stages: int) -> Plan:
     """The first ``stages`` stages of the refined trajectory as a Plan (the rest are the bucket's padding, at
     rest): row k's command ``(v_k, steer_{k+1})`` holds from ``t_k`` to ``t_{k+1}``. Vanishing legs
-    (:data:`MIN_LEG`) are driven at zero speed and the states replayed from the commands."""
-    z, u = built.problem.unpack(w)
+    (:data:`MIN_LEG`) are commanded at zero speed; the states stay the solution's (:func:`replayed` makes them
+    the replay's, and measures how far that is)."""
+    z, u = problem.unpack(w)
     x, steer = z[:stages + 1, :4], z[:stages + 1, 4]
     commands = np.column_stack((u[:stages, 0], steer[1:]))
-    vanishing = _vanishing_legs(commands[:, 0], dt)
-    if vanishing.any():
-        commands[vanishing, 0] = 0.0
-        padded = np.concatenate((commands, np.tile([0.0, steer[-1]], (built.problem.n - stages, 1))))
-        replayed = np.asarray(built.replay(np.append(x[0], steer[0]), padded.T))[:4, :stages].T
-        x = np.concatenate((x[:1], replayed))
+    commands[_vanishing_legs(commands[:, 0], dt), 0] = 0.0
     inputs = np.concatenate((commands, [[0.0, steer[-1]]]))
-    speed = inputs[:, 0]
-    gear = np.where(np.abs(speed) > 1e-6, np.sign(speed), 0).astype(np.int8)
+    gear = gears_of(inputs[:, 0])
     t = dt * np.arange(len(x))
     arrays = (t, x, inputs, gear, steer)
     for a in arrays:
@@ -177,7 +172,7 @@ def _as_plan(w: np.ndarray, built: Built, search: Plan, dt: float, stages: int) 
 
 def replayed(plan: Plan, built: Built) -> tuple[Plan, float]:
     """``plan`` with its states replaced by the plant's replay of its inputs (``built.replay``, limits applied),
-    and how far [m, rad] the replay left the solution's states.
+    and how far [m, rad] the replay left the solution's states (a vanishing leg commanded to rest counts in it).
 
     The solution's states come from the refinement's coarser integration; reversing a trailer is unstable, so
     over a long reverse drive their small differences grow (to centimetres over 40-55 m of reverse loops,
@@ -256,7 +251,7 @@ def refine(search: Plan, world: MapContext, vehicle: VehicleParams, goal: Goal, 
         solved = w
         if clearance.shortfall(problem.unpack(w)[0][1:, :4], models, margin) <= cfg.linearisation_tolerance:
             break
-    plan = _as_plan(solved, built, search, dt, moving + extra) if solved is not None else None
+    plan = _as_plan(solved, problem, search, dt, moving + extra) if solved is not None else None
     if plan is None:
         reason = f"IPOPT: {status}" if status not in _SOLVED else "non-finite iterate"
     else:

@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 from stack.core.footprint import car_polygon, trailer_polygon
 from stack.core.grid import OccupancyGrid
 from stack.core.kinematics import trailer_axle
-from stack.core.plan import ExploredTree, Plan
+from stack.core.plan import ExploredTree, Plan, cusp_samples
 from stack.core.vehicle import VehicleParams
 from stack.core.world import World
 
@@ -42,13 +42,6 @@ def _draw_tree(ax, tree: ExploredTree) -> None:
     ax.add_collection(LineCollection(free, colors="tab:blue", linewidths=0.4, alpha=0.35))
     if len(hit):
         ax.add_collection(LineCollection(hit, colors="tab:red", linewidths=0.4, alpha=0.25))
-
-
-def _cusp_samples(plan: Plan) -> np.ndarray:
-    """Indices of the samples where the plan stops to change gear (the first sample at rest after a leg)."""
-    moving = np.flatnonzero(plan.gear != 0)
-    turn = np.flatnonzero(plan.gear[moving[1:]] != plan.gear[moving[:-1]])
-    return moving[turn] + 1
 
 
 def _draw_bodies(ax, plan: Plan, p: VehicleParams, every_s: float = 1.5) -> None:
@@ -138,7 +131,7 @@ def write_summary_png(path: Path, title: str, world: World, grid: OccupancyGrid,
             st = trailer_axle(plan.search.x, p)
             ax_path.plot(st[:, 0], st[:, 1], color="0.5", lw=1.0, ls=":", label="trailer axle (search path)")
         ax_path.plot(tr[:, 0], tr[:, 1], color="tab:green", lw=1.4, label="trailer axle (plan)")
-        cusps = _cusp_samples(plan)
+        cusps = cusp_samples(plan.gear)
         if len(cusps):
             ax_path.plot(tr[cusps, 0], tr[cusps, 1], "D", color="tab:red", ms=6, zorder=6,
                          label="change of gear (trailer axle)")

@@ -19,13 +19,13 @@ def test_legs_and_cusps_of_an_out_and_back_plan(out_and_back):
     np.testing.assert_array_equal(ref.leg_gears, [1, -1])
     legs = ref.segment_legs
     assert np.all(legs[:30] == 0) and np.all(legs[30:35] == 0) and np.all(legs[35:] == 1)  # the stop ends leg 0
-    np.testing.assert_allclose(ref.cusps, [[3.0, 3.5]])
+    np.testing.assert_allclose(ref.cusps, [3.0])
 
 
 def test_a_reference_in_one_gear_has_one_leg_and_no_cusp(out_and_back):
     ref = out_and_back(forward=20, rest=0, back=0)
     np.testing.assert_array_equal(ref.leg_gears, [1])
-    assert ref.cusps.shape == (0, 2) and np.all(ref.segment_legs == 0)
+    assert ref.cusps.shape == (0,) and np.all(ref.segment_legs == 0)
 
 
 def test_the_rig_moves_to_the_next_leg_only_when_it_drives_that_leg_s_gear_faster_than_the_threshold(out_and_back):
@@ -65,3 +65,23 @@ def test_a_window_held_at_a_cusp_stays_there_at_rest(out_and_back):
     # Without the hold it runs through the stop into the reverse leg.
     _, u_free = ref.window(2.5, 20, DT)
     assert np.any(u_free[:, 0] < 0.0)
+
+
+def test_a_speed_within_the_solver_s_tolerance_of_zero_is_rest_not_a_change_of_gear(out_and_back):
+    ref = out_and_back()
+    u = ref.u.copy()
+    u[40, 0] = 5e-9  # on the reverse leg, a stage whose speed sits at its bound of zero, a hair above
+    noisy = Reference.from_samples(ref.t, ref.x, u, P)
+    np.testing.assert_array_equal(noisy.leg_gears, [1, -1])
+    np.testing.assert_allclose(noisy.cusps, ref.cusps)
+
+
+def test_a_rig_released_short_of_the_cusp_moves_on_once_it_is_nearer_the_next_leg():
+    """Forward along +x to (3, 0), then reversing along -y: a rig let go 1.6 m from the cusp drives the new leg."""
+    trailer = [(0.1 * k, 0.0, 0.0) for k in range(31)] + [(3.0, -0.1 * k, 0.5 * np.pi) for k in range(1, 31)]
+    x = np.array([state_from_trailer(tx, ty, yaw, 0.0, P) for tx, ty, yaw in trailer])
+    speed = np.concatenate((np.full(30, 1.0), np.full(30, -1.0), [0.0]))
+    ref = Reference.from_samples(DT * np.arange(61), x, np.column_stack((speed, np.zeros(61))), P)
+    far = np.array([2.5, -1.5])  # 1.58 m from the cusp, 0.5 m from the new leg, 1.5 m from the old
+    assert next_leg(ref, 0, -0.5, 0.1, far) == 1
+    assert next_leg(ref, 0, -0.5, 0.1, np.array([0.2, 0.3])) == 0  # backing off near the start: still the first

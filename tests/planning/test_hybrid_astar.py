@@ -307,10 +307,10 @@ def test_start_facing_away_from_the_bay_fails_reverse_only():
 
 
 def test_start_facing_away_from_the_bay_succeeds_with_forward_gear():
+    """Pull forward past the bay, stop, reverse the trailer in: the Reeds-Shepp cost-to-go at the goal connections'
+    radius finds it in 1107 expansions (measured; 'budget' after 20000 with the distance-and-heading bound)."""
     sc = load(SCENARIOS / "perpendicular.yaml")
     away = dataclasses.replace(sc.start, yaw=math.pi)
-    """Pull forward past the bay, stop, reverse the trailer in: the Reeds-Shepp pose bound at the goal connections'
-    radius finds it in 1107 expansions (measured; 'budget' after 20000 with the distance-and-heading bound)."""
     cfg = dataclasses.replace(sc.planner, allow_forward=True, max_expansions=2000)
     p = plan_hybrid_astar(_map(sc), sc.vehicle, away, sc.goal, cfg)
     sc_away = dataclasses.replace(sc, start=away)
