@@ -152,15 +152,26 @@ def _vanishing_legs(speed: np.ndarray, dt: float) -> np.ndarray:
     return out
 
 
+def _without_vanishing_legs(plan: Plan) -> Plan:
+    """``plan`` with its vanishing legs (:data:`MIN_LEG`) commanded at zero speed (its states are then the
+    replay's to make, :func:`replayed`)."""
+    drop = _vanishing_legs(plan.u[:, 0], plan.dt)
+    if not drop.any():
+        return plan
+    u = plan.u.copy()
+    u[drop, 0] = 0.0
+    gear = gears_of(u[:, 0])
+    for a in (u, gear):
+        a.setflags(write=False)
+    return dataclasses.replace(plan, u=u, gear=gear)
+
+
 def _as_plan(w: np.ndarray, problem: Problem, search: Plan, dt: float, stages: int) -> Plan:
     """The first ``stages`` stages of the refined trajectory as a Plan (the rest are the bucket's padding, at
-    rest): row k's command ``(v_k, steer_{k+1})`` holds from ``t_k`` to ``t_{k+1}``. Vanishing legs
-    (:data:`MIN_LEG`) are commanded at zero speed; the states stay the solution's (:func:`replayed` makes them
-    the replay's, and measures how far that is)."""
+    rest): row k's command ``(v_k, steer_{k+1})`` holds from ``t_k`` to ``t_{k+1}``."""
     z, u = problem.unpack(w)
     x, steer = z[:stages + 1, :4], z[:stages + 1, 4]
     commands = np.column_stack((u[:stages, 0], steer[1:]))
-    commands[_vanishing_legs(commands[:, 0], dt), 0] = 0.0
     inputs = np.concatenate((commands, [[0.0, steer[-1]]]))
     gear = gears_of(inputs[:, 0])
     t = dt * np.arange(len(x))
@@ -172,7 +183,7 @@ def _as_plan(w: np.ndarray, problem: Problem, search: Plan, dt: float, stages: i
 
 def replayed(plan: Plan, built: Built) -> tuple[Plan, float]:
     """``plan`` with its states replaced by the plant's replay of its inputs (``built.replay``, limits applied),
-    and how far [m, rad] the replay left the solution's states (a vanishing leg commanded to rest counts in it).
+    and how far [m, rad] the replay left the states ``plan`` had.
 
     The solution's states come from the refinement's coarser integration; reversing a trailer is unstable, so
     over a long reverse drive their small differences grow (to centimetres over 40-55 m of reverse loops,
@@ -255,7 +266,10 @@ def refine(search: Plan, world: MapContext, vehicle: VehicleParams, goal: Goal, 
     if plan is None:
         reason = f"IPOPT: {status}" if status not in _SOLVED else "non-finite iterate"
     else:
-        plan, drift = replayed(plan, built)
+        # How far the plant's integration parts from the solution's, then the plan as the rig will drive it: its
+        # vanishing legs dropped, its states replayed (the checks below are on those).
+        drift = replayed(plan, built)[1]
+        plan = replayed(_without_vanishing_legs(plan), built)[0]
         reason = check_drivable(plan, world, goal, vehicle, built, drift)
     elapsed = clock() - t0
     if reason is not None:

@@ -77,8 +77,13 @@ def _stage_function(shape: Shape) -> ca.Function:
     gap = zn - ca.vertcat(model(z[:4], z[4], u[0], cmd, 0.0, 1.0), cmd)
     gaps = disc_gaps(zn, cover, veh, 0.0,
                      lambda j, x, y: affine[3 * j] * x + affine[3 * j + 1] * y + affine[3 * j + 2])
+    # Shifted by each body's own smallest gap, so the exponentials stay in range wherever IPOPT's iterates go (with
+    # no shift, an iterate the affine models put 20 m inside an obstacle overflowed them into NaN: measured on a
+    # rig with a 0.9 m hitch); the soft-min does not depend on the shift, nor do its derivatives.
+    n_car = len(cover.car_offsets)
+    shift = ca.vertcat(ca.mmin(ca.vertcat(*gaps[:n_car])), ca.mmin(ca.vertcat(*gaps[n_car:])))
     # The discs stand out beyond the body's sides by this much; a disc gap down to minus it keeps the sides clear.
-    body = body_soft_min(gaps, cover, ca.DM.zeros(2), cfg.clearance_sharpness) + ca.DM(cover.body_excess(veh))
+    body = body_soft_min(gaps, cover, shift, cfg.clearance_sharpness) + ca.DM(cover.body_excess(veh))
     rows = ca.vertcat(zn[2] - zn[3], body - margin + s, body - cfg.clearance_floor)
     cm = casadi_math()
     tx, ty = trailer_axle_xy(zn[0], zn[1], zn[2], zn[3], veh, cm)

@@ -118,3 +118,15 @@ def test_a_long_reverse_loop_is_refined_and_its_states_are_the_replay_of_its_inp
     for k in range(len(plan.t) - 1):
         x, steer = advance_np(x, steer, plan.u[k], plan.dt, cfg.refine.check_substeps, sc.vehicle)
         np.testing.assert_allclose(x, plan.x[k + 1], atol=1e-9)
+
+
+def test_a_rig_with_a_short_hitch_refines_without_overflowing_the_soft_min():
+    """Its IPOPT iterates once went where the affine clearance models put a body 20 m inside an obstacle, and the
+    unshifted soft-min's exponentials overflowed into NaN ('Invalid_Number_Detected'); shifted by each body's own
+    smallest gap they stay in range."""
+    sc = load(ROOT / "scenarios" / "three_point.yaml")
+    rig = dataclasses.replace(sc.vehicle, hitch_offset=0.9)
+    world = MapContext.build(sc.world, rig, clearance_cap(rig, sc.planner))
+    search = plan_hybrid_astar(world, rig, sc.start, sc.goal, sc.planner)
+    plan = refine(search, world, rig, sc.goal, sc.planner.refine, time.perf_counter)
+    assert plan.refine.refined, plan.refine.reason

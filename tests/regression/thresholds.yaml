@@ -14,7 +14,9 @@
 #                    final <= 0.081 m / 0.87 deg, min clearance >= 0.188 m; replay jackknifes, ratio 7.0 / 5.8 / 6.0
 #   three_point      (measured 2026-12-17, stop 11: forward gear, one cusp) closed loop RMS 0.125 / 0.139 / 0.128 m,
 #                    settled 0.086 / 0.100 / 0.087 m, max 0.338 / 0.393 / 0.360 m, final <= 0.086 m / 0.28 deg,
-#                    min clearance >= 0.129 m; replay jackknifes or collides, ratio 21.8 / 18.9 / 20.5. Its errors
+#                    min clearance >= 0.129 m; replay jackknifes or collides, ratio 9.2 / 7.9 / 7.9 (21.8 / 18.9 /
+#                    20.5 before the replay, which leaves its leg far from the cusp, was measured against the next
+#                    leg once nearer it: the closed-loop figures did not change). Its errors
 #                    are larger than the reverse-only scenarios': the 0.2 m initial offset grows to 0.34-0.39 m in the
 #                    first 3 s of the forward pull (a trailer that follows the car can only be corrected through it)
 #                    and the reverse turn into the bay runs at a 46 deg hitch, where the trailer lags the plan by up
@@ -49,4 +51,4 @@ scenarios:
     rms_cross_track_max_m: 0.167
     rms_cross_track_settled_max_m: 0.120
     max_cross_track_max_m: 0.423
-    ratio_open_over_closed_min: 15.1
+    ratio_open_over_closed_min: 6.3
