@@ -54,10 +54,10 @@ PAPER_ON_PARALLEL = (
     "beyond its own and a fixed set of three primitives, and the kerbside gap needs a long S-curve of the trailer "
     "that its primitive set reaches only by chance within its {budget:.0f} s wall-time budget (so the count "
     "depends on the machine's speed as well as on the start). The default planner finds every start. On "
-    "`three_point` (facing away from the bay) reverse gear alone finds only long loops round the aisle, and "
-    "their refinement fails its replay check (a long reverse drive replayed open loop amplifies the solution's "
-    "tolerance-sized gaps: reversing a trailer is unstable), so they stay search paths; both gears pull forward "
-    "and reverse in.")
+    "`three_point` (facing away from the bay) reverse gear alone finds only long loops round the aisle, after "
+    "thousands of expansions, and the refinement keeps those whose replay by the plant stays within 2 cm of its "
+    "solution (reversing a trailer is unstable, so over a long reverse drive the two integrations part); both "
+    "gears pull forward and reverse in.")
 
 
 NARROW_BAY_WIDTHS = (3.0, 2.6, 2.4)
