@@ -26,6 +26,15 @@ class Reference:
     """``[N, 2]`` planned trailer axle positions."""
     initial_steer: float
     """The steering actuator's angle at the start [rad] (the plan's; ``u[0, 1]`` for a search path)."""
+    segment_legs: np.ndarray
+    """``[N - 1]`` the leg each segment ``x[k] -> x[k + 1]`` belongs to: legs are counted from 0 at each change of
+    gear (:func:`stack.core.plan.gears_of`); a segment at rest belongs to the leg before it."""
+    leg_gears: np.ndarray
+    """``[L]`` each leg's gear (+1 forward, -1 reverse); one leg of gear 0 for a reference at rest."""
+    cusps: np.ndarray
+    """``[C]`` the times [s] at which the rig arrives at each change of gear."""
+    cusp_xy: np.ndarray
+    """``[C, 2]`` the trailer axle's planned position at each change of gear."""
 
     @staticmethod
     def from_samples(t: np.ndarray, x: np.ndarray, u: np.ndarray, p: VehicleParams,
@@ -33,11 +42,19 @@ class Reference:
         """Build from a plan's arrays; unwraps the yaw angles so interpolation is continuous."""
         x = np.array(x, dtype=float)
         x[:, 2:] = np.unwrap(x[:, 2:], axis=0)
-        arrays = (np.asarray(t, dtype=float), x, np.asarray(u, dtype=float), trailer_axle(x, p))
-        for a in arrays:
+        t, u, trailer_xy = np.asarray(t, dtype=float), np.asarray(u, dtype=float), trailer_axle(x, p)
+        # Legs and cusps are read every tick (the tracker's clock, the errors against the leg driven): found once.
+        gear = gears_of(u[:-1, 0])
+        moving = np.flatnonzero(gear != 0)
+        change = np.zeros(len(gear), dtype=int)
+        change[moving[1:][gear[moving[1:]] != gear[moving[:-1]]]] = 1  # the first segment driven in a new gear
+        cusp = cusp_samples(gear)
+        arrays = (t, x, u, trailer_xy)
+        legs = (np.cumsum(change), leg_gears(gear), t[cusp], trailer_xy[cusp].reshape(-1, 2))
+        for a in arrays + legs:
             a.setflags(write=False)
-        steer = float(arrays[2][0, 1]) if initial_steer is None else float(initial_steer)
-        return Reference(*arrays, steer)
+        steer = float(u[0, 1]) if initial_steer is None else float(initial_steer)
+        return Reference(*arrays, steer, *legs)
 
     @staticmethod
     def of_plan(plan, p: VehicleParams, t0: float = 0.0) -> "Reference":
@@ -76,36 +93,6 @@ class Reference:
         x, u = self.state_at(np.minimum(times, until)), self.input_at(np.minimum(times[:-1], until))
         u[times[:-1] >= until - 1e-9, 0] = 0.0
         return x, u
-
-    @property
-    def gears(self) -> np.ndarray:
-        """``[N - 1]`` the gear of each segment ``x[k] -> x[k + 1]`` (:func:`stack.core.plan.gears_of`)."""
-        return gears_of(self.u[:-1, 0])
-
-    @property
-    def segment_legs(self) -> np.ndarray:
-        """``[N - 1]`` the leg each segment belongs to: legs are counted from 0 at each change of gear; a segment at
-        rest belongs to the leg before it."""
-        gear = self.gears
-        moving = np.flatnonzero(gear != 0)
-        change = np.zeros(len(gear), dtype=int)
-        change[moving[1:][gear[moving[1:]] != gear[moving[:-1]]]] = 1  # the first segment driven in a new gear
-        return np.cumsum(change)
-
-    @property
-    def leg_gears(self) -> np.ndarray:
-        """``[L]`` each leg's gear (+1 forward, -1 reverse); one leg of gear 0 for a reference at rest."""
-        return leg_gears(self.gears)
-
-    @property
-    def cusps(self) -> np.ndarray:
-        """``[C]`` the times [s] at which the rig arrives at each change of gear."""
-        return self.t[cusp_samples(self.gears)]
-
-    @property
-    def cusp_xy(self) -> np.ndarray:
-        """``[C, 2]`` the trailer axle's planned position at each change of gear."""
-        return self.trailer_xy[cusp_samples(self.gears)].reshape(-1, 2)
 
 
 CUSP_REACH = 1.0
