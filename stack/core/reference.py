@@ -114,13 +114,23 @@ def next_leg(ref: Reference, leg: int, speed: float, threshold: float, trailer_x
     return leg + 1 if _leg_distance(ref, xy, leg + 1) < _leg_distance(ref, xy, leg) else leg
 
 
+def _segment_offsets(ref: Reference, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For points ``pts[M, 2]`` and every segment of the planned trailer path: the fraction ``s[M, S]`` along it of
+    the nearest point, and the offset ``[M, S, 2]`` from there to the point."""
+    a, b = ref.trailer_xy[:-1], ref.trailer_xy[1:]
+    d = b - a
+    rel = pts[:, None, :] - a[None]  # [M, S, 2]
+    s = np.clip(np.sum(rel * d[None], axis=-1) / np.maximum(np.sum(d * d, axis=1), 1e-12), 0.0, 1.0)
+    return s, rel - s[..., None] * d[None]
+
+
 def _leg_distance(ref: Reference, xy: np.ndarray, leg: int) -> float:
     """Distance [m] from ``xy`` to the trailer path of ``leg``."""
-    a, b = ref.trailer_xy[:-1], ref.trailer_xy[1:]
     mask = ref.segment_legs == leg
-    a, d = a[mask], (b - a)[mask]
-    s = np.clip(np.sum((xy - a) * d, axis=1) / np.maximum(np.sum(d * d, axis=1), 1e-12), 0.0, 1.0)
-    return float(np.min(np.hypot(*(xy - a - s[:, None] * d).T))) if len(a) else np.inf
+    if not mask.any():
+        return np.inf
+    _, off = _segment_offsets(ref, xy[None])
+    return float(np.min(np.hypot(off[0, mask, 0], off[0, mask, 1])))
 
 
 def legs_driven(ref: Reference, speed: np.ndarray, threshold: float, trailer_xy: np.ndarray) -> np.ndarray:
@@ -147,11 +157,7 @@ def tracking_errors(ref: Reference, x: np.ndarray, p: VehicleParams,
     if len(ref.t) < 2:
         off = pts - ref.trailer_xy[0]
         return np.hypot(off[:, 0], off[:, 1]), wrap_angle(x[:, 3] - ref.x[0, 3])
-    a, b = ref.trailer_xy[:-1], ref.trailer_xy[1:]
-    d = b - a
-    rel = pts[:, None, :] - a[None]  # [M, S, 2]
-    s = np.clip(np.sum(rel * d[None], axis=-1) / np.maximum(np.sum(d * d, axis=1), 1e-12), 0.0, 1.0)
-    off_all = rel - s[..., None] * d[None]
+    s, off_all = _segment_offsets(ref, pts)
     dist2 = np.sum(off_all**2, axis=-1)
     if legs is not None:
         dist2 = np.where(ref.segment_legs[None, :] == np.asarray(legs).reshape(-1, 1), dist2, np.inf)
