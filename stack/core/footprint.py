@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from stack.core.footprint_kernels import body_polygons_into, disc_centres_into
 from stack.core.geometry import rectangles, separation
 from stack.core.kinematics import NUMPY_MATH, trailer_axle, trailer_axle_xy
 from stack.core.vehicle import VehicleParams
@@ -14,18 +15,37 @@ from stack.core.vehicle import VehicleParams
 
 def car_polygon(x: np.ndarray, p: VehicleParams) -> np.ndarray:
     """Car body outline ``[..., 4, 2]`` (counter-clockwise) for states ``x[..., 4]``."""
-    return rectangles(x[..., 0], x[..., 1], x[..., 2], p.wheelbase + p.front_overhang, p.rear_overhang, 0.5 * p.width)
+    ahead, behind, half_width = body_extents(p)[0]
+    return rectangles(x[..., 0], x[..., 1], x[..., 2], ahead, behind, half_width)
 
 
 def trailer_polygon(x: np.ndarray, p: VehicleParams) -> np.ndarray:
     """Trailer body outline ``[..., 4, 2]`` (counter-clockwise) for states ``x[..., 4]``."""
     t = trailer_axle(x, p)
-    return rectangles(t[..., 0], t[..., 1], x[..., 3], p.trailer_front, p.trailer_rear, 0.5 * p.trailer_width)
+    ahead, behind, half_width = body_extents(p)[1]
+    return rectangles(t[..., 0], t[..., 1], x[..., 3], ahead, behind, half_width)
 
 
 def body_polygons(x: np.ndarray, p: VehicleParams) -> np.ndarray:
-    """Both outlines stacked ``[..., 2, 4, 2]``: index 0 the car, 1 the trailer."""
-    return np.stack((car_polygon(x, p), trailer_polygon(x, p)), axis=-3)
+    """Both outlines stacked ``[..., 2, 4, 2]``: index 0 the car (:func:`car_polygon`), 1 the trailer
+    (:func:`trailer_polygon`).
+
+    In compiled loops (:func:`~stack.core.footprint_kernels.body_polygons_into`): the exact collision test asks
+    this of a few samples at a time, thousands of times a plan, where the numpy form cost 60 us a call.
+    """
+    x = np.asarray(x, dtype=float)
+    flat = np.ascontiguousarray(x.reshape(-1, 4))
+    out = np.empty((len(flat), 2, 4, 2))
+    car, trailer = body_extents(p)
+    body_polygons_into(flat, p.hitch_offset, p.trailer_wheelbase, car, trailer, out)
+    return out.reshape(x.shape[:-1] + (2, 4, 2))
+
+
+def body_extents(p: VehicleParams) -> tuple[np.ndarray, np.ndarray]:
+    """Each body's ``(ahead, behind, half width)`` about its axle [m], car then trailer: the outlines'
+    rectangles."""
+    return (np.array([p.wheelbase + p.front_overhang, p.rear_overhang, 0.5 * p.width]),
+            np.array([p.trailer_front, p.trailer_rear, 0.5 * p.trailer_width]))
 
 
 def self_overlap(x: np.ndarray, p: VehicleParams) -> np.ndarray:
@@ -102,21 +122,25 @@ class DiscCover:
     def centres(self, x: np.ndarray, p: VehicleParams) -> np.ndarray:
         """Disc centres ``[..., Nc + Nt, 2]`` for states ``x[..., 4]`` (car discs first).
 
-        :meth:`centres_xy` on whole arrays: each body's axle plus its offsets along the body's heading, by
-        broadcasting into one preallocated array (the search and the tracker call this thousands of times on a
-        few states each, where every ``np.stack`` of the list form cost more than the arithmetic).
+        :meth:`centres_xy` on whole arrays, in compiled loops
+        (:func:`~stack.core.footprint_kernels.disc_centres_into`): the search and the tracker call this thousands
+        of times on a few states each, where numpy's per-call overhead was most of the cost (60 us a call).
         """
         x = np.asarray(x, dtype=float)
-        unit = np.empty(x.shape[:-1] + (2, 2))  # [..., body, xy]: each body's heading as a unit vector
-        unit[..., 0] = np.cos(x[..., 2:4])
-        unit[..., 1] = np.sin(x[..., 2:4])
-        car_axle = x[..., None, :2]
-        trailer_axle_ = car_axle - p.hitch_offset * unit[..., 0:1, :] - p.trailer_wheelbase * unit[..., 1:2, :]
-        n_car = len(self.car_offsets)
-        out = np.empty(x.shape[:-1] + (self.count, 2))
-        out[..., :n_car, :] = car_axle + self.car_offsets[:, None] * unit[..., 0:1, :]
-        out[..., n_car:, :] = trailer_axle_ + self.trailer_offsets[:, None] * unit[..., 1:2, :]
-        return out
+        flat = np.ascontiguousarray(x.reshape(-1, 4))
+        out = np.empty((len(flat), self.count, 2))
+        disc_centres_into(flat, p.hitch_offset, p.trailer_wheelbase, self.on_trailer, self.offsets, out)
+        return out.reshape(x.shape[:-1] + (self.count, 2))
+
+    @property
+    def on_trailer(self) -> np.ndarray:
+        """``[Nc + Nt]`` whether each disc (in the order of :meth:`centres`) is on the trailer."""
+        return np.arange(self.count) >= len(self.car_offsets)
+
+    @property
+    def offsets(self) -> np.ndarray:
+        """``[Nc + Nt]`` each disc's centre along its body's axis from that body's axle [m]."""
+        return np.concatenate((self.car_offsets, self.trailer_offsets))
 
     def centres_xy(self, x_r, y_r, psi1, psi2, p: VehicleParams, m: Any = NUMPY_MATH) -> tuple[list, list]:
         """Disc centres as two lists ``(xs, ys)``, car discs first, over any math namespace (numpy or CasADi)."""

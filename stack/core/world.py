@@ -8,7 +8,8 @@ import numpy as np
 
 from stack.core.cells import cell_lookup
 from stack.core.footprint import body_polygons
-from stack.core.geometry import counter_clockwise, separation, signed_distance
+from stack.core.footprint_kernels import polygons_hit
+from stack.core.geometry import counter_clockwise, signed_distance
 from stack.core.vehicle import VehicleParams
 
 
@@ -58,17 +59,26 @@ class FootprintChecker:
     """Body dimensions."""
     groups: tuple[np.ndarray, ...]
     """Obstacles stacked by vertex count."""
-    centres: tuple[np.ndarray, ...]
-    """Bounding-circle centres of each group ``[M_k, 2]``."""
-    radii: tuple[np.ndarray, ...]
-    """Bounding-circle radii of each group ``[M_k]``."""
+    padded: np.ndarray
+    """``[M, V, 2]`` every obstacle, its vertices padded with its last one to the largest count V."""
+    counts: np.ndarray
+    """``[M]`` each obstacle's own vertex count."""
+    centres: np.ndarray
+    """``[M, 2]`` bounding-circle centres (the vertex mean)."""
+    radii: np.ndarray
+    """``[M]`` bounding-circle radii."""
 
     @staticmethod
     def build(world: World, params: VehicleParams) -> "FootprintChecker":
-        groups = tuple(world.obstacle_groups())
-        centres = tuple(g.mean(axis=1) for g in groups)
-        radii = tuple(np.linalg.norm(g - c[:, None, :], axis=-1).max(axis=1) for g, c in zip(groups, centres))
-        return FootprintChecker(world, params, groups, centres, radii)
+        v = max((len(o) for o in world.obstacles), default=1)
+        padded = np.zeros((len(world.obstacles), v, 2))
+        for i, o in enumerate(world.obstacles):
+            padded[i, :len(o)], padded[i, len(o):] = o, o[-1]
+        counts = np.array([len(o) for o in world.obstacles], dtype=np.int64)
+        centres = np.array([o.mean(axis=0) for o in world.obstacles]).reshape(-1, 2)
+        radii = np.array([np.linalg.norm(o - c, axis=-1).max() for o, c in zip(world.obstacles, centres)])
+        return FootprintChecker(world, params, tuple(world.obstacle_groups()), padded, counts, centres,
+                                radii.reshape(-1))
 
     def polygon_clearance(self, polys: np.ndarray) -> np.ndarray:
         """Exact signed distance from convex polygons ``[..., n, 2]`` to the nearest obstacle or map edge ``[...]``."""
@@ -85,26 +95,14 @@ class FootprintChecker:
         """Whether either body comes closer than ``margin`` to an obstacle or the map edge ``[...]``.
 
         Cheaper than :meth:`clearance`: bounding circles cull far obstacles and the separating-axis
-        gap (a lower bound of the distance) settles most of the rest.
+        gap (a lower bound of the distance) settles most of the rest, in compiled loops
+        (:func:`~stack.core.footprint_kernels.polygons_hit`).
         """
         x = np.asarray(x, dtype=float)
-        polys = body_polygons(x, self.params)
-        hit = bounds_clearance(polys, self.world.bounds).min(axis=-1) < margin
-        flat = polys.reshape(-1, 2, 4, 2)
-        hit_flat = hit.reshape(-1).copy()
-        body_c = flat.mean(axis=-2)  # [F, 2, 2]
-        body_r = np.linalg.norm(flat - body_c[..., None, :], axis=-1).max(axis=-1)  # [F, 2]
-        for g, c, r in zip(self.groups, self.centres, self.radii):
-            near = np.linalg.norm(body_c[:, :, None, :] - c, axis=-1) < body_r[..., None] + r + margin  # [F, 2, M]
-            f, b, m = np.nonzero(near & ~hit_flat[:, None, None])
-            if f.size == 0:
-                continue
-            sep = separation(flat[f, b], g[m])
-            if margin > 0.0:
-                close = sep < margin
-                sep[close] = signed_distance(flat[f[close], b[close]], g[m[close]])
-            hit_flat[f[sep < margin]] = True
-        return hit_flat.reshape(hit.shape)
+        polys = np.ascontiguousarray(body_polygons(x, self.params).reshape(-1, 2, 4, 2))
+        hit = polygons_hit(polys, np.asarray(self.world.bounds), self.padded, self.counts, self.centres, self.radii,
+                           float(margin))
+        return hit.reshape(x.shape[:-1])
 
 
 @dataclass(frozen=True, slots=True)
@@ -128,7 +126,12 @@ class ExactClearanceGrid:
     def lower_bound(self, points: np.ndarray) -> np.ndarray:
         """A guaranteed lower bound of the clearance at ``points[..., 2]`` (-inf off the map)."""
         values = cell_lookup(self.distance, self.origin, self.resolution, points, -np.inf)
-        return values - self.resolution / np.sqrt(2.0)
+        return values - self.slack
+
+    @property
+    def slack(self) -> float:
+        """How far the clearance anywhere in a cell may fall below its centre's value: half a cell diagonal [m]."""
+        return self.resolution / np.sqrt(2.0)
 
 
 def exact_clearance_grid(world: World, cap: float, resolution: float | None = None) -> ExactClearanceGrid:

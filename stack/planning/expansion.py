@@ -49,19 +49,22 @@ def forward_kernel(cfg: PlannerConfig, p: VehicleParams, kernels: SearchKernels)
 
 def expand(x: np.ndarray, cfg: PlannerConfig, p: VehicleParams, safety: SafetyChecker,
            log: ExploredLog, kernel: DriveKernel | None = None,
-           forward: ForwardKernel | None = None) -> Iterator[Rollout]:
+           forward: ForwardKernel | None = None) -> Iterator[tuple[Rollout, np.ndarray]]:
     """The admissible branches out of state ``x``, one gear at a time (reverse first), each gear only when asked.
 
-    Each gear's admissible branches come as a :class:`Rollout` of those alone (so ``feasible`` is all True).
-    A branch is admissible when its front steer stayed realisable and every sample after the first passes
-    the safety checks; every simulated branch goes to ``log``, the refused ones marked. A search that stops
-    at a reverse child never simulates (or logs) the forward gear.
+    Each gear's admissible branches come as a :class:`Rollout` of those alone (so ``feasible`` is all True),
+    with the estimate of their clearance ``[P]`` (:meth:`SafetyChecker.screen`). A branch is admissible when
+    its front steer stayed realisable and every sample after the first passes the safety checks; every
+    simulated branch goes to ``log``, the refused ones marked. A search that stops at a reverse child never
+    simulates (or logs) the forward gear.
     """
     for roll in rollouts(x, cfg, p, kernel, forward):
         if len(roll.steer) == 0:
             continue
         ok = roll.feasible.copy()
-        ok[ok] = safety.safe(roll.x[ok][:, 1:])
+        safe, clearance = safety.screen(roll.x[ok, 1:])
+        ok[ok] = safe
         log.add(roll.x, ~ok, p)
         if ok.any():
-            yield Rollout(roll.x[ok], roll.u[ok], roll.steer[ok], roll.gear[ok], roll.feasible[ok])
+            yield (Rollout(roll.x[ok], roll.u[ok], roll.steer[ok], roll.gear[ok], roll.feasible[ok]),
+                   clearance[safe])

@@ -30,7 +30,7 @@ from stack.planning.cost import cost_to_come, priority, proximity_cost
 from stack.planning.expansion import expand, forward_kernel, primitive_kernel
 from stack.planning.goal_test import GoalTest, precise_goal
 from stack.planning.heuristic import CostToGoGrids, Heuristic, build_heuristic, prune_radius
-from stack.planning.node import Node, cell_key
+from stack.planning.node import Node, cell_key, cell_keys
 from stack.planning.drive_kernel import DriveKernel, ForwardKernel, SearchKernels
 from stack.planning.safety import SafetyChecker
 from stack.planning.search import Budget, Path, SearchEnd, best_first
@@ -64,7 +64,7 @@ class HybridSpace:
 
     def key(self, node: Node) -> tuple[int, int, int, int]:
         """The node's closed-set cell."""
-        return cell_key(node.state, self.cfg, self.vehicle)
+        return node.cell
 
     def connect(self, nodes: list[Node], idx: int, expansions: int) -> Path | None:
         """A reverse Dubins connection from ``nodes[idx]`` to the goal when one is due, if it is safe."""
@@ -77,19 +77,23 @@ class HybridSpace:
         if shot is None:
             return None
         self.log.add(shot[0][None], np.zeros(1, dtype=bool), p)
-        path = join_branches(nodes, Node(shot[0][-1], idx, node.g, 0.0, -1, shot[0], shot[1]))
+        path = join_branches(nodes, Node(shot[0][-1], idx, node.g, 0.0, -1, shot[0], shot[1],
+                                              cell_key(shot[0][-1], self.cfg, p)))
         return path if self.goal.accept(path) else None
 
     def children(self, nodes: list[Node], idx: int) -> Iterator[tuple[Node, float]]:
         """The admissible branches of ``nodes[idx]`` with a finite cost-to-go, each with its priority."""
         node = nodes[idx]
-        for b in expand(node.state, self.cfg, self.vehicle, self.safety, self.log, self.kernel, self.forward):
+        for b, clearance in expand(node.state, self.cfg, self.vehicle, self.safety, self.log, self.kernel,
+                                   self.forward):
             ends = b.x[:, -1]
             h = self.heuristic(trailer_axle(ends, self.vehicle), ends[:, 3])
             g = cost_to_come(node.g, node.gear, node.steer, b.steer, b.gear, self.cfg)
-            g = g + proximity_cost(self.safety.body_clearance(b.x[:, 1:]), self.cfg)
+            g = g + proximity_cost(clearance, self.cfg)
+            cells = cell_keys(ends, self.cfg, self.vehicle)
             for k in np.nonzero(np.isfinite(h))[0]:
-                child = Node(b.x[k, -1], idx, float(g[k]), float(b.steer[k]), int(b.gear[k]), b.x[k], b.u[k])
+                child = Node(b.x[k, -1], idx, float(g[k]), float(b.steer[k]), int(b.gear[k]), b.x[k], b.u[k],
+                             cells[k])
                 yield child, priority(float(g[k]), float(h[k]), self.cfg)
 
     def arrive(self, nodes: list[Node], child: Node) -> Path | None:
@@ -138,7 +142,7 @@ def plan_hybrid_astar(world: MapContext, vehicle: VehicleParams, start: StartPos
                         radii, log, primitive_kernel(cfg, p, kernels),
                         shot_kernel(p, cfg.sample_dt, len(radii), kernels),
                         forward_kernel(cfg, p, kernels) if cfg.allow_forward else None)
-    root = Node(x0, -1, 0.0, 0.0, 0, x0[None], np.zeros((0, 2)))
+    root = Node(x0, -1, 0.0, 0.0, 0, x0[None], np.zeros((0, 2)), cell_key(x0, cfg, p))
     end = best_first(space, root, priority(0.0, h0, cfg), Budget(cfg.max_expansions, cfg.time_budget, clock, t0))
     if end.path is not None:
         end = dataclasses.replace(end, path=with_stops(end.path, cfg.sample_dt, p.max_steer_rate))

@@ -12,6 +12,7 @@ from stack.core.map_context import MapContext
 from stack.core.rig import hold
 from stack.core.vehicle import VehicleParams
 from stack.core.world import ExactClearanceGrid, FootprintChecker
+from stack.planning.screen_kernel import screen_branches
 
 
 def clearance_cap(p: VehicleParams, cfg: PlannerConfig) -> float:
@@ -39,6 +40,11 @@ class SafetyChecker:
     """Discs covering both bodies."""
     grid: ExactClearanceGrid
     """Conservative clearance lookup."""
+    need: np.ndarray
+    """``[D]`` the guaranteed clearance each disc needs to vouch for its sample: its radius plus the margin [m]."""
+    side: np.ndarray
+    """``[D]`` what turns a disc's guaranteed clearance into its body's side clearance: how far the disc stands out
+    beyond the side, less its radius [m]."""
 
     @staticmethod
     def build(world: MapContext, cfg: PlannerConfig) -> "SafetyChecker":
@@ -48,35 +54,34 @@ class SafetyChecker:
         if world.clearance.cap < need:
             raise ValueError(f"the map's clearance grid is capped at {world.clearance.cap:.2f} m; the planner "
                              f"needs {need:.2f} m (build the MapContext with planning.clearance_cap)")
-        return SafetyChecker(world.checker, cfg.safety_margin, world.hitch_bound,
-                             disc_cover(p, cfg.car_discs, cfg.trailer_discs), world.clearance)
+        cover = disc_cover(p, cfg.car_discs, cfg.trailer_discs)
+        return SafetyChecker(world.checker, cfg.safety_margin, world.hitch_bound, cover, world.clearance,
+                             cover.radii + cfg.safety_margin, cover.side_offsets(p) - cover.radii)
+
+    def screen(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per trajectory ``x[P, S, 4]``: ``(safe[P], clearance[P])``.
+
+        ``safe``: every sample keeps the hitch, bodies and map apart (the discs vouch for most samples, the
+        exact polygon test settles the rest). ``clearance``: an estimate of the smallest clearance of either
+        body's sides [m], each disc's guaranteed gap plus how far the disc stands out beyond its body's side,
+        optimistic by a little at the corners: a cost, not a veto.
+        """
+        x = np.asarray(x, dtype=float)
+        p, grid = self.footprint.params, self.grid
+        ok, doubtful, clearance = screen_branches(
+            x, self.hitch_limit, p.hitch_offset, p.trailer_wheelbase, self.cover.on_trailer, self.cover.offsets,
+            self.need, self.side, grid.distance, grid.origin[0], grid.origin[1], grid.resolution,
+            grid.slack)
+        exact = ok[:, None] & doubtful
+        if exact.any():
+            hit = np.zeros(doubtful.shape, dtype=bool)
+            hit[exact] = self.footprint.collides(x[exact], self.margin)
+            ok &= ~hit.any(axis=-1)
+        return ok, clearance
 
     def safe(self, x: np.ndarray) -> np.ndarray:
         """Per trajectory ``x[P, S, 4]``: True when every sample keeps the hitch, bodies and map apart."""
-        ok = np.all(np.abs(x[..., 2] - x[..., 3]) <= self.hitch_limit, axis=-1)
-        if not ok.any():
-            return ok
-        sub = x[ok]  # [P', S, 4]
-        p = self.footprint.params
-        clear = self.grid.lower_bound(self.cover.centres(sub, p)) >= self.cover.radii + self.margin
-        doubtful = ~np.all(clear, axis=-1)  # [P', S]: samples the discs cannot vouch for
-        ok_sub = np.ones(len(sub), dtype=bool)
-        if doubtful.any():
-            hit = np.zeros(doubtful.shape, dtype=bool)
-            hit[doubtful] = self.footprint.collides(sub[doubtful], self.margin)
-            ok_sub = ~hit.any(axis=-1)
-        ok[np.nonzero(ok)[0]] = ok_sub
-        return ok
-
-    def body_clearance(self, x: np.ndarray) -> np.ndarray:
-        """Per trajectory ``x[P, S, 4]``: an estimate of the smallest clearance of either body's sides [m].
-
-        Each disc's lower-bound gap plus how far the disc stands out beyond its body's side: the side clearance
-        where a disc's closest point is on the side, optimistic by a little at the corners. A cost, not a veto.
-        """
-        p = self.footprint.params
-        gap = self.grid.lower_bound(self.cover.centres(x, p)) - self.cover.radii + self.cover.side_offsets(p)
-        return gap.min(axis=(-1, -2))
+        return self.screen(x)[0]
 
     def recheck(self, x: np.ndarray, u: np.ndarray, dt: float, substeps: int) -> bool:
         """Re-simulate every sample interval of a path at ``dt / substeps`` and check every point.

@@ -38,7 +38,8 @@ def test_reverse_only_expansion_in_the_open():
     log = ExploredLog()
     branches = list(expand(X0, CFG, P, _safety(), log))
     assert len(branches) == 1 and log.count == CFG.primitives
-    b = branches[0]
+    b, clearance = branches[0]
+    assert clearance.shape == (CFG.primitives,) and np.all(clearance > 0.0)
     assert b.x.shape == (CFG.primitives, 11, 4) and b.u.shape == (CFG.primitives, 10, 2)
     assert np.all(b.gear == -1) and np.all(b.u[..., 0] < 0.0)
     np.testing.assert_array_equal(b.x[:, 0], np.broadcast_to(X0, (CFG.primitives, 4)))
@@ -49,9 +50,9 @@ def test_forward_gear_comes_after_reverse_and_only_when_asked():
     cfg = dataclasses.replace(CFG, allow_forward=True)
     log = ExploredLog()
     gen = expand(X0, cfg, P, _safety(), log)
-    first = next(gen)
+    first, _ = next(gen)
     assert np.all(first.gear == -1) and log.count == cfg.primitives  # forward not simulated yet
-    second = next(gen)
+    second, _ = next(gen)
     assert np.all(second.gear == 1) and np.all(second.u[..., 0] > 0.0) and log.count == 2 * cfg.primitives
 
 
@@ -60,7 +61,8 @@ def test_unsafe_branches_are_vetoed_and_logged_as_such():
     # clearance -0.036 and -0.051 m) are vetoed; the next one keeps 0.032 m, more than the 0.02 m margin.
     post = box_polygon(-2.0, -1.3, 0.4, 0.4, 0.0)
     log = ExploredLog()
-    (b,) = expand(X0, CFG, P, _safety([post]), log)
+    ((b, clearance),) = expand(X0, CFG, P, _safety([post]), log)
+    assert clearance.shape == (5,)
     assert log.count == CFG.primitives
     assert log.tree().collided.tolist() == [False] * 5 + [True] * 2
     assert len(b.steer) == 5 and np.all(b.steer > -0.2)  # the sharpest right-hand (negative) steers went

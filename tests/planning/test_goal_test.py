@@ -51,3 +51,17 @@ def test_accept_re_checks_between_the_samples():
     path = (np.stack((x0, hold(x0, u[0], 10.0, P))), u)
     assert _test().accept(path)
     assert not _test([box_polygon(-1.55, 0.0, 0.1, 6.0, 0.0)]).accept(path)
+
+
+def test_reached_agrees_with_in_goal_on_random_states():
+    from stack.core.goal import in_goal
+
+    goal = Goal(1.0, -0.5, math.radians(175.0))  # near the +-pi wrap, where a yaw error could go wrong
+    t = _test(goal=goal)
+    rng = np.random.default_rng(7)
+    poses = np.stack([rng.normal(1.0, 0.1, 4000), rng.normal(-0.5, 0.1, 4000),
+                      rng.normal(goal.yaw, math.radians(3.0), 4000), rng.uniform(-0.5, 0.5, 4000)], axis=-1)
+    x = np.stack([state_from_trailer(*pose, P) for pose in poses])
+    fast = np.array([t.reached(s) for s in x])
+    np.testing.assert_array_equal(fast, in_goal(x, t.goal, P))
+    assert 0.05 < fast.mean() < 0.95  # both outcomes well represented
