@@ -28,7 +28,8 @@ class PlannerCache:
     refinement's solvers.
 
     Whoever plans repeatedly owns one (a run and its replans, a benchmark); :meth:`default` compiles the
-    refinement into the user's cache directory (see :class:`stack.optim.compiled.CodeCache`).
+    refinement and the search's rollouts into the user's cache directory (see
+    :class:`stack.optim.compiled.CodeCache`).
     """
 
     refinement: RefinementSolvers = field(default_factory=RefinementSolvers)
@@ -37,8 +38,10 @@ class PlannerCache:
 
     @staticmethod
     def default(notice: Callable[[str], None] = lambda s: None, code: CodeCache | None = None) -> "PlannerCache":
-        """A cache compiling into ``code`` (default the user's, its notices going to ``notice``)."""
-        return PlannerCache(RefinementSolvers(code if code is not None else CodeCache.default(notice)))
+        """A cache compiling the refinement and the search's kernels into ``code`` (default the user's, its notices
+        going to ``notice``)."""
+        code = code if code is not None else CodeCache.default(notice)
+        return PlannerCache(RefinementSolvers(code), SearchKernels(code))
 
 
 def plan(world: MapContext, vehicle: VehicleParams, start: StartPose, goal: Goal, cfg: PlannerConfig,

@@ -10,33 +10,34 @@ from stack.core.vehicle import VehicleParams
 
 
 class ExploredLog:
-    """Collects simulated primitives during one search (local to that search, never shared)."""
+    """Collects simulated primitives during one search (local to that search, never shared).
 
-    def __init__(self):
-        self._trailer: list[np.ndarray] = []
-        self._rear: list[np.ndarray] = []
+    It keeps the states as they come and finds the trailer axles once, in :meth:`tree`: a search adds a few
+    branches at a time, thousands of times, and is over before anyone draws them.
+    """
+
+    def __init__(self, p: VehicleParams):
+        self._p = p
+        self._states: list[np.ndarray] = []
         self._hit: list[np.ndarray] = []
         self.count = 0
 
-    def add(self, traj: np.ndarray, hit: np.ndarray, p: VehicleParams) -> None:
-        """Record primitives ``traj[P, S, 4]`` and whether each was rejected."""
-        self._trailer.append(trailer_axle(traj, p).astype(np.float32))
-        self._rear.append(traj[..., :2].astype(np.float32))
+    def add(self, traj: np.ndarray, hit: np.ndarray) -> None:
+        """Record primitives ``traj[P, S, 4]`` (not to be written to afterwards) and whether each was rejected."""
+        self._states.append(traj)
         self._hit.append(np.asarray(hit, dtype=bool))
         self.count += len(hit)
 
     def tree(self) -> ExploredTree:
         """Everything recorded so far, primitives resampled to a common length."""
-        if not self._trailer:
+        if not self._states:
             empty = np.zeros((0, 2, 2), dtype=np.float32)
             return ExploredTree(empty, empty, np.zeros(0, dtype=bool))
-        s = max(a.shape[1] for a in self._trailer)
-
-        def pad(arrs):
-            return np.concatenate([a if a.shape[1] == s else np.concatenate(
-                (a, np.repeat(a[:, -1:], s - a.shape[1], axis=1)), axis=1) for a in arrs])
-
-        return ExploredTree(pad(self._trailer), pad(self._rear), np.concatenate(self._hit))
+        s = max(a.shape[1] for a in self._states)
+        states = np.concatenate([a if a.shape[1] == s else np.concatenate(
+            (a, np.repeat(a[:, -1:], s - a.shape[1], axis=1)), axis=1) for a in self._states])
+        return ExploredTree(trailer_axle(states, self._p).astype(np.float32), states[..., :2].astype(np.float32),
+                            np.concatenate(self._hit))
 
 
 def join_branches(entries, tip) -> tuple[np.ndarray, np.ndarray]:

@@ -64,7 +64,7 @@ def expand(x: np.ndarray, cfg: PlannerConfig, p: VehicleParams, safety: SafetyCh
         ok = roll.feasible.copy()
         safe, clearance = safety.screen(roll.x[ok, 1:])
         ok[ok] = safe
-        log.add(roll.x, ~ok, p)
+        log.add(roll.x, ~ok)
         if ok.any():
             yield (Rollout(roll.x[ok], roll.u[ok], roll.steer[ok], roll.gear[ok], roll.feasible[ok]),
                    clearance[safe])

@@ -76,7 +76,7 @@ class HybridSpace:
                          kernel=self.shot_kernel)
         if shot is None:
             return None
-        self.log.add(shot[0][None], np.zeros(1, dtype=bool), p)
+        self.log.add(shot[0][None], np.zeros(1, dtype=bool))
         path = join_branches(nodes, Node(shot[0][-1], idx, node.g, 0.0, -1, shot[0], shot[1],
                                               cell_key(shot[0][-1], self.cfg, p)))
         return path if self.goal.accept(path) else None
@@ -124,7 +124,7 @@ def plan_hybrid_astar(world: MapContext, vehicle: VehicleParams, start: StartPos
     """
     t0 = clock()
     kernels = kernels if kernels is not None else SearchKernels()
-    p, log = vehicle, ExploredLog()
+    p, log = vehicle, ExploredLog(vehicle)
     safety = SafetyChecker.build(world, cfg)
     x0 = state_from_trailer(start.x, start.y, start.yaw, start.hitch, p)
     reason = invalid_ends(world.checker, x0, start.hitch, goal, p)

@@ -103,7 +103,7 @@ class PaperSpace:
             return
         traj = hold_rollout(node.state, u, self.dt, self.steps, p)  # [steps + 1, 3, 4]
         hit = centreline_collides(self.inflated, centreline_points(traj[1:], p, pc.centreline_spacing)).any(axis=0)
-        self.log.add(traj.swapaxes(0, 1), hit, p)
+        self.log.add(traj.swapaxes(0, 1), hit)
         for k in np.nonzero(~hit)[0]:
             end = traj[-1, k]
             child = QueueEntry(end, idx, node.actions + 1, int(k), traj[:, k], u[k])
@@ -121,7 +121,7 @@ def plan_paper(world: MapContext, vehicle: VehicleParams, start: StartPose, goal
     pc = cfg.paper
     steps = max(1, int(round(pc.step_time / cfg.sample_dt)))
     dt = pc.step_time / steps
-    log = ExploredLog()
+    log = ExploredLog(vehicle)
     x0 = state_from_trailer(start.x, start.y, start.yaw, start.hitch, vehicle)
     if centreline_collides(world.inflated, centreline_points(x0, vehicle, pc.centreline_spacing)):
         return conclude("paper", SearchEnd(None, "start_in_collision", 0), dt, log, clock() - t0)

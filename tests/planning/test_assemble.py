@@ -44,7 +44,7 @@ def test_join_of_the_root_alone_is_one_sample_at_rest():
 
 
 def test_assemble_plan_is_read_only_with_gears_and_times():
-    plan = assemble_plan(join_branches(ENTRIES, A), 0.1, ExploredLog().tree(), None)
+    plan = assemble_plan(join_branches(ENTRIES, A), 0.1, ExploredLog(VehicleParams()).tree(), None)
     np.testing.assert_allclose(plan.t, [0.0, 0.1, 0.2])
     assert plan.gear.tolist() == [-1, -1, 0]
     for a in (plan.t, plan.x, plan.u, plan.gear):
@@ -52,8 +52,8 @@ def test_assemble_plan_is_read_only_with_gears_and_times():
 
 
 def test_conclude_raises_with_the_reason_and_what_was_explored():
-    log = ExploredLog()
-    log.add(np.zeros((2, 3, 4)), np.array([True, False]), VehicleParams())
+    log = ExploredLog(VehicleParams())
+    log.add(np.zeros((2, 3, 4)), np.array([True, False]))
     with pytest.raises(PlanningFailed) as e:
         conclude("hybrid_astar", SearchEnd(None, "budget", 7), 0.1, log, 1.5)
     assert (e.value.reason, e.value.stats.expansions, e.value.stats.generated) == ("budget", 7, 2)

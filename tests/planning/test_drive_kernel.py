@@ -72,3 +72,23 @@ def test_the_forward_kernel_reproduces_the_numpy_forward_primitives_over_random_
         np.testing.assert_array_equal(b.steer, a.steer)
         np.testing.assert_array_equal(b.gear, a.gear)
         np.testing.assert_array_equal(b.feasible, a.feasible)
+
+
+def test_kernels_on_generated_code_give_the_interpreted_numbers(tmp_path):
+    from stack.optim.compiled import CodeCache
+    from stack.planning.drive_kernel import SearchKernels
+
+    notices: list[str] = []
+    compiled = SearchKernels(CodeCache(tmp_path, notices.append))
+    reverse, forward = compiled.get(P, 0.1, 10, 3), compiled.forward(P, 0.1, 10, 3)
+    assert list(tmp_path.glob("search_drive-*.so")) and list(tmp_path.glob("search_forward-*.so"))
+    assert not any("interpreted" in n for n in notices)
+    plain_reverse, plain_forward = DriveKernel.build(P, 0.1, 10, 3), ForwardKernel.build(P, 0.1, 10, 3)
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        x0 = _random_state(rng)
+        delta_t = np.array([0.3, 0.0, -0.3])
+        np.testing.assert_allclose(reverse.primitives(x0, delta_t, 1.0).x, plain_reverse.primitives(x0, delta_t, 1.0).x,
+                                   rtol=0.0, atol=1e-12)
+        np.testing.assert_allclose(forward.primitives(x0, 1.0).x, plain_forward.primitives(x0, 1.0).x,
+                                   rtol=0.0, atol=1e-12)

@@ -35,7 +35,7 @@ def test_primitive_steps_cover_the_step_length():
 
 
 def test_reverse_only_expansion_in_the_open():
-    log = ExploredLog()
+    log = ExploredLog(P)
     branches = list(expand(X0, CFG, P, _safety(), log))
     assert len(branches) == 1 and log.count == CFG.primitives
     b, clearance = branches[0]
@@ -48,7 +48,7 @@ def test_reverse_only_expansion_in_the_open():
 
 def test_forward_gear_comes_after_reverse_and_only_when_asked():
     cfg = dataclasses.replace(CFG, allow_forward=True)
-    log = ExploredLog()
+    log = ExploredLog(P)
     gen = expand(X0, cfg, P, _safety(), log)
     first, _ = next(gen)
     assert np.all(first.gear == -1) and log.count == cfg.primitives  # forward not simulated yet
@@ -60,7 +60,7 @@ def test_unsafe_branches_are_vetoed_and_logged_as_such():
     # A post behind the trailer's rear right corner: the two arcs that swing the rear into it (measured
     # clearance -0.036 and -0.051 m) are vetoed; the next one keeps 0.032 m, more than the 0.02 m margin.
     post = box_polygon(-2.0, -1.3, 0.4, 0.4, 0.0)
-    log = ExploredLog()
+    log = ExploredLog(P)
     ((b, clearance),) = expand(X0, CFG, P, _safety([post]), log)
     assert clearance.shape == (5,)
     assert log.count == CFG.primitives
@@ -70,7 +70,7 @@ def test_unsafe_branches_are_vetoed_and_logged_as_such():
 
 def test_a_folded_hitch_has_no_branches_and_logs_nothing():
     folded = state_from_trailer(0.0, 0.0, 0.0, math.radians(55.0), P)  # no admissible virtual steer
-    log = ExploredLog()
+    log = ExploredLog(P)
     assert list(expand(folded, CFG, P, _safety(), log)) == [] and log.count == 0
 
 
