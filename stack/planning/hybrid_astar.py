@@ -34,7 +34,8 @@ from stack.planning.node import Node, cell_key, cell_keys
 from stack.planning.drive_kernel import DriveKernel, ForwardKernel, SearchKernels
 from stack.planning.safety import SafetyChecker
 from stack.planning.search import Budget, Path, SearchEnd, best_first
-from stack.planning.shot import goal_shot, shot_due, shot_kernel, shot_radii
+from stack.planning.curve_length import CurveLength
+from stack.planning.shot import goal_shot, shot_due, shot_kernel, shot_lengths, shot_radii
 
 
 @dataclass(frozen=True, slots=True)
@@ -61,6 +62,8 @@ class HybridSpace:
     """The CasADi rollout of the goal connections' words."""
     forward: ForwardKernel | None
     """The CasADi rollout of a node's forward primitives (None when only reverse gear is allowed)."""
+    shot_lengths: tuple[CurveLength, ...]
+    """The shortest Dubins lengths at each of ``radii``: a goal connection's early skip."""
 
     def key(self, node: Node) -> tuple[int, int, int, int]:
         """The node's closed-set cell."""
@@ -73,7 +76,7 @@ class HybridSpace:
         if not shot_due(expansions, math.hypot(tr[0] - g.x, tr[1] - g.y), self.cfg):
             return None
         shot = goal_shot(node.state, g, self.radii, self.cfg.speed, self.cfg.sample_dt, self.safety, p,
-                         kernel=self.shot_kernel)
+                         kernel=self.shot_kernel, shortest=self.shot_lengths)
         if shot is None:
             return None
         self.log.add(shot[0][None], np.zeros(1, dtype=bool))
@@ -141,7 +144,7 @@ def plan_hybrid_astar(world: MapContext, vehicle: VehicleParams, start: StartPos
                         GoalTest(precise_goal(goal, cfg), safety, cfg.sample_dt, cfg.recheck_substeps, p),
                         radii, log, primitive_kernel(cfg, p, kernels),
                         shot_kernel(p, cfg.sample_dt, len(radii), kernels),
-                        forward_kernel(cfg, p, kernels) if cfg.allow_forward else None)
+                        forward_kernel(cfg, p, kernels) if cfg.allow_forward else None, shot_lengths(radii))
     root = Node(x0, -1, 0.0, 0.0, 0, x0[None], np.zeros((0, 2)), cell_key(x0, cfg, p))
     end = best_first(space, root, priority(0.0, h0, cfg), Budget(cfg.max_expansions, cfg.time_budget, clock, t0))
     if end.path is not None:

@@ -16,6 +16,7 @@ from stack.core.config import Goal, PlannerConfig
 from stack.core.goal import goal_errors
 from stack.core.kinematics import trailer_axle
 from stack.core.vehicle import VehicleParams
+from stack.planning.curve_length import CurveLength
 from stack.planning.drive_kernel import DriveKernel, SearchKernels
 from stack.planning.dubins import dubins_paths
 from stack.planning.primitives import drive, virtual_command
@@ -72,20 +73,32 @@ def shot_kernel(p: VehicleParams, dt: float, radii: int, kernels: SearchKernels)
     return kernels.get(p, dt, SHOT_CHUNK, SHOT_WORDS * radii)
 
 
+def shot_lengths(radii: tuple[float, ...]) -> tuple[CurveLength, ...]:
+    """The shortest forward Dubins lengths at each of ``radii``, for :func:`goal_shot`'s early skip."""
+    return tuple(CurveLength(r, both_directions=False) for r in radii)
+
+
 def goal_shot(x0: np.ndarray, goal: Goal, radii: tuple[float, ...], speed: float, dt: float,
-              safety: SafetyChecker, p: VehicleParams, words: int = SHOT_WORDS, kernel: DriveKernel | None = None):
+              safety: SafetyChecker, p: VehicleParams, words: int = SHOT_WORDS, kernel: DriveKernel | None = None,
+              shortest: tuple[CurveLength, ...] | None = None):
     """Try to reach the goal in reverse from ``x0``; returns ``(x[S+1, 4], u[S, 2])`` or None.
 
     Per radius only the ``words`` shortest Dubins words no longer than the distance plus half a turn are
     tried: long loops are never what a driver wants, and the search finds better ones itself. ``kernel``
-    (:func:`shot_kernel`) drives the words in CasADi calls of a chunk each, the same numbers.
+    (:func:`shot_kernel`) drives the words in CasADi calls of a chunk each, the same numbers. ``shortest``
+    (:func:`shot_lengths`) skips a radius whose shortest word is already too long before its words are
+    built: so it is from most nodes, and building all six words took 100 us (measured).
     """
     t = trailer_axle(x0, p)
     start = (float(t[0]), float(t[1]), float(x0[3]) + math.pi)
     end = (goal.x, goal.y, goal.yaw + math.pi)
     dist = math.hypot(end[0] - start[0], end[1] - start[1])
     paths = []
-    for r in radii:
+    for i, r in enumerate(radii):
+        # The tolerance keeps every word the filter below would keep: OMPL's shortest and ours may differ in the
+        # last digits.
+        if shortest is not None and float(shortest[i].lengths(*start, end)) > dist + math.pi * r + 1e-6:
+            continue
         paths += [q for q in dubins_paths(start, end, r) if q.length <= dist + math.pi * r][:words]
     paths.sort(key=lambda q: q.length)
     if not paths:

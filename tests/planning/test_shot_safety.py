@@ -202,3 +202,20 @@ def test_within_the_shot_radius_every_expansion_shoots():
     cfg = PlannerConfig(shot_every=1000, shot_radius=5.0)
     assert all(shot_due(e, 4.9, cfg) for e in range(1, 50))
     assert not shot_due(2, 5.0, cfg)  # the radius is exclusive
+
+
+def test_the_early_skip_by_the_shortest_word_changes_no_connection():
+    from stack.planning.shot import shot_lengths
+
+    radii = shot_radii(P, 0.95)
+    rng = np.random.default_rng(11)
+    checker, found = _checker(), 0
+    for _ in range(60):
+        x0 = state_from_trailer(rng.uniform(-6, 6), rng.uniform(4, 14), rng.uniform(1.0, 2.1), rng.uniform(-0.2, 0.2), P)
+        plain = goal_shot(x0, GOAL, radii, 1.0, 0.1, checker, P)
+        skipped = goal_shot(x0, GOAL, radii, 1.0, 0.1, checker, P, shortest=shot_lengths(radii))
+        assert (plain is None) == (skipped is None)
+        if plain is not None:
+            found += 1
+            np.testing.assert_array_equal(plain[0], skipped[0])
+    assert 10 < found < 50  # both outcomes well represented
