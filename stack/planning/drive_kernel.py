@@ -36,6 +36,10 @@ class DriveKernel:
 
     function: BufferedFunction
     """``(x0[4, W], delta_t[C, W], v_t[C, W], active[C, W]) -> (x[4, W C], u[2, W C], steer_peak[1, W])``."""
+    held: BufferedFunction
+    """``(x0[4], delta_t[W], v_t) -> (x[4, W (C + 1)], u[2, W C], steer_peak[1, W])``: every branch from the same
+    state at its own constant virtual steer and one speed, each branch's block starting with ``x0`` (a node's
+    primitives, without spreading its arguments over the chunk first)."""
     width: int
     """Branches per call W."""
     chunk: int
@@ -61,8 +65,14 @@ class DriveKernel:
             xs.append(x)
             us.append(ca.vertcat(v_r, steer))
         one = ca.Function("drive", [x0, delta_t, v_t, active], [ca.horzcat(*xs), ca.horzcat(*us), peak])
-        return DriveKernel(BufferedFunction(_compiled(code, "search_drive", one.map(width))), width, chunk,
-                           p.max_steer)
+        steers, speed = ca.SX.sym("delta_t", width), ca.SX.sym("v_t")
+        branches = [one(x0, ca.repmat(steers[j], chunk, 1), ca.repmat(speed, chunk, 1), ca.DM.ones(chunk))
+                    for j in range(width)]
+        held = ca.Function("held", [x0, steers, speed], [ca.horzcat(*[ca.horzcat(x0, b[0]) for b in branches]),
+                                                         ca.horzcat(*[b[1] for b in branches]),
+                                                         ca.horzcat(*[b[2] for b in branches])])
+        return DriveKernel(BufferedFunction(_compiled(code, "search_drive", one.map(width))),
+                           BufferedFunction(_compiled(code, "search_held", held)), width, chunk, p.max_steer)
 
     def _call(self, x0: np.ndarray, delta_t: np.ndarray, v_t: np.ndarray, active: np.ndarray):
         """One call on ``W`` branches: ``x0[W, 4]``, the rest ``[W, C]`` -> ``(x[W, C, 4], u[W, C, 2], peak[W])``."""
@@ -78,11 +88,9 @@ class DriveKernel:
         w, c = self.width, self.chunk
         if len(delta_t) != w:
             raise ValueError(f"this kernel rolls out {w} primitives, not {len(delta_t)}")
-        x, u, peak = self._call(np.tile(x0, (w, 1)), np.repeat(delta_t[:, None], c, axis=1), np.full((w, c), -speed),
-                                np.ones((w, c)))
-        xs = np.concatenate((np.broadcast_to(x0, (w, 1, 4)), x), axis=1)
-        return Rollout(xs, u, np.asarray(delta_t, dtype=float), np.full(w, -1, dtype=np.int8),
-                       peak <= self.max_steer + STEER_TOLERANCE)
+        xs, us, peak = self.held(x0, delta_t, -speed)
+        return Rollout(xs.reshape(w, c + 1, 4), us.reshape(w, c, 2), np.asarray(delta_t, dtype=float),
+                       np.full(w, -1, dtype=np.int8), peak <= self.max_steer + STEER_TOLERANCE)
 
     def schedule(self, x0: np.ndarray, delta_t: np.ndarray, v_t: np.ndarray,
                  active: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

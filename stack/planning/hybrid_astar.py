@@ -20,7 +20,7 @@ import numpy as np
 
 from stack.core.config import Goal, PlannerConfig, StartPose
 from stack.core.footprint import self_overlap, trailer_polygon
-from stack.core.kinematics import state_from_trailer, trailer_axle
+from stack.core.kinematics import state_from_trailer, trailer_axle, trailer_axle_xy
 from stack.core.map_context import MapContext
 from stack.core.plan import Plan
 from stack.core.vehicle import VehicleParams
@@ -72,8 +72,8 @@ class HybridSpace:
     def connect(self, nodes: list[Node], idx: int, expansions: int) -> Path | None:
         """A reverse Dubins connection from ``nodes[idx]`` to the goal when one is due, if it is safe."""
         node, p, g = nodes[idx], self.vehicle, self.goal.goal
-        tr = trailer_axle(node.state, p)
-        if not shot_due(expansions, math.hypot(tr[0] - g.x, tr[1] - g.y), self.cfg):
+        tx, ty = trailer_axle_xy(*node.state.tolist(), p, math)
+        if not shot_due(expansions, math.hypot(tx - g.x, ty - g.y), self.cfg):
             return None
         shot = goal_shot(node.state, g, self.radii, self.cfg.speed, self.cfg.sample_dt, self.safety, p,
                          kernel=self.shot_kernel, shortest=self.shot_lengths)

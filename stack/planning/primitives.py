@@ -77,7 +77,12 @@ def virtual_steer_set(hitch: float, count: int, p: VehicleParams) -> np.ndarray:
     lo, hi = admissible_virtual_steer(hitch, p)
     if lo > hi:
         return np.zeros(0)
-    return np.linspace(hi, lo, count)
+    if count == 1:
+        return np.array([hi])
+    # np.linspace(hi, lo, count) number for number, without its generality (a call a node; 20 us of it).
+    out = np.arange(count) * ((lo - hi) / (count - 1)) + hi
+    out[-1] = lo
+    return out
 
 
 def reverse_rollout(x0: np.ndarray, delta_t: np.ndarray, speed: float, dt: float, steps: int,

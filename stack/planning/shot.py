@@ -14,7 +14,7 @@ import numpy as np
 
 from stack.core.config import Goal, PlannerConfig
 from stack.core.goal import goal_errors
-from stack.core.kinematics import trailer_axle
+from stack.core.kinematics import trailer_axle_xy
 from stack.core.vehicle import VehicleParams
 from stack.planning.curve_length import CurveLength
 from stack.planning.drive_kernel import DriveKernel, SearchKernels
@@ -89,8 +89,8 @@ def goal_shot(x0: np.ndarray, goal: Goal, radii: tuple[float, ...], speed: float
     (:func:`shot_lengths`) skips a radius whose shortest word is already too long before its words are
     built: so it is from most nodes, and building all six words took 100 us (measured).
     """
-    t = trailer_axle(x0, p)
-    start = (float(t[0]), float(t[1]), float(x0[3]) + math.pi)
+    tx, ty = trailer_axle_xy(*np.asarray(x0, dtype=float).tolist(), p, math)
+    start = (tx, ty, float(x0[3]) + math.pi)
     end = (goal.x, goal.y, goal.yaw + math.pi)
     dist = math.hypot(end[0] - start[0], end[1] - start[1])
     paths = []

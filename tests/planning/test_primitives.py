@@ -165,3 +165,15 @@ def test_drive_is_the_one_sample_loop_inactive_rollouts_stand_and_are_not_judged
     roll = reverse_rollout(x0, delta_t[:1], SPEED, DT, STEPS, P)
     np.testing.assert_allclose(roll.x[0], xs[0], rtol=0.0, atol=1e-12)
     np.testing.assert_allclose(roll.u[0], us[0], rtol=0.0, atol=1e-12)
+
+
+def test_virtual_steer_set_is_linspace_over_the_admissible_range_number_for_number():
+    from stack.core.inverse import admissible_virtual_steer
+
+    rng = np.random.default_rng(5)
+    for hitch in rng.uniform(-0.9, 0.9, 200):
+        lo, hi = admissible_virtual_steer(hitch, P)
+        for count in (1, 2, 3, 5, 7):
+            got = virtual_steer_set(hitch, count, P)
+            expected = np.linspace(hi, lo, count) if lo <= hi else np.zeros(0)
+            np.testing.assert_array_equal(got, expected)
