@@ -20,15 +20,21 @@ from numba import njit
 
 
 @njit(cache=True)
+def trailer_axle_of(x_r, y_r, psi1, psi2, hitch_offset, trailer_wheelbase):  # pragma: no cover - compiled
+    """:func:`stack.core.kinematics.trailer_axle_xy` of one state on numbers: ``L_H`` behind the rear axle to the
+    hitch, ``L_T`` on to the trailer axle."""
+    return (x_r - hitch_offset * math.cos(psi1) - trailer_wheelbase * math.cos(psi2),
+            y_r - hitch_offset * math.sin(psi1) - trailer_wheelbase * math.sin(psi2))
+
+
+@njit(cache=True)
 def disc_centres_into(x, hitch_offset, trailer_wheelbase, on_trailer, offsets, out):  # pragma: no cover - compiled
     """Disc centres ``out[N, D, 2]`` of states ``x[N, 4]``: each body's axle plus the disc's offset along the
     body's heading. ``on_trailer[D]`` says whose disc it is, ``offsets[D]`` [m] how far along from the axle."""
     for i in range(x.shape[0]):
         c1, s1 = math.cos(x[i, 2]), math.sin(x[i, 2])
         c2, s2 = math.cos(x[i, 3]), math.sin(x[i, 3])
-        # The trailer axle as trailer_axle_xy places it: L_H behind the rear axle to the hitch, L_T on.
-        tx = x[i, 0] - hitch_offset * c1 - trailer_wheelbase * c2
-        ty = x[i, 1] - hitch_offset * s1 - trailer_wheelbase * s2
+        tx, ty = trailer_axle_of(x[i, 0], x[i, 1], x[i, 2], x[i, 3], hitch_offset, trailer_wheelbase)
         for d in range(offsets.shape[0]):
             if on_trailer[d]:
                 out[i, d, 0] = tx + offsets[d] * c2
@@ -56,8 +62,7 @@ def body_polygons_into(x, hitch_offset, trailer_wheelbase, car, trailer, out):  
     for i in range(x.shape[0]):
         c1, s1 = math.cos(x[i, 2]), math.sin(x[i, 2])
         c2, s2 = math.cos(x[i, 3]), math.sin(x[i, 3])
-        tx = x[i, 0] - hitch_offset * c1 - trailer_wheelbase * c2
-        ty = x[i, 1] - hitch_offset * s1 - trailer_wheelbase * s2
+        tx, ty = trailer_axle_of(x[i, 0], x[i, 1], x[i, 2], x[i, 3], hitch_offset, trailer_wheelbase)
         _rectangle_into(x[i, 0], x[i, 1], c1, s1, car[0], car[1], car[2], out[i, 0])
         _rectangle_into(tx, ty, c2, s2, trailer[0], trailer[1], trailer[2], out[i, 1])
 

@@ -122,7 +122,8 @@ class ForwardKernel:
     the left limit to the right over ``steps`` samples."""
 
     function: BufferedFunction
-    """``(x0[4], speed) -> x[4, W S]``, branch j's samples in columns ``j S .. j S + S - 1``."""
+    """``(x0[4], speed) -> (x[4, W (S + 1)], u[2, W S])``, branch j's states in columns ``j (S + 1) ..
+    j (S + 1) + S`` (``x0`` first), its inputs in ``j S .. j S + S - 1``."""
     steer: np.ndarray
     """``[W]`` the front steers [rad]."""
     steps: int
@@ -135,23 +136,24 @@ class ForwardKernel:
         m = casadi_math()
         steer = np.linspace(p.max_steer, -p.max_steer, count)
         x0, speed = ca.SX.sym("x0", 4), ca.SX.sym("speed")
-        cols = []
+        cols, inputs = [], []
         for delta in steer:
             x = x0
+            cols.append(x0)
             for _ in range(steps):
                 x = hold_vector(x, speed, float(delta), dt, p, m)
                 cols.append(x)
-        f = ca.Function("forward", [x0, speed], [ca.horzcat(*cols)])
+                inputs.append(ca.vertcat(speed, float(delta)))
+        f = ca.Function("forward", [x0, speed], [ca.horzcat(*cols), ca.horzcat(*inputs)])
         return ForwardKernel(BufferedFunction(_compiled(code, "search_forward", f)), steer, steps)
 
     def primitives(self, x0: np.ndarray, speed: float) -> Rollout:
         """The forward primitives from ``x0`` at rear speed ``speed`` (all realisable: the steer is at its limits
         or within)."""
         w, s = len(self.steer), self.steps
-        x = self.function(x0, speed)[0].reshape(w, s, 4)
-        xs = np.concatenate((np.broadcast_to(x0, (w, 1, 4)), x), axis=1)
-        u = np.broadcast_to(np.stack((np.full(w, speed), self.steer), axis=-1)[:, None], (w, s, 2)).copy()
-        return Rollout(xs, u, self.steer.copy(), np.ones(w, dtype=np.int8), np.ones(w, dtype=bool))
+        x, u = self.function(x0, speed)
+        return Rollout(x.reshape(w, s + 1, 4), u.reshape(w, s, 2), self.steer.copy(), np.ones(w, dtype=np.int8),
+                       np.ones(w, dtype=bool))
 
 
 def _compiled(code: CodeCache | None, name: str, f: ca.Function) -> ca.Function:

@@ -26,11 +26,12 @@ from stack.core.plan import Plan
 from stack.core.vehicle import VehicleParams
 from stack.core.world import FootprintChecker
 from stack.planning.assemble import ExploredLog, conclude, join_branches, with_stops
-from stack.planning.cost import cost_to_come, priority, proximity_cost
+from stack.planning.cost import cost_weights, priority
 from stack.planning.expansion import expand, forward_kernel, primitive_kernel
 from stack.planning.goal_test import GoalTest, precise_goal
 from stack.planning.heuristic import CostToGoGrids, Heuristic, build_heuristic, prune_radius
-from stack.planning.node import Node, cell_key, cell_keys
+from stack.planning.node import Node, cell_key, cell_resolutions
+from stack.planning.score_kernel import score_children
 from stack.planning.drive_kernel import DriveKernel, ForwardKernel, SearchKernels
 from stack.planning.safety import SafetyChecker
 from stack.planning.search import Budget, Path, SearchEnd, best_first
@@ -64,6 +65,8 @@ class HybridSpace:
     """The CasADi rollout of a node's forward primitives (None when only reverse gear is allowed)."""
     shot_lengths: tuple[CurveLength, ...]
     """The shortest Dubins lengths at each of ``radii``: a goal connection's early skip."""
+    score_args: tuple
+    """Every argument of :func:`~stack.planning.score_kernel.score_children` after the parent's, gathered once."""
 
     def key(self, node: Node) -> tuple[int, int, int, int]:
         """The node's closed-set cell."""
@@ -90,18 +93,18 @@ class HybridSpace:
         for b, clearance in expand(node.state, self.cfg, self.vehicle, self.safety, self.log, self.kernel,
                                    self.forward):
             ends = b.x[:, -1]
-            h = self.heuristic(trailer_axle(ends, self.vehicle), ends[:, 3])
-            g = cost_to_come(node.g, node.gear, node.steer, b.steer, b.gear, self.cfg)
-            g = g + proximity_cost(clearance, self.cfg)
-            cells = cell_keys(ends, self.cfg, self.vehicle)
+            g, axle, cells, in_goal = score_children(ends, b.steer, b.gear, clearance, node.g, node.gear, node.steer,
+                                                     *self.score_args)
+            h = self.heuristic(axle, ends[:, 3])
+            cells = cells.tolist()
             for k in np.nonzero(np.isfinite(h))[0]:
                 child = Node(b.x[k, -1], idx, float(g[k]), float(b.steer[k]), int(b.gear[k]), b.x[k], b.u[k],
-                             cells[k])
+                             tuple(cells[k]), bool(in_goal[k]))
                 yield child, priority(float(g[k]), float(h[k]), self.cfg)
 
     def arrive(self, nodes: list[Node], child: Node) -> Path | None:
         """The path to ``child`` when its trailer is in the goal and the path passes the fine re-check."""
-        if not self.goal.reached(child.state):
+        if not child.in_goal:
             return None
         path = join_branches(nodes, child)
         return path if self.goal.accept(path) else None
@@ -140,11 +143,13 @@ def plan_hybrid_astar(world: MapContext, vehicle: VehicleParams, start: StartPos
     h0 = float(heuristic(trailer_axle(x0, p)[None], np.array([x0[3]]))[0])
     if not math.isfinite(h0):
         return conclude("hybrid_astar", SearchEnd(None, "unreachable", 0), cfg.sample_dt, log, clock() - t0)
-    space = HybridSpace(cfg, p, safety, heuristic,
-                        GoalTest(precise_goal(goal, cfg), safety, cfg.sample_dt, cfg.recheck_substeps, p),
+    goal_test = GoalTest(precise_goal(goal, cfg), safety, cfg.sample_dt, cfg.recheck_substeps, p)
+    space = HybridSpace(cfg, p, safety, heuristic, goal_test,
                         radii, log, primitive_kernel(cfg, p, kernels),
                         shot_kernel(p, cfg.sample_dt, len(radii), kernels),
-                        forward_kernel(cfg, p, kernels) if cfg.allow_forward else None, shot_lengths(radii))
+                        forward_kernel(cfg, p, kernels) if cfg.allow_forward else None, shot_lengths(radii),
+                        (cost_weights(cfg), p.hitch_offset, p.trailer_wheelbase, cell_resolutions(cfg),
+                         goal_test.region))
     root = Node(x0, -1, 0.0, 0.0, 0, x0[None], np.zeros((0, 2)), cell_key(x0, cfg, p))
     end = best_first(space, root, priority(0.0, h0, cfg), Budget(cfg.max_expansions, cfg.time_budget, clock, t0))
     if end.path is not None:

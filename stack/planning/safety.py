@@ -45,6 +45,9 @@ class SafetyChecker:
     side: np.ndarray
     """``[D]`` what turns a disc's guaranteed clearance into its body's side clearance: how far the disc stands out
     beyond the side, less its radius [m]."""
+    screen_args: tuple
+    """Every argument of :func:`~stack.planning.screen_kernel.screen_branches` after the states, gathered once
+    (a search screens thousands of times, and gathering them took a third of the call)."""
 
     @staticmethod
     def build(world: MapContext, cfg: PlannerConfig) -> "SafetyChecker":
@@ -54,9 +57,11 @@ class SafetyChecker:
         if world.clearance.cap < need:
             raise ValueError(f"the map's clearance grid is capped at {world.clearance.cap:.2f} m; the planner "
                              f"needs {need:.2f} m (build the MapContext with planning.clearance_cap)")
-        cover = disc_cover(p, cfg.car_discs, cfg.trailer_discs)
-        return SafetyChecker(world.checker, cfg.safety_margin, world.hitch_bound, cover, world.clearance,
-                             cover.radii + cfg.safety_margin, cover.side_offsets(p) - cover.radii)
+        cover, grid = disc_cover(p, cfg.car_discs, cfg.trailer_discs), world.clearance
+        need, side = cover.radii + cfg.safety_margin, cover.side_offsets(p) - cover.radii
+        args = (world.hitch_bound, p.hitch_offset, p.trailer_wheelbase, cover.on_trailer, cover.offsets, need, side,
+                grid.distance, grid.origin[0], grid.origin[1], grid.resolution, grid.slack)
+        return SafetyChecker(world.checker, cfg.safety_margin, world.hitch_bound, cover, grid, need, side, args)
 
     def screen(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per trajectory ``x[P, S, 4]``: ``(safe[P], clearance[P])``.
@@ -66,12 +71,7 @@ class SafetyChecker:
         body's sides [m], each disc's guaranteed gap plus how far the disc stands out beyond its body's side,
         optimistic by a little at the corners: a cost, not a veto.
         """
-        x = np.asarray(x, dtype=float)
-        p, grid = self.footprint.params, self.grid
-        ok, doubtful, clearance = screen_branches(
-            x, self.hitch_limit, p.hitch_offset, p.trailer_wheelbase, self.cover.on_trailer, self.cover.offsets,
-            self.need, self.side, grid.distance, grid.origin[0], grid.origin[1], grid.resolution,
-            grid.slack)
+        ok, doubtful, clearance = screen_branches(np.asarray(x, dtype=float), *self.screen_args)
         exact = ok[:, None] & doubtful
         if exact.any():
             hit = np.zeros(doubtful.shape, dtype=bool)
