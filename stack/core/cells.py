@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 
 
 def cell_lookup(values: np.ndarray, origin: tuple[float, float], resolution: float, points: np.ndarray,
@@ -18,3 +21,13 @@ def cell_lookup(values: np.ndarray, origin: tuple[float, float], resolution: flo
     out = np.full(ix.shape, fill, dtype=values.dtype)
     out[inside] = values[iy[inside], ix[inside]]
     return out
+
+
+@njit(cache=True)
+def cell_value(values, origin_x, origin_y, resolution, px, py, fill):  # pragma: no cover - compiled
+    """:func:`cell_lookup` of one point on numbers, for compiled loops."""
+    ix = math.floor((px - origin_x) / resolution)
+    iy = math.floor((py - origin_y) / resolution)
+    if 0 <= ix < values.shape[1] and 0 <= iy < values.shape[0]:
+        return values[iy, ix]
+    return fill

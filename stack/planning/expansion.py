@@ -61,10 +61,16 @@ def expand(x: np.ndarray, cfg: PlannerConfig, p: VehicleParams, safety: SafetyCh
     for roll in rollouts(x, cfg, p, kernel, forward):
         if len(roll.steer) == 0:
             continue
-        ok = roll.feasible.copy()
-        safe, clearance = safety.screen(roll.x[ok, 1:])
-        ok[ok] = safe
+        if roll.feasible.all():  # the common case: screened as it is, no copies
+            ok, clearance = safety.screen(roll.x[:, 1:])
+        else:
+            ok = roll.feasible.copy()
+            safe, screened = safety.screen(roll.x[ok, 1:])
+            ok[ok] = safe
+            clearance = np.full(len(ok), -np.inf)
+            clearance[roll.feasible] = screened
         log.add(roll.x, ~ok)
-        if ok.any():
-            yield (Rollout(roll.x[ok], roll.u[ok], roll.steer[ok], roll.gear[ok], roll.feasible[ok]),
-                   clearance[safe])
+        if ok.all():
+            yield roll, clearance
+        elif ok.any():
+            yield Rollout(roll.x[ok], roll.u[ok], roll.steer[ok], roll.gear[ok], roll.feasible[ok]), clearance[ok]

@@ -48,13 +48,14 @@ class Heuristic:
 
     def __call__(self, xy: np.ndarray, yaw: np.ndarray) -> np.ndarray:
         """Estimated remaining trailer travel [m] for poses ``xy[..., 2]``, ``yaw[...]``."""
-        h2d = cell_lookup(self.cost2d, self.origin, self.resolution, xy, np.inf)
+        return np.maximum(cell_lookup(self.cost2d, self.origin, self.resolution, xy, np.inf), self.pose(xy, yaw))
+
+    def pose(self, xy: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+        """The pose term alone (the 2-D term is the grid ``cost2d``, which compiled loops read themselves)."""
         gx, gy, gyaw = self.goal
         if self.pose_bound.both_directions:
-            pose = self.pose_bound.lengths(xy[..., 0], xy[..., 1], yaw, self.goal)
-        else:
-            pose = self.pose_bound.lengths(xy[..., 0], xy[..., 1], yaw + np.pi, (gx, gy, gyaw + np.pi))
-        return np.maximum(h2d, pose)
+            return self.pose_bound.lengths(xy[..., 0], xy[..., 1], yaw, self.goal)
+        return self.pose_bound.lengths(xy[..., 0], xy[..., 1], yaw + np.pi, (gx, gy, gyaw + np.pi))
 
 
 def trailer_inscribed_radius(p: VehicleParams) -> float:

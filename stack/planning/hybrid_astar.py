@@ -93,9 +93,9 @@ class HybridSpace:
         for b, clearance in expand(node.state, self.cfg, self.vehicle, self.safety, self.log, self.kernel,
                                    self.forward):
             ends = b.x[:, -1]
-            g, axle, cells, in_goal = score_children(ends, b.steer, b.gear, clearance, node.g, node.gear, node.steer,
-                                                     *self.score_args)
-            h = self.heuristic(axle, ends[:, 3])
+            g, axle, cells, in_goal, h2d = score_children(ends, b.steer, b.gear, clearance, node.g, node.gear,
+                                                          node.steer, *self.score_args)
+            h = np.maximum(h2d, self.heuristic.pose(axle, ends[:, 3]))
             cells = cells.tolist()
             for k in np.nonzero(np.isfinite(h))[0]:
                 child = Node(b.x[k, -1], idx, float(g[k]), float(b.steer[k]), int(b.gear[k]), b.x[k], b.u[k],
@@ -149,7 +149,8 @@ def plan_hybrid_astar(world: MapContext, vehicle: VehicleParams, start: StartPos
                         shot_kernel(p, cfg.sample_dt, len(radii), kernels),
                         forward_kernel(cfg, p, kernels) if cfg.allow_forward else None, shot_lengths(radii),
                         (cost_weights(cfg), p.hitch_offset, p.trailer_wheelbase, cell_resolutions(cfg),
-                         goal_test.region))
+                         goal_test.region, heuristic.cost2d, heuristic.origin[0], heuristic.origin[1],
+                         heuristic.resolution))
     root = Node(x0, -1, 0.0, 0.0, 0, x0[None], np.zeros((0, 2)), cell_key(x0, cfg, p))
     end = best_first(space, root, priority(0.0, h0, cfg), Budget(cfg.max_expansions, cfg.time_budget, clock, t0))
     if end.path is not None:

@@ -71,11 +71,11 @@ class SafetyChecker:
         body's sides [m], each disc's guaranteed gap plus how far the disc stands out beyond its body's side,
         optimistic by a little at the corners: a cost, not a veto.
         """
-        ok, doubtful, clearance = screen_branches(np.asarray(x, dtype=float), *self.screen_args)
-        exact = ok[:, None] & doubtful
-        if exact.any():
+        x = np.asarray(x, dtype=float)
+        ok, doubtful, clearance, exact = screen_branches(x, *self.screen_args)
+        if exact:
             hit = np.zeros(doubtful.shape, dtype=bool)
-            hit[exact] = self.footprint.collides(x[exact], self.margin)
+            hit[doubtful] = self.footprint.collides(x[doubtful], self.margin)
             ok &= ~hit.any(axis=-1)
         return ok, clearance
 

@@ -10,22 +10,22 @@ a plan (0.2 ms an expansion, measured on the bench grids); one compiled pass doe
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 
+from stack.core.cells import cell_value
 from stack.core.footprint_kernels import disc_centres_into
 
 
 @njit(cache=True)
 def screen_branches(x, hitch_limit, hitch_offset, trailer_wheelbase, on_trailer, offsets, need, side, grid,
                     origin_x, origin_y, resolution, slack):  # pragma: no cover - compiled
-    """Screen branches ``x[B, S, 4]``: ``(hitch_ok[B], doubtful[B, S], estimate[B])``.
+    """Screen branches ``x[B, S, 4]``: ``(hitch_ok[B], doubtful[B, S], estimate[B], exact)``.
 
     - ``hitch_ok``: every sample keeps ``|psi1 - psi2| <= hitch_limit``;
-    - ``doubtful``: some disc's guaranteed clearance (its cell's exact value less ``slack``; -inf off the grid)
-      is below ``need[D]`` (its radius plus the margin), so the discs cannot vouch for the sample;
+    - ``doubtful``: on a branch that keeps the hitch, some disc's guaranteed clearance (its cell's exact value
+      less ``slack``; -inf off the grid) is below ``need[D]`` (its radius plus the margin), so the discs cannot
+      vouch for the sample and the exact test must (``exact``: there is such a sample);
     - ``estimate``: the smallest guaranteed clearance plus ``side[D]`` (how far the disc's rim stands out beyond
       its body's side, less its radius) over the branch [m].
 
@@ -33,7 +33,6 @@ def screen_branches(x, hitch_limit, hitch_offset, trailer_wheelbase, on_trailer,
     :class:`~stack.core.world.ExactClearanceGrid`'s ``[ny, nx]`` values with its lower-left ``origin``.
     """
     branches, samples, discs = x.shape[0], x.shape[1], offsets.shape[0]
-    ny, nx = grid.shape
     hitch_ok = np.ones(branches, dtype=np.bool_)
     doubtful = np.zeros((branches, samples), dtype=np.bool_)
     estimate = np.full(branches, np.inf)
@@ -44,10 +43,16 @@ def screen_branches(x, hitch_limit, hitch_offset, trailer_wheelbase, on_trailer,
             if not abs(x[b, s, 2] - x[b, s, 3]) <= hitch_limit:
                 hitch_ok[b] = False
             for d in range(discs):
-                ix = math.floor((centres[s, d, 0] - origin_x) / resolution)
-                iy = math.floor((centres[s, d, 1] - origin_y) / resolution)
-                bound = grid[iy, ix] - slack if 0 <= ix < nx and 0 <= iy < ny else -np.inf
+                bound = cell_value(grid, origin_x, origin_y, resolution, centres[s, d, 0], centres[s, d, 1],
+                                   -np.inf) - slack
                 if not bound >= need[d]:
                     doubtful[b, s] = True
                 estimate[b] = min(estimate[b], bound + side[d])
-    return hitch_ok, doubtful, estimate
+    exact = False
+    for b in range(branches):
+        if hitch_ok[b]:
+            for s in range(samples):
+                exact = exact or doubtful[b, s]
+        else:
+            doubtful[b, :] = False
+    return hitch_ok, doubtful, estimate, exact

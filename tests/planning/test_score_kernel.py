@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from stack.core.angles import wrap_angle
+from stack.core.cells import cell_lookup
 from stack.core.config import Goal, GoalTolerance, PlannerConfig
 from stack.core.goal import in_goal
 from stack.core.kinematics import state_from_trailer, trailer_axle
@@ -18,6 +19,7 @@ from stack.planning.score_kernel import score_children
 
 P = VehicleParams(hitch_offset=0.9, trailer_wheelbase=3.1)
 CFG = PlannerConfig(clearance_target=0.3)
+COST2D = np.arange(12 * 15, dtype=float).reshape(12, 15)  # x in [-1, 0.5), y in [-1.5, -0.3): some children off it
 
 
 def test_score_children_is_cost_axle_cell_and_goal_test_of_each_child():
@@ -30,9 +32,9 @@ def test_score_children_is_cost_axle_cell_and_goal_test_of_each_child():
     steer, gear = rng.uniform(-0.5, 0.5, 500), rng.choice(np.array([-1, 1], dtype=np.int8), 500)
     clearance = np.concatenate((rng.uniform(-0.1, 0.6, 499), [-np.inf]))
     for parent_gear in (-1, 0, 1):
-        g, axle, cells, at_goal = score_children(ends, steer, gear, clearance, 3.0, parent_gear, 0.2,
-                                                 cost_weights(CFG), P.hitch_offset, P.trailer_wheelbase,
-                                                 cell_resolutions(CFG), region)
+        g, axle, cells, at_goal, h2d = score_children(ends, steer, gear, clearance, 3.0, parent_gear, 0.2,
+                                                      cost_weights(CFG), P.hitch_offset, P.trailer_wheelbase,
+                                                      cell_resolutions(CFG), region, COST2D, -1.0, -1.5, 0.1)
         np.testing.assert_array_equal(g, cost_to_come(3.0, parent_gear, 0.2, steer, gear, CFG)
                                       + proximity_cost(clearance, CFG))
     np.testing.assert_allclose(axle, trailer_axle(ends, P), rtol=0.0, atol=1e-12)
@@ -43,6 +45,8 @@ def test_score_children_is_cost_axle_cell_and_goal_test_of_each_child():
     np.testing.assert_array_equal(cells, bins)
     assert [tuple(c) for c in cells.tolist()] == cell_keys(ends, CFG, P)
     np.testing.assert_array_equal(at_goal, in_goal(ends, goal, P))
+    np.testing.assert_array_equal(h2d, cell_lookup(COST2D, (-1.0, -1.5), 0.1, t, np.inf))
+    assert np.isinf(h2d).any() and np.isfinite(h2d).any()
     assert 0.05 < at_goal.mean() < 0.95
 
 
