@@ -30,6 +30,12 @@ class CurveLength:
         state.setY(y)
         state.setYaw(yaw)
 
+    def length(self, x: float, y: float, yaw: float, goal) -> float:
+        """:meth:`lengths` of one pose, on floats (the goal connection asks one pose at a time)."""
+        self._set(self._a, x, y, yaw)
+        self._set(self._b, float(goal[0]), float(goal[1]), float(goal[2]))
+        return self._space.distance(self._a, self._b)
+
     def lengths(self, x: np.ndarray, y: np.ndarray, yaw: np.ndarray, goal) -> np.ndarray:
         """Lengths [m] from each pose ``(x[...], y[...], yaw[...])`` to ``goal = (x, y, yaw)``; a Dubins path
         drives forward along the headings given."""

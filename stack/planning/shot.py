@@ -97,7 +97,7 @@ def goal_shot(x0: np.ndarray, goal: Goal, radii: tuple[float, ...], speed: float
     for i, r in enumerate(radii):
         # The tolerance keeps every word the filter below would keep: OMPL's shortest and ours may differ in the
         # last digits.
-        if shortest is not None and float(shortest[i].lengths(*start, end)) > dist + math.pi * r + 1e-6:
+        if shortest is not None and shortest[i].length(*start, end) > dist + math.pi * r + 1e-6:
             continue
         paths += [q for q in dubins_paths(start, end, r) if q.length <= dist + math.pi * r][:words]
     paths.sort(key=lambda q: q.length)

@@ -300,3 +300,13 @@ def test_short_rear_trailer_plans_back_to_a_wall_the_old_radius_walled_off():
     assert float(trailer_axle(final, p)[1]) == pytest.approx(0.0, abs=0.1)
     clearance = MapContext.build(world, p, clearance_cap(p, cfg)).checker.clearance(plan.x)
     assert clearance.min() >= cfg.safety_margin and clearance[-1] < 0.5 * p.trailer_width
+
+
+def test_the_length_of_one_pose_is_that_of_the_array_form():
+    for both in (False, True):
+        curve = CurveLength(R_MIN, both)
+        rng = np.random.default_rng(4)
+        poses = rng.uniform([-10, -10, -math.pi], [10, 10, math.pi], (30, 3))
+        goal = (1.0, 2.0, 0.4)
+        np.testing.assert_array_equal([curve.length(*pose, goal) for pose in poses],
+                                      curve.lengths(poses[:, 0], poses[:, 1], poses[:, 2], goal))
