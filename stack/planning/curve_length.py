@@ -40,9 +40,12 @@ class CurveLength:
         """Lengths [m] from each pose ``(x[...], y[...], yaw[...])`` to ``goal = (x, y, yaw)``; a Dubins path
         drives forward along the headings given."""
         self._set(self._b, float(goal[0]), float(goal[1]), float(goal[2]))
-        out = np.empty(np.shape(x))
-        flat = out.reshape(-1)
-        for i, (px, py, pyaw) in enumerate(zip(np.ravel(x).tolist(), np.ravel(y).tolist(), np.ravel(yaw).tolist())):
-            self._set(self._a, px, py, pyaw)
-            flat[i] = self._space.distance(self._a, self._b)
-        return out
+        a, b, distance = self._a, self._b, self._space.distance
+        set_x, set_y, set_yaw = a.setX, a.setY, a.setYaw
+        out = []
+        for px, py, pyaw in zip(np.ravel(x).tolist(), np.ravel(y).tolist(), np.ravel(yaw).tolist()):
+            set_x(px)
+            set_y(py)
+            set_yaw(pyaw)
+            out.append(distance(a, b))
+        return np.array(out, dtype=float).reshape(np.shape(x))

@@ -28,10 +28,9 @@ def rollouts(x: np.ndarray, cfg: PlannerConfig, p: VehicleParams, kernel: DriveK
     """
     steps = primitive_steps(cfg)
     delta_t = virtual_steer_set(x[2] - x[3], cfg.primitives, p)
-    if kernel is not None and len(delta_t) == kernel.width:
-        yield kernel.primitives(x, delta_t, cfg.speed)
-    else:
-        yield reverse_rollout(x, delta_t, cfg.speed, cfg.sample_dt, steps, p)
+    if len(delta_t) > 0:  # none where the hitch is past the band the car can realise
+        yield kernel.primitives(x, delta_t, cfg.speed) if kernel is not None and len(delta_t) == kernel.width \
+            else reverse_rollout(x, delta_t, cfg.speed, cfg.sample_dt, steps, p)
     if cfg.allow_forward:
         yield forward.primitives(x, cfg.speed) if forward is not None else \
             forward_rollout(x, cfg.primitives, cfg.speed, cfg.sample_dt, steps, p)
