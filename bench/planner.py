@@ -175,6 +175,10 @@ def markdown(summary: dict, meta: dict, narrow: list[dict] | None = None) -> str
     lines = ["# Planner benchmark", "", f"{meta['when']}, {meta['machine']}, commit {meta['commit']}, load average "
              f"{meta['load_before']} before and {meta['load_after']} after (1, 5, 15 min).", "",
              f"Command: `{meta['command']}`", "",
+             f"Before the table, one untimed search per variant from the first scenario's own start loaded the "
+             f"compiled code that every search of a process reuses (numba's loops from their on-disk cache, the "
+             f"CasADi kernels from the user's): {meta.get('warm_up_s', float('nan')):.2f} s, paid once by a "
+             f"process such as `stack-run`.", "",
              "Search times over all 12 starts (failures count with the time they took); refinement times separately, "
              "over the plans found and without building their solvers (`refine_build_total_s`: building, or compiling "
              "once per machine, the solver of each new problem shape; 0 when the compiled cache already has them); "
@@ -196,6 +200,24 @@ def markdown(summary: dict, meta: dict, narrow: list[dict] | None = None) -> str
     return "\n".join(lines) + "\n"
 
 
+def warm_up(paths: list[Path], cache: PlannerCache) -> float:
+    """Plan each shipped scenario's own start once with each variant, untimed in the table: the first searches of
+    a process load the compiled code (numba's loops from their on-disk cache, the CasADi kernels from the
+    user's), which every later search in the process reuses. Returns how long that took [s]."""
+    t0 = time.perf_counter()
+    for path in paths:
+        sc = load(path)
+        world = MapContext.build(sc.world, sc.vehicle, clearance_cap(sc.vehicle, sc.planner))
+        for _, algorithm, allow_forward in VARIANTS[1:]:
+            cfg = dataclasses.replace(sc.planner, algorithm=algorithm, allow_forward=allow_forward,
+                                      refine=dataclasses.replace(sc.planner.refine, enabled=False))
+            try:
+                plan(world, sc.vehicle, sc.start, sc.goal, cfg, cache=cache)
+            except PlanningFailed:
+                pass
+    return time.perf_counter() - t0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenarios", default="scenarios")
@@ -208,12 +230,16 @@ def main() -> int:
     rows, summary, narrow = [], {}, []
     cache = PlannerCache.default(lambda s: print(s, file=sys.stderr))
     load_before = load_average()
+    paths = []
     for path in sorted(Path(args.scenarios).glob("*.yaml")):
         try:
-            sc = load(path)
+            load(path)
+            paths.append(path)
         except ScenarioError as e:
             print(f"skipping {e}", file=sys.stderr)
-            continue
+    warm = warm_up(paths[:1], cache)
+    for path in paths:
+        sc = load(path)
         world = MapContext.build(sc.world, sc.vehicle, clearance_cap(sc.vehicle, sc.planner))
         for label, algorithm, allow_forward in VARIANTS:
             budget = args.paper_budget if algorithm == "paper" else args.budget
@@ -222,7 +248,7 @@ def main() -> int:
             summary[f"{sc.name}/{label}"] = summarise(r)
         if sc.name == "perpendicular":
             narrow = bench_narrow(path, args.budget, cache)
-    meta = {"paper_budget_s": args.paper_budget, "when": time.strftime("%Y-%m-%d %H:%M"), "machine": f"{platform.machine()}, {platform.python_version()}",
+    meta = {"paper_budget_s": args.paper_budget, "warm_up_s": round(warm, 2), "when": time.strftime("%Y-%m-%d %H:%M"), "machine": f"{platform.machine()}, {platform.python_version()}",
             "command": command(), "argv": sys.argv, "commit": git_commit(), "load_before": load_before,
             "load_after": load_average(), "max_steer_rate_deg_s": math.degrees(sc.vehicle.max_steer_rate)}
     (out / "planner.json").write_text(json.dumps({"meta": meta, "summary": summary, "runs": rows,
