@@ -96,11 +96,12 @@ class HybridSpace:
             g, axle, cells, in_goal, h2d = score_children(ends, b.steer, b.gear, clearance, node.g, node.gear,
                                                           node.steer, *self.score_args)
             h = np.maximum(h2d, self.heuristic.pose(axle, ends[:, 3]))
-            cells = cells.tolist()
-            for k in np.nonzero(np.isfinite(h))[0]:
-                child = Node(b.x[k, -1], idx, float(g[k]), float(b.steer[k]), int(b.gear[k]), b.x[k], b.u[k],
-                             tuple(cells[k]), bool(in_goal[k]))
-                yield child, priority(float(g[k]), float(h[k]), self.cfg)
+            # Python numbers from here on: indexing arrays child by child cost more than the children's arithmetic.
+            rows = zip(g.tolist(), h.tolist(), b.steer.tolist(), b.gear.tolist(), cells.tolist(), in_goal.tolist())
+            for k, (gk, hk, steer, gear, cell, at_goal) in enumerate(rows):
+                if math.isfinite(hk):
+                    child = Node(ends[k], idx, gk, steer, gear, b.x[k], b.u[k], tuple(cell), at_goal)
+                    yield child, priority(gk, hk, self.cfg)
 
     def arrive(self, nodes: list[Node], child: Node) -> Path | None:
         """The path to ``child`` when its trailer is in the goal and the path passes the fine re-check."""
