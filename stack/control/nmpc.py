@@ -32,7 +32,7 @@ from stack.core.kinematics import trailer_axle
 from stack.core.records import ControlOutput, Diagnostics
 from stack.core.reference import Reference
 from stack.core.vehicle import VehicleParams
-from stack.optim.blocks import affine_clearance, body_soft_min_np, linearise_clearance, stage_model
+from stack.optim.blocks import body_soft_min_and_min_np, linearise_disc_clearance, stage_model
 from stack.optim.compiled import CodeCache
 
 TWO_PI = 2.0 * np.pi
@@ -129,6 +129,8 @@ class NmpcTracker:
         self._failures = 0
         self._failures_in_row = 0
         self._shift_maps: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._p_slices = {b.name: b.slice for b in self._ocp.params.blocks}
+        self._affine_params = self._ocp.params["clearance"].size > 0
 
     @property
     def failures(self) -> int:
@@ -225,17 +227,25 @@ class NmpcTracker:
 
     def _solve(self, w0, lam_x0, lam_g0, y: np.ndarray, x_ref: np.ndarray, u_ref: np.ndarray):
         """Fill the parameters (clearance models at the guess), lift the slacks, and solve."""
-        pl = self._ocp.params
-        values = {"x0": y, "steer0": self._steer, "bias": self.bias_estimate, "gain": self.speed_gain_estimate,
-                  "x_ref": x_ref, "u_ref": u_ref, "clearance": 0.0, "shift": 0.0, "relax": 0.0}
+        sl = self._p_slices
+        p = np.zeros(self._ocp.params.size)
+        p[sl["x0"]] = y
+        p[sl["steer0"]] = self._steer
+        p[sl["bias"]] = self.bias_estimate
+        p[sl["gain"]] = self.speed_gain_estimate
+        p[sl["x_ref"]] = np.ravel(x_ref)
+        p[sl["u_ref"]] = np.ravel(u_ref)
         if self._cover is not None:
-            affine, values["shift"], values["relax"], rows = self._clearance_models(w0, x_ref)
-            if pl["clearance"].size:
-                values["clearance"] = affine
+            affine, shift, relax, rows = self._clearance_models(w0, x_ref)
+            if self._affine_params:  # none with the interpolant model
+                p[sl["clearance"]] = affine.ravel()
+            p[sl["shift"]] = shift.ravel()
+            p[sl["relax"]] = relax.ravel()
             # Slacks where the rows at the guess need them: an interior-point start with slacks at their bound
             # where the rows are violated is the worst case for IPOPT; where the rows hold they cost nothing.
+            # The rows are the affine models' values at the guess, exact there: no evaluation of g is needed.
             w0[self._ocp.layout.s] = np.maximum(-rows, 0.0)
-        return self._backend.solve(w0, lam_x0, lam_g0, pl.pack(**values))
+        return self._backend.solve(w0, lam_x0, lam_g0, p)
 
     def _command(self, w: np.ndarray) -> np.ndarray:
         """(v, steer) of the first stage, clipped to the actuator limits; finite whatever ``w`` holds."""
@@ -272,11 +282,6 @@ class NmpcTracker:
             w[lay.z[k + 1]] = np.concatenate((x, [steer[k + 1]]))
         return w
 
-    def _body_gaps(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Disc centres ``[..., D, 2]`` and each disc's gap beyond radius and margin ``[..., D]`` for states ``x``."""
-        centres = self._cover.centres(x, self._vehicle)
-        return centres, self._field.at(centres) - self._cover.radii - self._cfg.clearance_margin
-
     def _clearance_models(self, w: np.ndarray,
                           x_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Per stage 1..N: affine disc models ``[N, D, 3]`` at the guess ``w``, soft-min shifts, relaxations and
@@ -287,16 +292,17 @@ class NmpcTracker:
         without it the tracker would leave the plan in every tight spot to buy clearance the plan never had.
         With it the bodies keep the margin where the plan keeps the margin plus the tolerance and, elsewhere,
         come at most ``clearance_tolerance`` closer than the plan.
+
+        Vectorised over stages, discs and both state sets: one distance-field lookup for the guess's stencils
+        and the plan's disc centres, one soft-min over both (the shift is each body's smallest gap at the guess).
         """
         n_car = len(self._cover.car_offsets)
-        k = self._cfg.clearance_sharpness
-        centres = self._cover.centres(w[self._ocp.layout.z[1:, :4]], self._vehicle)
-        models = linearise_clearance(self._field, centres)
-        gap = affine_clearance(models, centres) - self._cover.radii - self._cfg.clearance_margin
-        shift = np.stack((gap[:, :n_car].min(axis=1), gap[:, n_car:].min(axis=1)), axis=1)
-        _, plan_gap = self._body_gaps(x_ref[1:])
-        relax = np.maximum(self._cfg.clearance_tolerance - body_soft_min_np(plan_gap, n_car, k), 0.0)
-        return models, shift, relax, body_soft_min_np(gap, n_car, k) + relax
+        models, gap, plan_gap = linearise_disc_clearance(self._field, self._cover, self._vehicle,
+                                                         w[self._ocp.layout.z[1:, :4]], x_ref[1:],
+                                                         self._cfg.clearance_margin)
+        soft, low = body_soft_min_and_min_np(np.stack((gap, plan_gap)), n_car, self._cfg.clearance_sharpness)
+        relax = np.maximum(self._cfg.clearance_tolerance - soft[1], 0.0)
+        return models, low[0], relax, soft[0] + relax
 
     def _shift_map(self, k: int) -> tuple[np.ndarray, np.ndarray]:
         """Index maps moving every stage block ``k`` stages earlier (the tail repeats the last stage)."""

@@ -14,6 +14,7 @@ import numpy as np
 
 from stack.control.ocp import TrackingOcp
 from stack.core.config import ControllerConfig, IpoptConfig
+from stack.optim.buffered import BufferedFunction, PlainCall
 from stack.optim.compiled import CodeCache
 
 SOLVERS = ("ipopt", "sqp", "rti")
@@ -164,11 +165,17 @@ class GaussNewtonSqpBackend:
         self._z0 = lay.z[0]
         jr = ca.jacobian(ocp.residuals, w)
         hess = ca.mtimes(jr.T, jr)
-        grad = ca.mtimes(jr.T, ocp.residuals) + ca.DM(ocp.linear_cost)
+        # Dense gradient and rows: the buffered calls below hand nonzeros around, and these two are used as
+        # plain vectors (the QP's linear term, the bounds).
+        grad = ca.densify(ca.mtimes(jr.T, ocp.residuals) + ca.DM(ocp.linear_cost))
         jg = ca.jacobian(ocp.g, w)[self._rows.tolist(), :]
         jg = ca.mtimes(ca.diag(ca.DM(self._signs)), jg)
-        qp_data = ca.Function("qp_data", [w, p], [hess, grad, jg, ocp.g])
-        self._qp_data = qp_data if code is None else code.function("tracker_qp_data", qp_data)
+        qp_data = ca.Function("qp_data", [w, p], [hess, grad, jg, ca.densify(ocp.g)])
+        # Called through buffers (numpy nonzeros in and out): converting the sparse matrices to DM and back
+        # cost ten times the generated code itself (measured). The QP data's matrices come out with exactly
+        # the sparsity the QP solver was built on, so their nonzeros go in as they are.
+        self._qp_data = BufferedFunction(qp_data if code is None else code.function("tracker_qp_data", qp_data),
+                                         nonzeros=True)
         opts: dict = {"error_on_fail": False}
         if qpsol == "qrqp":
             opts.update({"print_iter": False, "print_header": False, "print_info": False})
@@ -183,47 +190,57 @@ class GaussNewtonSqpBackend:
                          "hpipm": {"iter_max": 50, "res_g_max": 1e-8, "res_b_max": 1e-8, "res_d_max": 1e-8,
                                    "res_m_max": 1e-8, "warm_start": 0, "mode": "balance"}})
         opts.update(qp_options or {})
-        self._qp = ca.conic("tracker_qp", qpsol, {"h": hess.sparsity(), "a": jg.sparsity()}, opts)
+        qp = ca.conic("tracker_qp", qpsol, {"h": hess.sparsity(), "a": jg.sparsity()}, opts)
+        # qrqp through a buffer (measured equal to plain calls, step after step); HPIPM gives wrong steps from
+        # the second evaluation through one buffer on (CasADi 3.8, measured), so the others are called plainly.
+        self._qp = BufferedFunction(qp, nonzeros=True) if qpsol == "qrqp" else PlainCall(qp)
+        # The QP's inputs in call order, each with the zeros it gets when a step does not set it.
+        self._qp_inputs = tuple((name, _frozen(np.zeros(qp.nnz_in(i)))) for i, name in enumerate(qp.name_in()))
+        self._qp_out = {name: i for i, name in enumerate(qp.name_out())}
+        # The row bounds in QP order and sign, so that a step's bounds are these minus the signed rows:
+        # a row flipped by sign -1 has bounds (-ubg, -lbg).
+        r, sg = self._rows, self._signs
+        self._lba = np.where(sg > 0, ocp.lbg[r], -ocp.ubg[r])
+        self._uba = np.where(sg > 0, ocp.ubg[r], -ocp.lbg[r])
+        self._identity_rows = bool(np.array_equal(r, np.arange(lay.n_g)) and np.all(sg == 1.0))
         self._max_iter = max_iter
         self._step_tol = step_tol
         self._ocp = ocp
 
     def _bounds(self, w: np.ndarray, g: np.ndarray) -> dict:
         """QP bounds on the step: rows in QP order and sign, the initial condition as fixed bounds if structured."""
-        o, r, sg = self._ocp, self._rows, self._signs
-        lo, hi = o.lbg[r] - g[r], o.ubg[r] - g[r]
-        lba = np.where(sg > 0, lo, -hi)
-        uba = np.where(sg > 0, hi, -lo)
-        lbx, ubx = o.lbw - w, o.ubw - w
+        gq = g if self._identity_rows else g[self._rows] * self._signs
+        lbx, ubx = self._ocp.lbw - w, self._ocp.ubw - w
         if self._structured:
             lbx[self._z0] = ubx[self._z0] = -g[self._init]
-        return {"lba": lba, "uba": uba, "lbx": lbx, "ubx": ubx}
+        return {"lba": self._lba - gq, "uba": self._uba - gq, "lbx": lbx, "ubx": ubx}
 
     def solve(self, w0, lam_x0, lam_g0, p) -> SolveResult:
         """Up to ``max_iter`` Gauss-Newton steps from ``w0``."""
         w = np.asarray(w0, dtype=float).copy()
         lam_x, lam_g = np.asarray(lam_x0, dtype=float).copy(), np.asarray(lam_g0, dtype=float).copy()
         status, success, it = "not_run", False, 0
+        out = self._qp_out
         for it in range(1, self._max_iter + 1):
             h, q, a, g = self._qp_data(w, p)
-            g = np.asarray(g).ravel()
-            if not (np.all(np.isfinite(g)) and np.all(np.isfinite(np.asarray(q)))):
+            if not (np.all(np.isfinite(g)) and np.all(np.isfinite(q))):
                 return SolveResult(w, lam_x, lam_g, it, "non-finite linearisation", False)
+            given = {"h": h, "g": q, "a": a, "lam_x0": lam_x, **self._bounds(w, g),
+                     "lam_a0": lam_g if self._identity_rows else lam_g[self._rows] * self._signs}
             try:
-                sol = self._qp(h=h, g=q, a=a, x0=np.zeros_like(w), lam_x0=lam_x,
-                               lam_a0=lam_g[self._rows] * self._signs, **self._bounds(w, g))
+                sol = self._qp(*(given.get(name, zeros) for name, zeros in self._qp_inputs))
             except RuntimeError as exc:  # CasADi's argument checks raise instead of reporting
                 return SolveResult(w, lam_x, lam_g, it, f"exception: {exc}", False)
             stats = self._qp.stats()
             status = str(stats.get("return_status", "unknown"))
             success = bool(stats.get("success", False))
-            dw = np.asarray(sol["x"]).ravel()
+            dw = sol[out["x"]]
             if not success or not np.all(np.isfinite(dw)):
                 return SolveResult(w, lam_x, lam_g, it, status, False)
             w = w + dw
-            lam_x = np.asarray(sol["lam_x"]).ravel()
+            lam_x = sol[out["lam_x"]]
             lam_g = np.zeros_like(lam_g)
-            lam_g[self._rows] = np.asarray(sol["lam_a"]).ravel() * self._signs
+            lam_g[self._rows] = sol[out["lam_a"]] * self._signs
             if self._structured:
                 # The initial condition was a bound here but is a row of the NLP: move its multiplier over.
                 lam_g[self._init] = lam_x[self._z0]
@@ -231,6 +248,12 @@ class GaussNewtonSqpBackend:
             if np.max(np.abs(dw)) < self._step_tol:
                 break
         return SolveResult(w, lam_x, lam_g, it, status, success)
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    """``a`` made read-only."""
+    a.setflags(write=False)
+    return a
 
 
 class RescuedBackend:

@@ -2,6 +2,8 @@
 
 The search calls small functions thousands of times; converting numpy arrays to DM and back cost 75 us of
 the 140 us of a node's rollout call (measured on the 7-primitive drive kernel; 43 us through the buffer).
+The NMPC's real-time iteration calls its QP data and its QP solver once per step: through a plain call the
+conversions of their sparse matrices cost ten times the generated code's evaluation (measured, 390 vs 35 us).
 """
 
 from __future__ import annotations
@@ -14,13 +16,20 @@ class BufferedFunction:
     """``function`` evaluated in place: every input and output is a flat float array in CasADi's column-major
     order (a ``[rows, cols]`` argument is a C-ordered ``[cols, rows]`` numpy array, raveled).
 
-    It owns one set of buffers, so it is not re-entrant: one caller at a time (one per search).
+    With ``nonzeros`` every input and output is its structural nonzeros in CasADi's order instead, so sparse
+    inputs are allowed (pass another function's sparse output as it came); without it a sparse input is
+    refused, since a dense array would silently land in the wrong places. Outputs are always nonzeros (for a
+    dense output that is every entry).
+
+    It owns one set of buffers and one evaluation memory, so it is not re-entrant: one caller at a time (one
+    per search, one per solver backend). A failed evaluation raises ``RuntimeError`` as a plain call does.
     """
 
-    def __init__(self, function: ca.Function) -> None:
-        for i in range(function.n_in()):
-            if function.nnz_in(i) != function.numel_in(i):
-                raise ValueError(f"{function.name()}: input {i} is sparse; a buffered call takes dense arguments")
+    def __init__(self, function: ca.Function, *, nonzeros: bool = False) -> None:
+        if not nonzeros:
+            for i in range(function.n_in()):
+                if function.nnz_in(i) != function.numel_in(i):
+                    raise ValueError(f"{function.name()}: input {i} is sparse; a buffered call takes dense arguments")
         self.function = function
         self._args = [np.zeros(function.nnz_in(i)) for i in range(function.n_in())]
         self._res = [np.zeros(function.nnz_out(i)) for i in range(function.n_out())]
@@ -39,3 +48,32 @@ class BufferedFunction:
             dst[:] = np.ravel(src)
         self._evaluate()
         return [r.copy() for r in self._res]
+
+    def stats(self) -> dict:
+        """The statistics of the last evaluation (a solver's return status, say), as ``Function.stats`` gives
+        them for a plain call."""
+        return self._buffer.stats()
+
+
+class PlainCall:
+    """:class:`BufferedFunction`'s interface (nonzeros in, nonzeros out, ``stats``) on a plain call of ``function``.
+
+    For functions whose repeated evaluation through one buffer is not to be trusted: CasADi 3.8's HPIPM
+    interface returns a wrong solution from the second evaluation through the same buffer on (measured; a
+    fresh buffer per call or a plain call is right).
+    """
+
+    def __init__(self, function: ca.Function) -> None:
+        self.function = function
+        self._sparsity = [function.sparsity_in(i) for i in range(function.n_in())]
+
+    def __call__(self, *args) -> list[np.ndarray]:
+        """The outputs' nonzeros for the inputs' nonzeros ``args``."""
+        if len(args) != len(self._sparsity):
+            raise TypeError(f"{self.function.name()} takes {len(self._sparsity)} inputs, not {len(args)}")
+        res = self.function.call([ca.DM(sp, np.ravel(a).tolist()) for sp, a in zip(self._sparsity, args)])
+        return [np.asarray(r.nonzeros(), dtype=float) for r in res]
+
+    def stats(self) -> dict:
+        """The statistics of the last call."""
+        return self.function.stats()

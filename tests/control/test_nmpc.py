@@ -161,3 +161,76 @@ def test_the_compiled_tracker_gives_the_interpreted_commands(s_curve, solver, tm
         a, b = (c.step(0.1 * k, s_curve.state_at(0.1 * k) + offset) for c in (plain, compiled))
         assert not a.diagnostics.failed and not b.diagnostics.failed
         np.testing.assert_allclose(b.u, a.u, atol=1e-8)
+
+
+@pytest.fixture(scope="module")
+def walled():
+    """A straight reverse between two walls, the trailer's side 0.15 m from one, and a tracker with its field."""
+    world = World.build((-20, -6, 8, 6), [box_polygon(-11.5, -2.15, 7.0, 2.0, 0.0), box_polygon(-4.0, 2.6, 6.0, 1.0, 0.2)],
+                        0.1)
+    return distance_field(rasterise(world))
+
+
+def _old_clearance_models(ctrl, w, x_ref):
+    """The tracker's clearance models as they were computed before they were vectorised (one piece at a time)."""
+    from stack.optim.blocks import affine_clearance, body_soft_min_np, linearise_clearance
+
+    cover, cfg, field = ctrl._cover, ctrl._cfg, ctrl._field
+    n_car, k = len(cover.car_offsets), cfg.clearance_sharpness
+    centres = cover.centres(w[ctrl._ocp.layout.z[1:, :4]], P)
+    models = linearise_clearance(field, centres)
+    gap = affine_clearance(models, centres) - cover.radii - cfg.clearance_margin
+    shift = np.stack((gap[:, :n_car].min(axis=1), gap[:, n_car:].min(axis=1)), axis=1)
+    plan_gap = field.at(cover.centres(x_ref[1:], P)) - cover.radii - cfg.clearance_margin
+    relax = np.maximum(cfg.clearance_tolerance - body_soft_min_np(plan_gap, n_car, k), 0.0)
+    return models, shift, relax, body_soft_min_np(gap, n_car, k) + relax
+
+
+class _Recorder:
+    """A backend that records what it was asked and returns the guess (a successful 'solve')."""
+
+    def __init__(self):
+        self.calls = []
+
+    def solve(self, w0, lam_x0, lam_g0, p):
+        from stack.control.solvers import SolveResult
+
+        self.calls.append((w0.copy(), p.copy()))
+        return SolveResult(w0.copy(), lam_x0.copy(), lam_g0.copy(), 1, "recorded", True)
+
+
+def test_the_parameters_clearance_models_and_slacks_are_those_of_the_per_piece_formulation_and_of_g(straight, walled):
+    import casadi as ca
+
+    cfg = ControllerConfig(solver="rti", horizon=12, compiled=False, estimate_bias=True)
+    ctrl = NmpcTracker(straight, P, cfg, walled)
+    ocp, lay = ctrl._ocp, ctrl._ocp.layout
+    rows_of = ca.Function("g", [ocp.w, ocp.p], [ocp.g])
+    recorder = _Recorder()
+    ctrl._backend = recorder
+    rng = np.random.default_rng(11)
+    for i in range(6):
+        t = 8.0 + 0.1 * i
+        y = straight.state_at(t) + np.array([0.0, -0.1 * i, 0.02, -0.03])  # pushed towards the trailer's wall
+        ctrl.step(t, y)
+        w0, p = recorder.calls[-1]
+        x_ref = p[ocp.params["x_ref"].slice].reshape(-1, 4)
+        u_ref = p[ocp.params["u_ref"].slice].reshape(-1, 2)
+        models, shift, relax, rows = _old_clearance_models(ctrl, w0, x_ref)
+        for got, want in zip(ctrl._clearance_models(w0, x_ref), (models, shift, relax, rows)):
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-11)
+        want_p = ocp.params.pack(x0=y, steer0=p[ocp.params["steer0"].slice][0], bias=ctrl.bias_estimate,
+                                 gain=ctrl.speed_gain_estimate, x_ref=x_ref, u_ref=u_ref, clearance=models,
+                                 shift=shift, relax=relax)
+        np.testing.assert_allclose(p, want_p, rtol=0, atol=1e-11)
+        np.testing.assert_allclose(w0[lay.z[0, :4]], y, rtol=0, atol=1e-12)
+        # The slacks lifted from the affine models are those a full evaluation of the rows asks for.
+        without = w0.copy()
+        without[lay.s] = 0.0
+        g = np.asarray(rows_of(without, p)).ravel()
+        np.testing.assert_allclose(g[lay.g_path[:, 1:]], rows, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(w0[lay.s], np.maximum(-g[lay.g_path[:, 1:]], 0.0), rtol=0, atol=1e-9)
+        assert (w0[lay.s] > 0).any() or i < 2  # the pushes reach the walls
+        # The next guess: a perturbed "solution" whose later stages drift further towards the wall.
+        ctrl._w = w0 + rng.normal(0, 0.01, w0.shape)
+        ctrl._w[lay.z[:, 1]] -= np.linspace(0.0, 0.1, lay.z.shape[0])

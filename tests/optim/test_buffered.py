@@ -33,3 +33,26 @@ def test_a_buffered_call_refuses_a_wrong_number_of_inputs_and_sparse_inputs():
     s = ca.SX.sym("s", ca.Sparsity.diag(3))
     with pytest.raises(ValueError, match="sparse"):
         BufferedFunction(ca.Function("h", [s], [s * 2]))
+
+
+def test_with_nonzeros_a_sparse_input_takes_its_nonzeros_and_the_stats_are_the_last_evaluations():
+    s, x = ca.SX.sym("s", ca.Sparsity.diag(3)), ca.SX.sym("x", 3)
+    f = ca.Function("h", [s, x], [ca.mtimes(s, x), s * 2])
+    buffered = BufferedFunction(f, nonzeros=True)
+    got = buffered(np.array([1.0, 2.0, 3.0]), np.array([4.0, 5.0, 6.0]))
+    want = f(ca.DM(ca.Sparsity.diag(3), [1.0, 2.0, 3.0]), [4.0, 5.0, 6.0])
+    np.testing.assert_array_equal(got[0], np.asarray(want[0]).ravel())
+    np.testing.assert_array_equal(got[1], np.asarray(want[1].nonzeros()))  # a sparse output comes as nonzeros
+    # A solver's statistics come from the buffer's own evaluation.
+    h = ca.DM.eye(2)
+    qp = ca.conic("qp", "qrqp", {"h": h.sparsity(), "a": ca.Sparsity.dense(1, 2)},
+                  {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False})
+    solver = BufferedFunction(qp, nonzeros=True)
+    args = {"h": [1.0, 1.0], "g": [1.0, -1.0], "a": [1.0, 1.0], "lba": [1.0], "uba": [1.0], "lbx": [-9.0, -9.0],
+            "ubx": [9.0, 9.0]}
+    x_opt = solver(*(args.get(n, np.zeros(qp.nnz_in(i))) for i, n in enumerate(qp.name_in())))[0]
+    np.testing.assert_allclose(x_opt, [-0.5, 1.5], atol=1e-12)
+    assert solver.stats()["success"]
+    args["lba"] = [2.0]  # lba > uba: CasADi's argument check raises, as on a plain call
+    with pytest.raises(RuntimeError, match="Ill-posed"):
+        solver(*(args.get(n, np.zeros(qp.nnz_in(i))) for i, n in enumerate(qp.name_in())))

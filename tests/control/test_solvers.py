@@ -1,0 +1,84 @@
+"""The Gauss-Newton backends (stack.control.solvers), called through buffers, take the steps of a plain CasADi
+formulation of the same QP."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from stack.control.ocp import build_tracking_ocp
+from stack.control.solvers import GaussNewtonSqpBackend
+from stack.core.config import ControllerConfig
+from stack.core.footprint import disc_cover
+from stack.core.vehicle import VehicleParams
+
+P = VehicleParams()
+QUIET = {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False}
+
+
+def _guess(ocp, rng):
+    """A feasible-ish guess, parameters and multipliers: a slow reverse, with the clearance models of a wall."""
+    lay, params = ocp.layout, ocp.params
+    n = lay.u.shape[0]
+    x_ref = np.column_stack((-0.5 * 0.1 * np.arange(n + 1), np.zeros(n + 1), np.zeros(n + 1), np.zeros(n + 1)))
+    w = np.zeros(lay.n_w)
+    w[lay.z[:, :4]] = x_ref + rng.normal(0, 0.05, x_ref.shape)
+    w[lay.z[:, 4]] = rng.normal(0, 0.05, n + 1)
+    w[lay.u] = np.column_stack((np.full(n, -0.5), rng.normal(0, 0.05, n)))
+    values = {"x0": x_ref[0] + [0.0, 0.1, 0.02, 0.0], "steer0": 0.0, "bias": 0.01, "gain": 1.0, "x_ref": x_ref,
+              "u_ref": np.column_stack((np.full(n, -0.5), np.zeros(n))), "clearance": 0.0, "shift": 0.0,
+              "relax": 0.0}
+    if ocp.cover is not None:
+        # A wall along y = -1.3 (gradient +y): the trailer's discs sit near it.
+        models = np.zeros((n, ocp.cover.count, 3))
+        models[..., 1], models[..., 2] = 1.0, 1.3
+        values.update(clearance=models, shift=0.1, relax=0.0)
+        w[lay.s] = 0.05
+    return w, params.pack(**values), np.zeros(lay.n_w), rng.normal(0, 0.1, lay.n_g)
+
+
+def _plain_rti_step(ocp, w, p, lam_x, lam_g):
+    """One Gauss-Newton QP step in the unstructured form, called the plain way (DM in, DM out)."""
+    jr = ca.jacobian(ocp.residuals, ocp.w)
+    hess = ca.mtimes(jr.T, jr)
+    grad = ca.mtimes(jr.T, ocp.residuals) + ca.DM(ocp.linear_cost)
+    jg = ca.jacobian(ocp.g, ocp.w)
+    h, q, a, g = ca.Function("data", [ocp.w, ocp.p], [hess, grad, jg, ocp.g])(w, p)
+    g = np.asarray(g).ravel()
+    qp = ca.conic("plain", "qrqp", {"h": hess.sparsity(), "a": jg.sparsity()}, QUIET)
+    sol = qp(h=h, g=q, a=a, lba=ocp.lbg - g, uba=ocp.ubg - g, lbx=ocp.lbw - w, ubx=ocp.ubw - w, x0=np.zeros_like(w),
+             lam_x0=lam_x, lam_a0=lam_g)
+    assert qp.stats()["success"]
+    return w + np.asarray(sol["x"]).ravel(), np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_a"]).ravel()
+
+
+@pytest.mark.parametrize("clearance", [True, False])
+def test_a_real_time_iteration_takes_the_plain_formulations_step(clearance):
+    cfg = ControllerConfig(horizon=8)
+    ocp = build_tracking_ocp(P, cfg, disc_cover(P, cfg.car_discs, cfg.trailer_discs) if clearance else None)
+    backend = GaussNewtonSqpBackend(ocp, 1)  # qrqp with clearance rows, else HPIPM on the stage-wise rows
+    rng = np.random.default_rng(2)
+    for _ in range(3):
+        w, p, lam_x, lam_g = _guess(ocp, rng)
+        got = backend.solve(w, lam_x, lam_g, p)
+        assert got.success and got.iterations == 1
+        want_w, want_lam_x, want_lam_g = _plain_rti_step(ocp, w, p, lam_x, lam_g)
+        np.testing.assert_allclose(got.w, want_w, rtol=0, atol=1e-7)
+        if clearance:  # the same solver on the same QP: the multipliers agree too
+            np.testing.assert_allclose(got.lam_g, want_lam_g, rtol=0, atol=1e-7)
+            np.testing.assert_allclose(got.lam_x, want_lam_x, rtol=0, atol=1e-7)
+
+
+def test_a_non_finite_guess_and_ill_posed_bounds_are_failures_not_exceptions():
+    cfg = ControllerConfig(horizon=6)
+    ocp = build_tracking_ocp(P, cfg, disc_cover(P, cfg.car_discs, cfg.trailer_discs))
+    backend = GaussNewtonSqpBackend(ocp, 1)
+    w, p, lam_x, lam_g = _guess(ocp, np.random.default_rng(0))
+    bad = w.copy()
+    bad[ocp.layout.z[3, 0]] = np.nan
+    res = backend.solve(bad, lam_x, lam_g, p)
+    assert not res.success and res.status == "non-finite linearisation"
+    beyond = w.copy()
+    beyond[ocp.layout.u[0, 0]] = 1e3  # outside its bounds: lbx - w > ubx - w cannot happen, so the QP just solves
+    assert backend.solve(beyond, lam_x, lam_g, p).iterations == 1
