@@ -32,7 +32,8 @@ from stack.core.kinematics import trailer_axle
 from stack.core.records import ControlOutput, Diagnostics
 from stack.core.reference import Reference
 from stack.core.vehicle import VehicleParams
-from stack.optim.blocks import body_soft_min_and_min_np, linearise_disc_clearance, stage_model
+from stack.optim.blocks import stage_model
+from stack.optim.clearance import DiscLinearisation, field_table
 from stack.optim.compiled import CodeCache
 
 TWO_PI = 2.0 * np.pi
@@ -67,6 +68,8 @@ class TrackerProblem:
     """Its solver."""
     step_model: ca.Function
     """One control period of the rig model, ``(x, steer, v, steer_cmd, bias, gain) -> x+``."""
+    linearisation: DiscLinearisation | None
+    """The per-step affine clearance models of the discs (None without clearance rows)."""
 
 
 def build_tracker_problem(vehicle: VehicleParams, cfg: ControllerConfig, *, clearance: bool | None = None,
@@ -81,8 +84,11 @@ def build_tracker_problem(vehicle: VehicleParams, cfg: ControllerConfig, *, clea
     use_clearance = cfg.clearance if clearance is None else clearance
     cover = disc_cover(vehicle, cfg.car_discs, cfg.trailer_discs) if use_clearance else None
     ocp = build_tracking_ocp(vehicle, cfg, cover, interpolated_field=interpolated_field)
+    code = (code or CodeCache.default()) if cfg.compiled else None
+    linearisation = None if cover is None else DiscLinearisation(
+        vehicle, cover, cfg.horizon, cfg.clearance_margin, cfg.clearance_sharpness, code)
     return TrackerProblem(vehicle, cfg, cover, ocp, make_backend(cfg, ocp, code),
-                          stage_model(vehicle, cfg.dt, cfg.substeps))
+                          stage_model(vehicle, cfg.dt, cfg.substeps), linearisation)
 
 
 class NmpcTracker:
@@ -115,6 +121,8 @@ class NmpcTracker:
         self._ocp = problem.ocp
         self._backend = problem.backend
         self._step_model = problem.step_model
+        self._linearisation = problem.linearisation
+        self._table = field_table(distance_field) if problem.cover is not None else None
         self._observer = ModelErrorObserver(vehicle, cfg.observer, cfg.substeps) if cfg.estimate_bias else None
         if initial_steer is None:
             initial_steer = reference.initial_steer
@@ -293,16 +301,13 @@ class NmpcTracker:
         With it the bodies keep the margin where the plan keeps the margin plus the tolerance and, elsewhere,
         come at most ``clearance_tolerance`` closer than the plan.
 
-        Vectorised over stages, discs and both state sets: one distance-field lookup for the guess's stencils
-        and the plan's disc centres, one soft-min over both (the shift is each body's smallest gap at the guess).
+        Over every stage and disc at once (:class:`stack.optim.clearance.DiscLinearisation`: on generated code with
+        ``cfg.compiled``, else on the numpy blocks).
         """
-        n_car = len(self._cover.car_offsets)
-        models, gap, plan_gap = linearise_disc_clearance(self._field, self._cover, self._vehicle,
-                                                         w[self._ocp.layout.z[1:, :4]], x_ref[1:],
-                                                         self._cfg.clearance_margin)
-        soft, low = body_soft_min_and_min_np(np.stack((gap, plan_gap)), n_car, self._cfg.clearance_sharpness)
-        relax = np.maximum(self._cfg.clearance_tolerance - soft[1], 0.0)
-        return models, low[0], relax, soft[0] + relax
+        models, soft, shift, plan = self._linearisation(self._field, self._table, w[self._ocp.layout.z[1:, :4]],
+                                                        x_ref[1:])
+        relax = np.maximum(self._cfg.clearance_tolerance - plan, 0.0)
+        return models, shift, relax, soft + relax
 
     def _shift_map(self, k: int) -> tuple[np.ndarray, np.ndarray]:
         """Index maps moving every stage block ``k`` stages earlier (the tail repeats the last stage)."""

@@ -134,7 +134,8 @@ def linearise_disc_clearance(field: DistanceField, cover: DiscCover, p: VehicleP
 
     Returns ``models[..., D, 3]`` as :func:`linearise_clearance` gives them at the disc centres of ``states``, the
     gaps beyond radius and ``margin`` at those centres ``[..., D]`` (the models' own value there: they are exact
-    at the point), and the same gaps at the disc centres of ``also_at`` (``[..., D]`` of its leading shape).
+    at the point), and the gaps of the field at the disc centres of ``also_at`` (``[..., D]`` of its leading
+    shape).
     """
     lead, lead_also = states.shape[:-1], also_at.shape[:-1]
     n = int(np.prod(lead, dtype=int))
@@ -150,9 +151,11 @@ def linearise_disc_clearance(field: DistanceField, cover: DiscCover, p: VehicleP
     gy = (yp - ym) / (2.0 * h)
     c = centres[:n]
     models = np.stack((gx, gy, d0 - gx * c[..., 0] - gy * c[..., 1]), axis=-1)
-    offset = cover.radii + margin
-    return (models.reshape(lead + models.shape[1:]), (d0 - offset).reshape(lead + d0.shape[1:]),
-            (d[5 * n:] - offset).reshape(lead_also + d.shape[1:]))
+    # The gap as the model gives it at the centre (d0 up to rounding; NaN at a non-finite state, as before).
+    gap = affine_clearance(models, c) - cover.radii - margin
+    other = d[5 * n:] - cover.radii - margin
+    return (models.reshape(lead + models.shape[1:]), gap.reshape(lead + gap.shape[1:]),
+            other.reshape(lead_also + other.shape[1:]))
 
 
 def disc_gaps(z, cover: DiscCover, p: VehicleParams, margin: float, clearance) -> list:

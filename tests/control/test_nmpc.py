@@ -199,11 +199,22 @@ class _Recorder:
         return SolveResult(w0.copy(), lam_x0.copy(), lam_g0.copy(), 1, "recorded", True)
 
 
-def test_the_parameters_clearance_models_and_slacks_are_those_of_the_per_piece_formulation_and_of_g(straight, walled):
+@pytest.mark.parametrize("generated", [False, True], ids=["numpy", "generated"])
+def test_the_parameters_clearance_models_and_slacks_are_those_of_the_per_piece_formulation_and_of_g(
+        straight, walled, generated, tmp_path):
     import casadi as ca
 
+    from stack.optim.clearance import DiscLinearisation
+    from stack.optim.compiled import CodeCache
+
+    if generated and shutil.which("cc") is None:
+        pytest.skip("no C compiler on this machine")
     cfg = ControllerConfig(solver="rti", horizon=12, compiled=False, estimate_bias=True)
     ctrl = NmpcTracker(straight, P, cfg, walled)
+    if generated:  # the linearisation a compiled tracker uses (its QP backend plays no part here)
+        ctrl._linearisation = DiscLinearisation(P, ctrl._cover, cfg.horizon, cfg.clearance_margin,
+                                                cfg.clearance_sharpness, CodeCache(tmp_path))
+        assert ctrl._linearisation.compiled
     ocp, lay = ctrl._ocp, ctrl._ocp.layout
     rows_of = ca.Function("g", [ocp.w, ocp.p], [ocp.g])
     recorder = _Recorder()
