@@ -33,6 +33,7 @@ from stack.core.records import ControlOutput, Diagnostics
 from stack.core.reference import Reference
 from stack.core.vehicle import VehicleParams
 from stack.optim.blocks import stage_model
+from stack.optim.buffered import BufferedFunction
 from stack.optim.clearance import DiscLinearisation, field_table
 from stack.optim.compiled import CodeCache
 
@@ -120,7 +121,9 @@ class NmpcTracker:
         self._cover = problem.cover
         self._ocp = problem.ocp
         self._backend = problem.backend
-        self._step_model = problem.step_model
+        # The tracker's own buffer (the problem may be shared): a plain call's DM conversions cost more than
+        # the model (measured 140 us per call in a profile, a few us through the buffer).
+        self._step_model = BufferedFunction(problem.step_model)
         self._linearisation = problem.linearisation
         self._table = field_table(distance_field) if problem.cover is not None else None
         self._observer = ModelErrorObserver(vehicle, cfg.observer, cfg.substeps) if cfg.estimate_bias else None
@@ -286,7 +289,7 @@ class NmpcTracker:
         x = np.array(x_start, dtype=float)
         w[lay.z[0]] = np.concatenate((x, [steer[0]]))
         for k in range(self._cfg.horizon):
-            x = np.asarray(self._step_model(x, steer[k], v[k], steer[k + 1], bias, gain)).ravel()
+            x = self._step_model(x, steer[k], v[k], steer[k + 1], bias, gain)[0]
             w[lay.z[k + 1]] = np.concatenate((x, [steer[k + 1]]))
         return w
 
@@ -340,7 +343,7 @@ class NmpcTracker:
                 z, u = w[lay.z[j]], w[lay.u[j]]
                 u[1] = 0.0
                 w[lay.u[j]] = u
-                x_next = np.asarray(self._step_model(z[:4], z[4], u[0], z[4], bias, gain)).ravel()
+                x_next = self._step_model(z[:4], z[4], u[0], z[4], bias, gain)[0]
                 w[lay.z[j + 1]] = np.concatenate((x_next, [z[4]]))
         return w, lam_x, lam_g
 
