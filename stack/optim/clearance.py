@@ -79,21 +79,18 @@ class DiscLinearisation:
             return self._numpy(field, states, also_at)
         n, d = self.horizon, self.cover.count
         ny, nx = field.distance.shape
-        grid = (field.origin[0], field.origin[1], field.resolution, nx, ny)
-        cell, fx, fy, cx, cy, interior = self._locate(np.concatenate((states, also_at)), grid)
-        if interior[0] != 1.0:
+        grid = (field.origin[0], field.origin[1], 1.0 / field.resolution, nx, ny)
+        gx, gy, cx, cy, near_edge = self._locate(np.concatenate((states, also_at)), grid)
+        if near_edge[0] != 0.0:  # a non-finite state counts as near the edge
             return self._numpy(field, states, also_at)
-        # The four cells of each centre, three channels each: one flat gather (a gather of table rows is the
-        # slow path of numpy's fancy indexing, measured 100 us here against 15).
-        first = 3 * cell.astype(np.intp)
-        corners = table.ravel()[first[:, None] + self._corner_offsets(nx)]  # [2 N D, 12]
-        models, soft, low = self._evaluate(corners, fx, fy, cx, cy)
+        # Every centre lies a cell or more inside the map, so truncation is the floor. The four cells of each
+        # centre, three channels each, by ``take`` of whole table rows (fancy indexing of rows, or of the flat
+        # table by twelve indices per centre, cost two to four times as much, measured).
+        ix, iy = gx.astype(np.intp), gy.astype(np.intp)
+        cells = (iy * nx + ix)[:, None] + np.array([0, 1, nx, nx + 1])
+        corners = np.take(table, cells.ravel(), axis=0)  # [2 N D * 4, 3]: centre, then corner
+        models, soft, low = self._evaluate(corners, gx - ix, gy - iy, cx, cy)
         return models.reshape(n, d, 3), soft[:2 * n].reshape(n, 2), low.reshape(n, 2), soft[2 * n:].reshape(n, 2)
-
-    @staticmethod
-    def _corner_offsets(nx: int) -> np.ndarray:
-        """Offsets of the 12 values (4 cells x 3 channels) around a cell from its first value in the flat table."""
-        return (3 * np.array([0, 1, nx, nx + 1])[:, None] + np.arange(3)).ravel()
 
     def _numpy(self, field: DistanceField, states: np.ndarray, also_at: np.ndarray):
         """The same numbers from the numpy blocks, which follow the lookup's edge rules everywhere."""
@@ -107,23 +104,26 @@ def _functions(vehicle: VehicleParams, cover: DiscCover, horizon: int, margin: f
     """``locate`` and ``evaluate`` (see the module docstring) over ``2 horizon`` states: a kernel for one state,
     mapped over the states (generated code is then one small loop, quick to compile and to run)."""
     n, d, n_car = horizon, cover.count, len(cover.car_offsets)
-    # locate, one state: (x_r, y_r, psi1, psi2), grid (x0, y0, resolution, nx, ny) -> per disc its cell's row-major
-    # index, its offsets within the cell and its centre; and whether every centre lies a cell or more inside the
-    # map, so that no lookup of its stencil meets the edge.
+    # locate, one state: (x_r, y_r, psi1, psi2), grid (x0, y0, 1 / resolution, nx, ny) -> per disc its centre in
+    # grid coordinates (cell centres at integers) and in metres, and how many of its centres lie less than a cell
+    # inside the map (where a lookup of its stencil would meet the edge). Written without libm calls, which the
+    # generated code does not inline and which cost most of this kernel's time (measured: floor for the cells,
+    # 16 of 32 us, is left to numpy; a count of comparisons instead of their fmin, 34 -> 16 us).
     x, grid = ca.SX.sym("x", 4), ca.SX.sym("grid", 5)
     xs, ys = cover.centres_xy(x[0], x[1], x[2], x[3], vehicle, casadi_math())
     cx, cy = ca.vertcat(*xs), ca.vertcat(*ys)  # [D]
-    gx = (cx - grid[0]) / grid[2] - 0.5
-    gy = (cy - grid[1]) / grid[2] - 0.5
-    ix, iy = ca.floor(gx), ca.floor(gy)
-    inside = ca.mmin(ca.vertcat(gx >= 1, gx <= grid[3] - 2, gy >= 1, gy <= grid[4] - 2))
-    one = ca.Function("locate_one", [x, grid], [iy * grid[3] + ix, gx - ix, gy - iy, cx, cy, inside])
+    gx = (cx - grid[0]) * grid[2] - 0.5
+    gy = (cy - grid[1]) * grid[2] - 0.5
+    # Written as "not inside" so that a NaN centre counts too (every comparison with NaN is false).
+    inside = ca.logic_and(ca.logic_and(gx >= 1, gx <= grid[3] - 2), ca.logic_and(gy >= 1, gy <= grid[4] - 2))
+    near_edge = ca.sum1(ca.logic_not(inside))
+    one = ca.Function("locate_one", [x, grid], [gx, gy, cx, cy, near_edge])
     many = one.map(2 * n)
     states, grid_mx = ca.MX.sym("states", 4, 2 * n), ca.MX.sym("grid", 5)
-    cell, fx, fy, cxs, cys, inside_all = many(states, ca.repmat(grid_mx, 1, 2 * n))
+    gxs, gys, cxs, cys, near = many(states, ca.repmat(grid_mx, 1, 2 * n))
     locate = ca.Function("clearance_locate", [states, grid_mx],
-                         [ca.vec(cell), ca.vec(fx), ca.vec(fy), ca.vec(cxs), ca.vec(cys), ca.mmin(inside_all)],
-                         ["states", "grid"], ["cell", "fx", "fy", "cx", "cy", "interior"])
+                         [ca.vec(gxs), ca.vec(gys), ca.vec(cxs), ca.vec(cys), ca.sum2(near)],
+                         ["states", "grid"], ["gx", "gy", "cx", "cy", "near_edge"])
     # evaluate, one state: the four cells (ix, iy), (ix+1, iy), (ix, iy+1), (ix+1, iy+1) around each disc centre,
     # three channels each (field, d/dx, d/dy), blended as the field's own bilinear lookup blends them.
     corners, ax, ay = ca.SX.sym("corners", 12, d), ca.SX.sym("fx", d), ca.SX.sym("fy", d)
@@ -140,8 +140,8 @@ def _functions(vehicle: VehicleParams, cover: DiscCover, horizon: int, margin: f
     for rows in (range(n_car), range(n_car, d)):
         g = gaps[list(rows)]
         least = g[0]
-        for j in range(1, g.shape[0]):
-            least = ca.fmin(least, g[j])
+        for j in range(1, g.shape[0]):  # if_else, not fmin: inline code instead of a libm call
+            least = ca.if_else(g[j] < least, g[j], least)
         soft.append(least - ca.log(ca.sum1(ca.exp(-sharpness * (g - least)))) / sharpness)
         low.append(least)
     one = ca.Function("evaluate_one", [corners, ax, ay, px, py], [ca.vec(models), ca.vertcat(*soft), ca.vertcat(*low)])
