@@ -55,6 +55,8 @@ class TrackerProblem:
     a run's first solve, so a caller running many scenarios with the same rig and config (a sweep worker)
     builds it once with :func:`build_tracker_problem` and hands it to every :class:`NmpcTracker`. The map
     enters each solve as parameters, except with the 'interpolant' clearance model (built into the problem).
+    Its backend and linearisation evaluate through buffers of their own, so trackers sharing a problem must
+    step one at a time (one problem per thread, as the sweep's per-thread cache keeps them).
     """
 
     vehicle: VehicleParams
