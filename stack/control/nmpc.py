@@ -163,7 +163,7 @@ class NmpcTracker:
     def step(self, t: float, measured: np.ndarray) -> ControlOutput:
         """Solve for the command to apply from ``t``; on failure apply the shifted previous solution."""
         y = np.asarray(measured, dtype=float).reshape(4)
-        valid = bool(np.all(np.isfinite(y)))
+        valid = bool(np.isfinite(y).all())
         if valid:
             tau, until = self._gate.advance(t, trailer_axle(y, self._vehicle),
                                             0.0 if self._u_prev is None else float(self._u_prev[0]))
@@ -177,7 +177,7 @@ class NmpcTracker:
         t0 = self._clock()
         if valid:
             res = self._solve(w0, lam_x0, lam_g0, y, x_ref, u_ref)
-            ok = res.success and bool(np.all(np.isfinite(res.w)))
+            ok = res.success and bool(np.isfinite(res.w).all())
             iterations, status = res.iterations, ("ok" if ok else res.status)
         else:
             ok, iterations, status = False, 0, "invalid_measurement"

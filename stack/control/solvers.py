@@ -223,7 +223,7 @@ class GaussNewtonSqpBackend:
         out = self._qp_out
         for it in range(1, self._max_iter + 1):
             h, q, a, g = self._qp_data(w, p)
-            if not (np.all(np.isfinite(g)) and np.all(np.isfinite(q))):
+            if not (all_finite(g) and all_finite(q)):
                 return SolveResult(w, lam_x, lam_g, it, "non-finite linearisation", False)
             given = {"h": h, "g": q, "a": a, "lam_x0": lam_x, **self._bounds(w, g),
                      "lam_a0": lam_g if self._identity_rows else lam_g[self._rows] * self._signs}
@@ -235,19 +235,28 @@ class GaussNewtonSqpBackend:
             status = str(stats.get("return_status", "unknown"))
             success = bool(stats.get("success", False))
             dw = sol[out["x"]]
-            if not success or not np.all(np.isfinite(dw)):
+            if not success or not all_finite(dw):
                 return SolveResult(w, lam_x, lam_g, it, status, False)
             w = w + dw
             lam_x = sol[out["lam_x"]]
-            lam_g = np.zeros_like(lam_g)
-            lam_g[self._rows] = sol[out["lam_a"]] * self._signs
+            if self._identity_rows:
+                lam_g = sol[out["lam_a"]]
+            else:
+                lam_g = np.zeros_like(lam_g)
+                lam_g[self._rows] = sol[out["lam_a"]] * self._signs
             if self._structured:
                 # The initial condition was a bound here but is a row of the NLP: move its multiplier over.
                 lam_g[self._init] = lam_x[self._z0]
                 lam_x[self._z0] = 0.0
-            if np.max(np.abs(dw)) < self._step_tol:
+            if it < self._max_iter and np.max(np.abs(dw)) < self._step_tol:
                 break
         return SolveResult(w, lam_x, lam_g, it, status, success)
+
+
+def all_finite(a: np.ndarray) -> bool:
+    """Whether every entry of ``a`` is finite (the method form: ``np.all``'s dispatch costs as much as the test on
+    arrays of this size, measured)."""
+    return bool(np.isfinite(a).all())
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -271,7 +280,7 @@ class RescuedBackend:
     def solve(self, w0, lam_x0, lam_g0, p) -> SolveResult:
         """The primary's result, or the rescue's when the primary failed (status says so)."""
         first = self._primary.solve(w0, lam_x0, lam_g0, p)
-        if first.success and np.all(np.isfinite(first.w)):
+        if first.success and all_finite(first.w):
             return first
         second = self._rescue.solve(w0, lam_x0, lam_g0, p)
         return SolveResult(second.w, second.lam_x, second.lam_g, first.iterations + second.iterations,

@@ -80,16 +80,18 @@ class DiscLinearisation:
         n, d = self.horizon, self.cover.count
         ny, nx = field.distance.shape
         grid = (field.origin[0], field.origin[1], 1.0 / field.resolution, nx, ny)
-        gx, gy, cx, cy, near_edge = self._locate(np.concatenate((states, also_at)), grid)
+        g, cx, cy, near_edge = self._locate(np.concatenate((states, also_at)), grid)
         if near_edge[0] != 0.0:  # a non-finite state counts as near the edge
             return self._numpy(field, states, also_at)
         # Every centre lies a cell or more inside the map, so truncation is the floor. The four cells of each
         # centre, three channels each, by ``take`` of whole table rows (fancy indexing of rows, or of the flat
         # table by twelve indices per centre, cost two to four times as much, measured).
-        ix, iy = gx.astype(np.intp), gy.astype(np.intp)
-        cells = (iy * nx + ix)[:, None] + np.array([0, 1, nx, nx + 1])
+        m = 2 * n * d
+        cell = g.astype(np.intp)  # x of every centre, then y
+        offset = g - cell
+        cells = (cell[m:] * nx + cell[:m])[:, None] + np.array([0, 1, nx, nx + 1])
         corners = np.take(table, cells.ravel(), axis=0)  # [2 N D * 4, 3]: centre, then corner
-        models, soft, low = self._evaluate(corners, gx - ix, gy - iy, cx, cy)
+        models, soft, low = self._evaluate(corners, offset[:m], offset[m:], cx, cy)
         return models.reshape(n, d, 3), soft[:2 * n].reshape(n, 2), low.reshape(n, 2), soft[2 * n:].reshape(n, 2)
 
     def _numpy(self, field: DistanceField, states: np.ndarray, also_at: np.ndarray):
@@ -122,8 +124,8 @@ def _functions(vehicle: VehicleParams, cover: DiscCover, horizon: int, margin: f
     states, grid_mx = ca.MX.sym("states", 4, 2 * n), ca.MX.sym("grid", 5)
     gxs, gys, cxs, cys, near = many(states, ca.repmat(grid_mx, 1, 2 * n))
     locate = ca.Function("clearance_locate", [states, grid_mx],
-                         [ca.vec(gxs), ca.vec(gys), ca.vec(cxs), ca.vec(cys), ca.sum2(near)],
-                         ["states", "grid"], ["gx", "gy", "cx", "cy", "near_edge"])
+                         [ca.vertcat(ca.vec(gxs), ca.vec(gys)), ca.vec(cxs), ca.vec(cys), ca.sum2(near)],
+                         ["states", "grid"], ["grid_xy", "cx", "cy", "near_edge"])
     # evaluate, one state: the four cells (ix, iy), (ix+1, iy), (ix, iy+1), (ix+1, iy+1) around each disc centre,
     # three channels each (field, d/dx, d/dy), blended as the field's own bilinear lookup blends them.
     corners, ax, ay = ca.SX.sym("corners", 12, d), ca.SX.sym("fx", d), ca.SX.sym("fy", d)
