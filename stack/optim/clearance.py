@@ -6,8 +6,9 @@ in numpy (:func:`stack.optim.blocks.linearise_disc_clearance`) that is some sixt
 whose per-call overhead made it a third of a real-time iteration (measured). Here the same numbers come from two
 generated functions around one numpy gather:
 
-1. ``locate``: states -> disc centres -> cell index and offset within the cell of every centre;
-2. one fancy index into a per-field table of the field and its central differences at the cell centres (bilinear
+1. ``locate``: states -> disc centres, in metres and in grid coordinates;
+2. numpy: the cell of every centre and its offset within it, and one ``take`` of the four cells around each
+   centre from a per-field table of the field and its central differences at the cell centres (bilinear
    interpolation is linear in the cell values, so the interpolated central difference of the field equals the
    central difference of the interpolated field wherever no lookup meets the map's edge);
 3. ``evaluate``: the four cells around each centre -> affine models, disc gaps, and each body's soft-min and
