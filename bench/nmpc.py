@@ -25,11 +25,15 @@ from pathlib import Path
 
 import numpy as np
 
-from provenance import command, git_commit, load_average
-from stack.control.nmpc import build_tracker_problem
-from stack.optim.compiled import CACHE_ENV, CodeCache
-from stack.pipeline import run_scenario
-from stack.scenario import ScenarioError, load
+# The checkout this script lives in, ahead of an installed `stack`: run from a second work tree with the first
+# one's editable install, the benchmark measured the other tree's code under this tree's commit (it happened).
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from provenance import command, git_commit, load_average  # noqa: E402
+from stack.control.nmpc import build_tracker_problem  # noqa: E402
+from stack.optim.compiled import CACHE_ENV, CodeCache  # noqa: E402
+from stack.pipeline import run_scenario  # noqa: E402
+from stack.scenario import ScenarioError, load  # noqa: E402
 
 DESCRIPTIONS = {
     "ipopt": "IPOPT (MUMPS), warm-started primal-dual, to convergence",
@@ -164,6 +168,7 @@ def main() -> int:
     meta = {"when": time.strftime("%Y-%m-%d %H:%M"), "machine": f"{platform.machine()}, {platform.python_version()}",
             "command": command(), "commit": git_commit(), "seeds": args.seeds, "load_before": load_before,
             "load_after": load_average(), "compile_s": compiled,
+            "stack": str(Path(sys.modules["stack"].__file__).parent),  # the code measured
             "cache_note": "compiled into a fresh cache" if fresh else f"from the cache {args.cache}: a load when "
                                                                        "it has them"}
     slim = [{k: v for k, v in r.items() if k not in ("solve_ms", "iterations")} for rs in runs.values() for r in rs]

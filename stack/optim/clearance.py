@@ -1,4 +1,4 @@
-"""Affine clearance models of a disc cover at every stage at once, on generated code (the NMPC's per-step linearisation).
+"""Affine clearance models of a disc cover at every stage at once, on generated code (the NMPC's linearisation).
 
 The tracker linearises the distance field at its warm start every control period: each disc's clearance gradient
 (a central difference over one cell each way) and value at N stages, and the gaps of the plan's discs. Written

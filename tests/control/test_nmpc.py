@@ -166,8 +166,8 @@ def test_the_compiled_tracker_gives_the_interpreted_commands(s_curve, solver, tm
 @pytest.fixture(scope="module")
 def walled():
     """A straight reverse between two walls, the trailer's side 0.15 m from one, and a tracker with its field."""
-    world = World.build((-20, -6, 8, 6), [box_polygon(-11.5, -2.15, 7.0, 2.0, 0.0), box_polygon(-4.0, 2.6, 6.0, 1.0, 0.2)],
-                        0.1)
+    walls = [box_polygon(-11.5, -2.15, 7.0, 2.0, 0.0), box_polygon(-4.0, 2.6, 6.0, 1.0, 0.2)]
+    world = World.build((-20, -6, 8, 6), walls, 0.1)
     return distance_field(rasterise(world))
 
 

@@ -23,8 +23,8 @@ needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler 
 
 @pytest.fixture(scope="module")
 def field():
-    world = World.build((-12, -6, 12, 6), [box_polygon(-3.0, -3.5, 6.0, 2.0, 0.3), box_polygon(5.0, 3.0, 3.0, 1.5, 0.0)],
-                        0.1)
+    boxes = [box_polygon(-3.0, -3.5, 6.0, 2.0, 0.3), box_polygon(5.0, 3.0, 3.0, 1.5, 0.0)]
+    world = World.build((-12, -6, 12, 6), boxes, 0.1)
     return distance_field(rasterise(world))
 
 
