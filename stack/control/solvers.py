@@ -137,6 +137,9 @@ class GaussNewtonSqpBackend:
     (which stage N has) cannot use it. ``'qrqp'`` (active set) is as fast in free space but measured failing
     or taking >100 ms per QP when many clearance rows turn active at once (the IPOPT rescue catches the
     failures). The default ``None`` picks HPIPM when the problem allows it, else qrqp.
+
+    The QP data and (qrqp) the QP are evaluated through buffers of their own, numpy nonzeros in and out, so a
+    backend is not re-entrant: one solve at a time.
     """
 
     def __init__(self, ocp: TrackingOcp, max_iter: int, qpsol: str | None = None, step_tol: float = 1e-4,
