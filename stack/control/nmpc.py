@@ -32,7 +32,9 @@ from stack.core.kinematics import trailer_axle
 from stack.core.records import ControlOutput, Diagnostics
 from stack.core.reference import Reference
 from stack.core.vehicle import VehicleParams
-from stack.optim.blocks import affine_clearance, body_soft_min_np, linearise_clearance, stage_model
+from stack.optim.blocks import stage_model
+from stack.optim.buffered import BufferedFunction
+from stack.optim.clearance import DiscLinearisation, field_table
 from stack.optim.compiled import CodeCache
 
 TWO_PI = 2.0 * np.pi
@@ -53,6 +55,8 @@ class TrackerProblem:
     a run's first solve, so a caller running many scenarios with the same rig and config (a sweep worker)
     builds it once with :func:`build_tracker_problem` and hands it to every :class:`NmpcTracker`. The map
     enters each solve as parameters, except with the 'interpolant' clearance model (built into the problem).
+    Its backend and linearisation evaluate through buffers of their own, so trackers sharing a problem must
+    step one at a time (one problem per thread, as the sweep's per-thread cache keeps them).
     """
 
     vehicle: VehicleParams
@@ -67,6 +71,8 @@ class TrackerProblem:
     """Its solver."""
     step_model: ca.Function
     """One control period of the rig model, ``(x, steer, v, steer_cmd, bias, gain) -> x+``."""
+    linearisation: DiscLinearisation | None
+    """The per-step affine clearance models of the discs (None without clearance rows)."""
 
 
 def build_tracker_problem(vehicle: VehicleParams, cfg: ControllerConfig, *, clearance: bool | None = None,
@@ -81,8 +87,11 @@ def build_tracker_problem(vehicle: VehicleParams, cfg: ControllerConfig, *, clea
     use_clearance = cfg.clearance if clearance is None else clearance
     cover = disc_cover(vehicle, cfg.car_discs, cfg.trailer_discs) if use_clearance else None
     ocp = build_tracking_ocp(vehicle, cfg, cover, interpolated_field=interpolated_field)
+    code = (code or CodeCache.default()) if cfg.compiled else None
+    linearisation = None if cover is None else DiscLinearisation(
+        vehicle, cover, cfg.horizon, cfg.clearance_margin, cfg.clearance_sharpness, code)
     return TrackerProblem(vehicle, cfg, cover, ocp, make_backend(cfg, ocp, code),
-                          stage_model(vehicle, cfg.dt, cfg.substeps))
+                          stage_model(vehicle, cfg.dt, cfg.substeps), linearisation)
 
 
 class NmpcTracker:
@@ -114,7 +123,11 @@ class NmpcTracker:
         self._cover = problem.cover
         self._ocp = problem.ocp
         self._backend = problem.backend
-        self._step_model = problem.step_model
+        # The tracker's own buffer (the problem may be shared): a plain call's DM conversions cost more than
+        # the model (measured 140 us per call in a profile, a few us through the buffer).
+        self._step_model = BufferedFunction(problem.step_model)
+        self._linearisation = problem.linearisation
+        self._table = field_table(distance_field) if problem.cover is not None else None
         self._observer = ModelErrorObserver(vehicle, cfg.observer, cfg.substeps) if cfg.estimate_bias else None
         if initial_steer is None:
             initial_steer = reference.initial_steer
@@ -129,6 +142,8 @@ class NmpcTracker:
         self._failures = 0
         self._failures_in_row = 0
         self._shift_maps: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._p_slices = {b.name: b.slice for b in self._ocp.params.blocks}
+        self._affine_params = self._ocp.params["clearance"].size > 0
 
     @property
     def failures(self) -> int:
@@ -148,7 +163,7 @@ class NmpcTracker:
     def step(self, t: float, measured: np.ndarray) -> ControlOutput:
         """Solve for the command to apply from ``t``; on failure apply the shifted previous solution."""
         y = np.asarray(measured, dtype=float).reshape(4)
-        valid = bool(np.all(np.isfinite(y)))
+        valid = bool(np.isfinite(y).all())
         if valid:
             tau, until = self._gate.advance(t, trailer_axle(y, self._vehicle),
                                             0.0 if self._u_prev is None else float(self._u_prev[0]))
@@ -162,7 +177,7 @@ class NmpcTracker:
         t0 = self._clock()
         if valid:
             res = self._solve(w0, lam_x0, lam_g0, y, x_ref, u_ref)
-            ok = res.success and bool(np.all(np.isfinite(res.w)))
+            ok = res.success and bool(np.isfinite(res.w).all())
             iterations, status = res.iterations, ("ok" if ok else res.status)
         else:
             ok, iterations, status = False, 0, "invalid_measurement"
@@ -225,17 +240,25 @@ class NmpcTracker:
 
     def _solve(self, w0, lam_x0, lam_g0, y: np.ndarray, x_ref: np.ndarray, u_ref: np.ndarray):
         """Fill the parameters (clearance models at the guess), lift the slacks, and solve."""
-        pl = self._ocp.params
-        values = {"x0": y, "steer0": self._steer, "bias": self.bias_estimate, "gain": self.speed_gain_estimate,
-                  "x_ref": x_ref, "u_ref": u_ref, "clearance": 0.0, "shift": 0.0, "relax": 0.0}
+        sl = self._p_slices
+        p = np.zeros(self._ocp.params.size)
+        p[sl["x0"]] = y
+        p[sl["steer0"]] = self._steer
+        p[sl["bias"]] = self.bias_estimate
+        p[sl["gain"]] = self.speed_gain_estimate
+        p[sl["x_ref"]] = np.ravel(x_ref)
+        p[sl["u_ref"]] = np.ravel(u_ref)
         if self._cover is not None:
-            affine, values["shift"], values["relax"], rows = self._clearance_models(w0, x_ref)
-            if pl["clearance"].size:
-                values["clearance"] = affine
+            affine, shift, relax, rows = self._clearance_models(w0, x_ref)
+            if self._affine_params:  # none with the interpolant model
+                p[sl["clearance"]] = affine.ravel()
+            p[sl["shift"]] = shift.ravel()
+            p[sl["relax"]] = relax.ravel()
             # Slacks where the rows at the guess need them: an interior-point start with slacks at their bound
             # where the rows are violated is the worst case for IPOPT; where the rows hold they cost nothing.
+            # The rows are the affine models' values at the guess, exact there: no evaluation of g is needed.
             w0[self._ocp.layout.s] = np.maximum(-rows, 0.0)
-        return self._backend.solve(w0, lam_x0, lam_g0, pl.pack(**values))
+        return self._backend.solve(w0, lam_x0, lam_g0, p)
 
     def _command(self, w: np.ndarray) -> np.ndarray:
         """(v, steer) of the first stage, clipped to the actuator limits; finite whatever ``w`` holds."""
@@ -268,14 +291,9 @@ class NmpcTracker:
         x = np.array(x_start, dtype=float)
         w[lay.z[0]] = np.concatenate((x, [steer[0]]))
         for k in range(self._cfg.horizon):
-            x = np.asarray(self._step_model(x, steer[k], v[k], steer[k + 1], bias, gain)).ravel()
+            x = self._step_model(x, steer[k], v[k], steer[k + 1], bias, gain)[0]
             w[lay.z[k + 1]] = np.concatenate((x, [steer[k + 1]]))
         return w
-
-    def _body_gaps(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Disc centres ``[..., D, 2]`` and each disc's gap beyond radius and margin ``[..., D]`` for states ``x``."""
-        centres = self._cover.centres(x, self._vehicle)
-        return centres, self._field.at(centres) - self._cover.radii - self._cfg.clearance_margin
 
     def _clearance_models(self, w: np.ndarray,
                           x_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -287,16 +305,14 @@ class NmpcTracker:
         without it the tracker would leave the plan in every tight spot to buy clearance the plan never had.
         With it the bodies keep the margin where the plan keeps the margin plus the tolerance and, elsewhere,
         come at most ``clearance_tolerance`` closer than the plan.
+
+        Over every stage and disc at once (:class:`stack.optim.clearance.DiscLinearisation`: on generated code with
+        ``cfg.compiled``, else on the numpy blocks).
         """
-        n_car = len(self._cover.car_offsets)
-        k = self._cfg.clearance_sharpness
-        centres = self._cover.centres(w[self._ocp.layout.z[1:, :4]], self._vehicle)
-        models = linearise_clearance(self._field, centres)
-        gap = affine_clearance(models, centres) - self._cover.radii - self._cfg.clearance_margin
-        shift = np.stack((gap[:, :n_car].min(axis=1), gap[:, n_car:].min(axis=1)), axis=1)
-        _, plan_gap = self._body_gaps(x_ref[1:])
-        relax = np.maximum(self._cfg.clearance_tolerance - body_soft_min_np(plan_gap, n_car, k), 0.0)
-        return models, shift, relax, body_soft_min_np(gap, n_car, k) + relax
+        models, soft, shift, plan = self._linearisation(self._field, self._table, w[self._ocp.layout.z[1:, :4]],
+                                                        x_ref[1:])
+        relax = np.maximum(self._cfg.clearance_tolerance - plan, 0.0)
+        return models, shift, relax, soft + relax
 
     def _shift_map(self, k: int) -> tuple[np.ndarray, np.ndarray]:
         """Index maps moving every stage block ``k`` stages earlier (the tail repeats the last stage)."""
@@ -329,7 +345,7 @@ class NmpcTracker:
                 z, u = w[lay.z[j]], w[lay.u[j]]
                 u[1] = 0.0
                 w[lay.u[j]] = u
-                x_next = np.asarray(self._step_model(z[:4], z[4], u[0], z[4], bias, gain)).ravel()
+                x_next = self._step_model(z[:4], z[4], u[0], z[4], bias, gain)[0]
                 w[lay.z[j + 1]] = np.concatenate((x_next, [z[4]]))
         return w, lam_x, lam_g
 
