@@ -28,10 +28,13 @@ def outcomes():
     """Each (scenario, seed) is run once and shared by the tests below."""
     cache: dict = {}
 
-    def get(path: Path, seed: int):
-        if (path, seed) not in cache:
-            cache[path, seed] = (load(path), run_scenario(load(path), seed, []))
-        return cache[path, seed]
+    def get(path: Path, seed: int, solver: str | None = None):
+        if (path, seed, solver) not in cache:
+            sc = load(path)
+            if solver is not None:
+                sc = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, solver=solver))
+            cache[path, seed, solver] = (sc, run_scenario(sc, seed, []))
+        return cache[path, seed, solver]
 
     return get
 
@@ -43,7 +46,17 @@ def limits(name: str) -> dict:
 
 @pytest.mark.parametrize("path,seed", CASES, ids=[f"{p.stem}-seed{s}" for p, s in CASES])
 def test_nmpc_tracks_the_plan_into_the_goal(path, seed, outcomes):
-    sc, out = outcomes(path, seed)
+    _assert_tracks(*outcomes(path, seed))
+
+
+@pytest.mark.parametrize("path,seed", CASES, ids=[f"{p.stem}-seed{s}" for p, s in CASES])
+def test_the_real_time_iteration_tracks_within_the_same_thresholds(path, seed, outcomes):
+    # controller.solver: rti, one Gauss-Newton QP per period: held to the IPOPT tracker's numbers (bench/nmpc.py
+    # measured its settled RMS within 1 mm of IPOPT's on every shipped scenario).
+    _assert_tracks(*outcomes(path, seed, "rti"))
+
+
+def _assert_tracks(sc, out) -> None:
     lim = limits(sc.name)
     assert out.plan is not None, f"no plan: {out.failure.reason}"
     cl = out.metrics["runs"]["closed_loop"]
