@@ -26,29 +26,29 @@ def steer_for_virtual(hitch, delta_t, p: VehicleParams, m: Any = NUMPY_MATH):
     return m.atan(p.wheelbase / p.hitch_offset * (s - c * t) / (c + s * t))
 
 
-def virtual_for_steer(hitch, delta_f, p: VehicleParams):
+def virtual_for_steer(hitch, delta_f, p: VehicleParams, m: Any = NUMPY_MATH):
     """Eq. (15): the virtual steer angle produced by front steer ``delta_f`` at hitch angle ``hitch``.
 
     Eq. (15) is ``tan(hitch - atan(L_H / L tan(delta_f)))`` inside its atan; written as the difference it
     holds at every hitch angle, where the ratio form wraps once its denominator changes sign (~70 deg).
     """
-    return hitch - np.arctan(p.hitch_offset / p.wheelbase * np.tan(delta_f))
+    return hitch - m.atan(p.hitch_offset / p.wheelbase * m.tan(delta_f))
 
 
-def virtual_steer_bounds(hitch, p: VehicleParams):
+def virtual_steer_bounds(hitch, p: VehicleParams, m: Any = NUMPY_MATH):
     """Eq. (15) at the steering limits: ``(delta_T,lb1, delta_T,ub1)``, the range the car can realise."""
-    a = virtual_for_steer(hitch, -p.max_steer, p)
-    b = virtual_for_steer(hitch, p.max_steer, p)
-    return np.minimum(a, b), np.maximum(a, b)
+    a = virtual_for_steer(hitch, -p.max_steer, p, m)
+    b = virtual_for_steer(hitch, p.max_steer, p, m)
+    return m.fmin(a, b), m.fmax(a, b)
 
 
-def admissible_virtual_steer(hitch, p: VehicleParams):
+def admissible_virtual_steer(hitch, p: VehicleParams, m: Any = NUMPY_MATH):
     """Eq. (16): ``[delta_T,min, delta_T,max]``, the realisable range cut to ``|delta_T| <= max_virtual_steer``.
 
     Where the two ranges do not meet (at extreme hitch angles) the returned ``lo > hi``.
     """
-    lb1, ub1 = virtual_steer_bounds(hitch, p)
-    return np.maximum(lb1, -p.max_virtual_steer), np.minimum(ub1, p.max_virtual_steer)
+    lb1, ub1 = virtual_steer_bounds(hitch, p, m)
+    return m.fmax(lb1, -p.max_virtual_steer), m.fmin(ub1, p.max_virtual_steer)
 
 
 def intermediate_virtual_steer(hitch, p: VehicleParams):

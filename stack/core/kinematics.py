@@ -21,8 +21,8 @@ from stack.core.vehicle import VehicleParams
 STATE_NAMES = ("x_r", "y_r", "psi1", "psi2")
 INPUT_NAMES = ("v_r", "delta_f")
 
-NUMPY_MATH = SimpleNamespace(sin=np.sin, cos=np.cos, tan=np.tan, atan=np.arctan, clip=np.clip,
-                             vec=lambda items: np.stack(np.broadcast_arrays(*items)))
+NUMPY_MATH = SimpleNamespace(sin=np.sin, cos=np.cos, tan=np.tan, atan=np.arctan, clip=np.clip, fmin=np.minimum,
+                             fmax=np.maximum, vec=lambda items: np.stack(np.broadcast_arrays(*items)))
 """numpy for the model's math; ``vec`` stacks components into one vector (components on the first axis)."""
 
 
@@ -77,4 +77,5 @@ def casadi_math() -> SimpleNamespace:
     import casadi as ca  # only the symbolic form needs casadi
 
     return SimpleNamespace(sin=ca.sin, cos=ca.cos, tan=ca.tan, atan=ca.atan,
-                           clip=lambda v, lo, hi: ca.fmin(ca.fmax(v, lo), hi), vec=lambda items: ca.vertcat(*items))
+                           clip=lambda v, lo, hi: ca.fmin(ca.fmax(v, lo), hi), fmin=ca.fmin, fmax=ca.fmax,
+                           vec=lambda items: ca.vertcat(*items))

@@ -21,7 +21,7 @@ import casadi as ca
 import numpy as np
 
 from stack.core.bounded_cache import BoundedCache
-from stack.core.inverse import rear_speed_for_trailer_speed, steer_for_virtual
+from stack.core.inverse import admissible_virtual_steer, rear_speed_for_trailer_speed, steer_for_virtual
 from stack.core.kinematics import casadi_math
 from stack.core.rig import hold_vector
 from stack.core.vehicle import VehicleParams
@@ -40,6 +40,10 @@ class DriveKernel:
     """``(x0[4], delta_t[W], v_t) -> (x[4, W (C + 1)], u[2, W C], steer_peak[1, W])``: every branch from the same
     state at its own constant virtual steer and one speed, each branch's block starting with ``x0`` (a node's
     primitives, without spreading its arguments over the chunk first)."""
+    steered: BufferedFunction
+    """``(x0[4], v_t) -> (x, u, steer_peak, delta_t[1, W], band)``: :attr:`held` at the node's own virtual-steer
+    set, found in the call (:func:`~stack.planning.primitives.virtual_steer_set` of the hitch of ``x0``); ``band``
+    is the width of the admissible range, negative where there is none."""
     width: int
     """Branches per call W."""
     chunk: int
@@ -71,8 +75,15 @@ class DriveKernel:
         held = ca.Function("held", [x0, steers, speed], [ca.horzcat(*[ca.horzcat(x0, b[0]) for b in branches]),
                                                          ca.horzcat(*[b[1] for b in branches]),
                                                          ca.horzcat(*[b[2] for b in branches])])
+        lo, hi = admissible_virtual_steer(x0[2] - x0[3], p, m)
+        # virtual_steer_set's numbers: np.linspace(hi, lo, width) as numpy computes it, its last value set to lo.
+        own = ca.vertcat(*[j * ((lo - hi) / max(width - 1, 1)) + hi for j in range(width - 1)], lo) if width > 1 \
+            else hi
+        x_own, u_own, peak_own = held(x0, own, speed)
+        steered = ca.Function("steered", [x0, speed], [x_own, u_own, peak_own, own.T, hi - lo])
         return DriveKernel(BufferedFunction(_compiled(code, "search_drive", one.map(width))),
-                           BufferedFunction(_compiled(code, "search_held", held)), width, chunk, p.max_steer)
+                           BufferedFunction(_compiled(code, "search_held", held)),
+                           BufferedFunction(_compiled(code, "search_steered", steered)), width, chunk, p.max_steer)
 
     def _call(self, x0: np.ndarray, delta_t: np.ndarray, v_t: np.ndarray, active: np.ndarray):
         """One call on ``W`` branches: ``x0[W, 4]``, the rest ``[W, C]`` -> ``(x[W, C, 4], u[W, C, 2], peak[W])``."""
@@ -91,6 +102,16 @@ class DriveKernel:
         xs, us, peak = self.held(x0, delta_t, -speed)
         return Rollout(xs.reshape(w, c + 1, 4), us.reshape(w, c, 2), np.asarray(delta_t, dtype=float),
                        np.full(w, -1, dtype=np.int8), peak <= self.max_steer + STEER_TOLERANCE)
+
+    def node_primitives(self, x0: np.ndarray, speed: float) -> Rollout | None:
+        """:meth:`primitives` at the node's own virtual-steer set (:func:`~stack.planning.primitives.virtual_steer_set`
+        of its hitch over the kernel's width) in one call; None where its hitch admits no virtual steer."""
+        w, c = self.width, self.chunk
+        xs, us, peak, delta_t, band = self.steered(x0, -speed)
+        if band[0] < 0.0:
+            return None
+        return Rollout(xs.reshape(w, c + 1, 4), us.reshape(w, c, 2), delta_t, np.full(w, -1, dtype=np.int8),
+                       peak <= self.max_steer + STEER_TOLERANCE)
 
     def schedule(self, x0: np.ndarray, delta_t: np.ndarray, v_t: np.ndarray,
                  active: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -27,10 +27,13 @@ def rollouts(x: np.ndarray, cfg: PlannerConfig, p: VehicleParams, kernel: DriveK
     (:func:`forward_kernel`) the forward set, the same numbers.
     """
     steps = primitive_steps(cfg)
-    delta_t = virtual_steer_set(x[2] - x[3], cfg.primitives, p)
-    if len(delta_t) > 0:  # none where the hitch is past the band the car can realise
-        yield kernel.primitives(x, delta_t, cfg.speed) if kernel is not None and len(delta_t) == kernel.width \
-            else reverse_rollout(x, delta_t, cfg.speed, cfg.sample_dt, steps, p)
+    if kernel is not None and kernel.width == cfg.primitives:
+        roll = kernel.node_primitives(x, cfg.speed)  # the steer set found in the same call
+    else:
+        delta_t = virtual_steer_set(x[2] - x[3], cfg.primitives, p)
+        roll = reverse_rollout(x, delta_t, cfg.speed, cfg.sample_dt, steps, p) if len(delta_t) > 0 else None
+    if roll is not None:  # none where the hitch is past the band the car can realise
+        yield roll
     if cfg.allow_forward:
         yield forward.primitives(x, cfg.speed) if forward is not None else \
             forward_rollout(x, cfg.primitives, cfg.speed, cfg.sample_dt, steps, p)

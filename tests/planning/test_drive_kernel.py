@@ -92,3 +92,22 @@ def test_kernels_on_generated_code_give_the_interpreted_numbers(tmp_path):
                                    rtol=0.0, atol=1e-12)
         np.testing.assert_allclose(forward.primitives(x0, 1.0).x, plain_forward.primitives(x0, 1.0).x,
                                    rtol=0.0, atol=1e-12)
+
+
+def test_a_nodes_own_steer_set_found_in_the_kernel_is_virtual_steer_set_number_for_number():
+    kernel = DriveKernel.build(P, 0.1, 10, 7)
+    rng = np.random.default_rng(9)
+    empty = 0
+    for _ in range(300):
+        x0 = _random_state(rng) if rng.random() < 0.8 else np.array([0.0, 0.0, rng.uniform(0.8, 1.0), 0.0])
+        delta_t = virtual_steer_set(x0[2] - x0[3], 7, P)
+        own = kernel.node_primitives(x0, 1.0)
+        if len(delta_t) == 0:
+            assert own is None
+            empty += 1
+            continue
+        np.testing.assert_array_equal(own.steer, delta_t)
+        ref = kernel.primitives(x0, delta_t, 1.0)
+        np.testing.assert_allclose(own.x, ref.x, rtol=0.0, atol=1e-12)
+        np.testing.assert_array_equal(own.feasible, ref.feasible)
+    assert 0 < empty < 300
