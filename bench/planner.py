@@ -98,6 +98,56 @@ def bench_narrow(path: Path, budget: float, cache: PlannerCache) -> list[dict]:
     return rows
 
 
+def bay_variants(path: Path) -> list[tuple[str, object, list]]:
+    """``bay_narrow_lane.yaml`` varied within its class (a 3.5 m bay off a lane about 11 m wide), each with its
+    12-start grid: mirrored (the lane runs the other way), and with the lane 1 m narrower."""
+    import copy
+
+    import yaml
+
+    base = yaml.safe_load(path.read_text())
+    grid = GRIDS["bay_narrow_lane"]
+    mirrored = copy.deepcopy(base)
+    x0, y0, x1, y1 = mirrored["map"]["bounds"]
+    mirrored["map"]["bounds"] = [-x1, y0, -x0, y1]
+    for o in mirrored["map"]["obstacles"]:
+        o["box"][0] = -o["box"][0]
+    mirrored["start"].update(x=-mirrored["start"]["x"], yaw_deg=180.0 - mirrored["start"]["yaw_deg"])
+    narrow_lane = copy.deepcopy(base)
+    kerb = narrow_lane["map"]["obstacles"][5]["box"]  # the far side of the lane
+    kerb[1] -= 1.0
+    return [("mirrored", parse(mirrored, "<bay_narrow_lane, mirrored>", "bay_mirrored"),
+             [(-x, y, 180.0 - yaw) for x, y, yaw in grid]),
+            ("lane 10 m", parse(narrow_lane, "<bay_narrow_lane, 10 m lane>", "bay_lane_10m"), grid)]
+
+
+def bench_bay_variants(path: Path, budget: float, cache: PlannerCache, repeats: int) -> list[dict]:
+    """The default planner in reverse gear, the search alone, over :func:`bay_variants`: median and max."""
+    rows = []
+    for label, sc, grid in bay_variants(path):
+        world = MapContext.build(sc.world, sc.vehicle, clearance_cap(sc.vehicle, sc.planner))
+        cfg = dataclasses.replace(sc.planner, time_budget=budget,
+                                  refine=dataclasses.replace(sc.planner.refine, enabled=False))
+        times, expansions, found = [], [], 0
+        for x, y, yaw in grid:
+            start = dataclasses.replace(sc.start, x=x, y=y, yaw=math.radians(yaw), hitch=0.0)
+            runs = []
+            for _ in range(repeats):
+                try:
+                    pl = plan(world, sc.vehicle, start, sc.goal, cfg, cache=cache)
+                    runs.append(pl.stats.planning_time_s)
+                except PlanningFailed as e:
+                    runs.append(e.stats.planning_time_s)
+                    pl = None
+            found += pl is not None
+            times.append(float(np.median(runs)))
+            expansions.append(pl.stats.expansions if pl is not None else None)
+        rows.append({"variant": label, "found": f"{found}/{len(grid)}", "time_median_s": float(np.median(times)),
+                     "time_max_s": float(max(times)), "expansions_max": max(e or 0 for e in expansions)})
+        print(f"  bay variant {label}: {rows[-1]}", file=sys.stderr)
+    return rows
+
+
 def default_grid(sc) -> list[tuple[float, float, float]]:
     """Around the scenario's own start for scenarios without a grid of their own."""
     s = sc.start
@@ -105,8 +155,22 @@ def default_grid(sc) -> list[tuple[float, float, float]]:
             for dx in (-2.0, 0.0, 2.0, 4.0) for dy, dyaw in ((0.0, 0.0), (0.5, 5.0), (-0.5, -5.0))]
 
 
+def search_time(world: MapContext, sc, start, cfg, cache: PlannerCache, first: float, repeats: int) -> tuple[float, list]:
+    """The median search time of ``repeats`` searches from ``start``, ``first`` the one already taken (the others
+    without refinement, which does not change the search): one search per start put the machine's moments into
+    the table's maximum."""
+    times = [first]
+    search_only = dataclasses.replace(cfg, refine=dataclasses.replace(cfg.refine, enabled=False))
+    for _ in range(repeats - 1):
+        try:
+            times.append(plan(world, sc.vehicle, start, sc.goal, search_only, cache=cache).stats.planning_time_s)
+        except PlanningFailed as e:
+            times.append(e.stats.planning_time_s)
+    return float(np.median(times)), [round(t, 4) for t in times]
+
+
 def bench_one(sc, world: MapContext, label: str, algorithm: str, allow_forward: bool | None, budget: float,
-              cache: PlannerCache) -> list[dict]:
+              cache: PlannerCache, repeats: int = 1) -> list[dict]:
     cfg = dataclasses.replace(sc.planner, algorithm=algorithm, time_budget=budget)
     if allow_forward is not None:
         cfg = dataclasses.replace(cfg, allow_forward=allow_forward)
@@ -129,6 +193,9 @@ def bench_one(sc, world: MapContext, label: str, algorithm: str, allow_forward: 
         except PlanningFailed as e:
             row.update(found=False, reason=e.reason, planning_time_s=e.stats.planning_time_s,
                        expansions=e.stats.expansions)
+        if repeats > 1:
+            row["planning_time_s"], row["planning_time_runs_s"] = search_time(world, sc, start, cfg, cache,
+                                                                             row["planning_time_s"], repeats)
         rows.append(row)
         print(f"  {label:8s} {sc.name:16s} start {x:6.1f} {y:5.1f} {yaw:5.1f}: "
               f"{'ok' if row['found'] else row['reason']:>10s} {row['planning_time_s']:6.2f} s", file=sys.stderr)
@@ -164,7 +231,7 @@ def summarise(rows: list[dict]) -> dict:
     }
 
 
-def markdown(summary: dict, meta: dict, narrow: list[dict] | None = None) -> str:
+def markdown(summary: dict, meta: dict, narrow: list[dict] | None = None, variants: list[dict] | None = None) -> str:
     cols = [("success", "{}"), ("time_median_s", "{:.3f}"), ("time_max_s", "{:.3f}"), ("refined", "{}"),
             ("refine_median_s", "{:.3f}"), ("refine_max_s", "{:.3f}"), ("refine_build_total_s", "{:.1f}"), ("max_steer_rate_deg_s", "{:.1f}"),
             ("expansions_median", "{:.0f}"),
@@ -179,7 +246,9 @@ def markdown(summary: dict, meta: dict, narrow: list[dict] | None = None) -> str
              f"compiled code that every search of a process reuses (numba's loops from their on-disk cache, the "
              f"CasADi kernels from the user's): {meta.get('warm_up_s', float('nan')):.2f} s, paid once by a "
              f"process such as `stack-run`.", "",
-             "Search times over all 12 starts (failures count with the time they took); refinement times separately, "
+             f"Search times over all 12 starts, each the median of {meta.get('repeats', 1)} searches from that start for "
+             "the default planner (one for the paper's) (failures count with the time they took); refinement times "
+             "separately, "
              "over the plans found and without building their solvers (`refine_build_total_s`: building, or compiling "
              "once per machine, the solver of each new problem shape; 0 when the compiled cache already has them); "
              "clearance is the exact footprint clearance of both bodies over the whole plan, "
@@ -197,6 +266,13 @@ def markdown(summary: dict, meta: dict, narrow: list[dict] | None = None) -> str
                   "| bay width [m] | found | search time [s] | expansions |", "|---|---|---|---|"]
         lines += [f"| {r['width_m']:.1f} | {'yes' if r['found'] else r['reason']} | {r['planning_time_s']:.3f} | "
                   f"{r['expansions']} |" for r in narrow]
+    if variants:
+        lines += ["", "The 3.5 m bay's class beyond the shipped file: `bay_narrow_lane` mirrored (the lane runs the "
+                  "other way, the starts mirrored) and with its lane 1 m narrower; the default planner in reverse "
+                  "gear, the search alone, each start the median of its searches.", "",
+                  "| variant | found | time_median_s | time_max_s | expansions_max |", "|---|---|---|---|---|"]
+        lines += [f"| {r['variant']} | {r['found']} | {r['time_median_s']:.3f} | {r['time_max_s']:.3f} | "
+                  f"{r['expansions_max']} |" for r in variants]
     return "\n".join(lines) + "\n"
 
 
@@ -223,11 +299,14 @@ def main() -> int:
     ap.add_argument("--scenarios", default="scenarios")
     ap.add_argument("--paper-budget", type=float, default=10.0, help="time budget of the paper planner [s]")
     ap.add_argument("--budget", type=float, default=30.0, help="time budget of the default planner [s]")
+    ap.add_argument("--repeats", type=int, default=3,
+                    help="searches per start of the default planner, the median reported (default 3; the paper's "
+                         "planner, 10 s a failure, runs once)")
     ap.add_argument("--out", default="bench/results")
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    rows, summary, narrow = [], {}, []
+    rows, summary, narrow, variants = [], {}, [], []
     cache = PlannerCache.default(lambda s: print(s, file=sys.stderr))
     load_before = load_average()
     paths = []
@@ -243,18 +322,21 @@ def main() -> int:
         world = MapContext.build(sc.world, sc.vehicle, clearance_cap(sc.vehicle, sc.planner))
         for label, algorithm, allow_forward in VARIANTS:
             budget = args.paper_budget if algorithm == "paper" else args.budget
-            r = bench_one(sc, world, label, algorithm, allow_forward, budget, cache)
+            r = bench_one(sc, world, label, algorithm, allow_forward, budget, cache,
+                          1 if algorithm == "paper" else args.repeats)
             rows += r
             summary[f"{sc.name}/{label}"] = summarise(r)
         if sc.name == "perpendicular":
             narrow = bench_narrow(path, args.budget, cache)
-    meta = {"paper_budget_s": args.paper_budget, "warm_up_s": round(warm, 2), "when": time.strftime("%Y-%m-%d %H:%M"), "machine": f"{platform.machine()}, {platform.python_version()}",
+        if sc.name == "bay_narrow_lane":
+            variants = bench_bay_variants(path, args.budget, cache, args.repeats)
+    meta = {"paper_budget_s": args.paper_budget, "warm_up_s": round(warm, 2), "repeats": args.repeats, "when": time.strftime("%Y-%m-%d %H:%M"), "machine": f"{platform.machine()}, {platform.python_version()}",
             "command": command(), "argv": sys.argv, "commit": git_commit(), "load_before": load_before,
             "load_after": load_average(), "max_steer_rate_deg_s": math.degrees(sc.vehicle.max_steer_rate)}
     (out / "planner.json").write_text(json.dumps({"meta": meta, "summary": summary, "runs": rows,
-                                                  "narrow_bays": narrow}, indent=2) + "\n")
-    (out / "planner.md").write_text(markdown(summary, meta, narrow))
-    print(markdown(summary, meta, narrow))
+                                                  "narrow_bays": narrow, "bay_variants": variants}, indent=2) + "\n")
+    (out / "planner.md").write_text(markdown(summary, meta, narrow, variants))
+    print(markdown(summary, meta, narrow, variants))
     return 0
 
 
