@@ -124,9 +124,10 @@ class DriveKernel:
         if b > w:
             raise ValueError(f"this kernel drives at most {w} branches, not {b}")
         chunks = -(-s // c)
-        pad = ((0, w - b), (0, chunks * c - s))
-        dt_, act = np.pad(delta_t, pad), np.pad(active.astype(float), pad)
-        vt = np.pad(np.broadcast_to(np.asarray(v_t, dtype=float).reshape(b, -1), (b, s)), pad)
+        # Zero-padded to the kernel's width and whole chunks (np.pad's generality cost more than the call).
+        dt_, act, vt = np.zeros((w, chunks * c)), np.zeros((w, chunks * c)), np.zeros((w, chunks * c))
+        dt_[:b, :s], act[:b, :s] = delta_t, active
+        vt[:b, :s] = np.asarray(v_t, dtype=float).reshape(b, -1)
         xs, us, peak = np.empty((w, chunks * c + 1, 4)), np.empty((w, chunks * c, 2)), np.zeros(w)
         xs[:, 0] = x0
         for i in range(chunks):
