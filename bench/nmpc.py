@@ -25,15 +25,11 @@ from pathlib import Path
 
 import numpy as np
 
-# The checkout this script lives in, ahead of an installed `stack`: run from a second work tree with the first
-# one's editable install, the benchmark measured the other tree's code under this tree's commit (it happened).
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from provenance import command, git_commit, load_average  # noqa: E402
-from stack.control.nmpc import build_tracker_problem  # noqa: E402
-from stack.optim.compiled import CACHE_ENV, CodeCache  # noqa: E402
-from stack.pipeline import run_scenario  # noqa: E402
-from stack.scenario import ScenarioError, load  # noqa: E402
+from provenance import command, git_commit, load_average
+from stack.control.nmpc import build_tracker_problem
+from stack.optim.compiled import CACHE_ENV, CodeCache
+from stack.pipeline import run_scenario
+from stack.scenario import ScenarioError, load
 
 DESCRIPTIONS = {
     "ipopt": "IPOPT (MUMPS), warm-started primal-dual, to convergence",

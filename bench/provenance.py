@@ -1,4 +1,9 @@
-"""What a benchmark records about its own run: the command that actually ran, the commit and the machine's load."""
+"""What a benchmark records about its own run: the command that actually ran, the commit and the machine's load.
+
+Every benchmark imports this module before ``stack``, and importing it puts the checkout it lives in ahead of an
+installed ``stack``: run from a second work tree with the first one's editable install, a benchmark had measured
+the other tree's code under this tree's commit (it happened, in bench/nmpc.py).
+"""
 
 from __future__ import annotations
 
@@ -6,6 +11,12 @@ import os
 import shlex
 import subprocess
 import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+"""The checkout this benchmark lives in."""
+if sys.path[:1] != [str(ROOT)]:
+    sys.path.insert(0, str(ROOT))
 
 
 def command() -> str:
