@@ -40,14 +40,11 @@ class SafetyChecker:
     """Discs covering both bodies."""
     grid: ExactClearanceGrid
     """Conservative clearance lookup."""
-    need: np.ndarray
-    """``[D]`` the guaranteed clearance each disc needs to vouch for its sample: its radius plus the margin [m]."""
-    side: np.ndarray
-    """``[D]`` what turns a disc's guaranteed clearance into its body's side clearance: how far the disc stands out
-    beyond the side, less its radius [m]."""
     screen_args: tuple
     """Every argument of :func:`~stack.planning.screen_kernel.screen_branches` after the states, gathered once
-    (a search screens thousands of times, and gathering them took a third of the call)."""
+    (a search screens thousands of times, and gathering them took a third of the call): among them each disc's
+    ``need`` (its radius plus the margin) and ``side`` (how far it stands out beyond its body's side, less its
+    radius) [m]."""
 
     @staticmethod
     def build(world: MapContext, cfg: PlannerConfig) -> "SafetyChecker":
@@ -61,7 +58,7 @@ class SafetyChecker:
         need, side = cover.radii + cfg.safety_margin, cover.side_offsets(p) - cover.radii
         args = (world.hitch_bound, p.hitch_offset, p.trailer_wheelbase, cover.on_trailer, cover.offsets, need, side,
                 grid.distance, grid.origin[0], grid.origin[1], grid.resolution, grid.slack)
-        return SafetyChecker(world.checker, cfg.safety_margin, world.hitch_bound, cover, grid, need, side, args)
+        return SafetyChecker(world.checker, cfg.safety_margin, world.hitch_bound, cover, grid, args)
 
     def screen(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per trajectory ``x[P, S, 4]``: ``(safe[P], clearance[P])``.
