@@ -24,10 +24,10 @@ import numpy as np
 from stack.control.cusp_gate import CuspGate
 from stack.control.observer import ModelErrorObserver
 from stack.control.ocp import TrackingOcp, build_tracking_ocp
-from stack.control.prediction import MovingPrediction, gaps_to_moving
+from stack.control.prediction import MovingPrediction, gaps_to_moving, nearest_discs, slots_for
 from stack.control.solvers import Backend, make_backend
 from stack.core.config import ControllerConfig
-from stack.core.footprint import DiscCover, disc_cover
+from stack.core.footprint import DiscCover, body_point_gaps, disc_cover
 from stack.core.grid import DistanceField
 from stack.core.kinematics import trailer_axle
 from stack.core.moving import MovingObstacle
@@ -92,7 +92,7 @@ def build_tracker_problem(vehicle: VehicleParams, cfg: ControllerConfig, *, clea
     ``clearance`` (default ``cfg.clearance``) False drops the clearance rows; ``interpolated_field`` puts that
     distance field inside the problem as an interpolant instead of the per-step affine models. ``code`` is
     where the compiled solver is kept with ``cfg.compiled`` (default the user's cache). ``moving_slots`` is the
-    number of moving-obstacle discs (:attr:`stack.control.prediction.MovingPrediction.slots`) the rows avoid.
+    number of moving-obstacle discs per body (:func:`stack.control.prediction.slots_for`) each row avoids.
     """
     use_clearance = cfg.clearance if clearance is None else clearance
     cover = disc_cover(vehicle, cfg.car_discs, cfg.trailer_discs) if use_clearance else None
@@ -126,7 +126,7 @@ class NmpcTracker:
         if moving and not use_clearance:
             raise ValueError("moving obstacles need the clearance rows (controller.clearance and a distance field)")
         prediction = MovingPrediction(moving, cfg.moving_prediction, cfg.moving_clearance, cfg.dt) if moving else None
-        slots = prediction.slots if prediction else 0
+        slots = slots_for(moving)
         if problem is None:
             problem = build_tracker_problem(
                 vehicle, cfg, clearance=use_clearance,
@@ -144,6 +144,7 @@ class NmpcTracker:
         self._field = distance_field
         self._clock = clock
         self._cover = problem.cover
+        self._problem_slots = problem.moving_slots
         self._ocp = problem.ocp
         self._backend = problem.backend
         # The tracker's own buffer (the problem may be shared): a plain call's DM conversions cost more than
@@ -330,9 +331,13 @@ class NmpcTracker:
         """Fill the moving obstacles' parameters of stages 1..N (their discs ``[N, S, 3]``) and return the joined
         rows' values at the guess ``w`` (``static[N, 2]``: the static terms there), as
         :func:`stack.control.ocp._joined_with_moving` forms them."""
-        sharp = self._cfg.clearance_sharpness
-        gaps = gaps_to_moving(w[self._ocp.layout.z[1:, :4]], discs, self._vehicle)  # [N, 2, S]
-        p[self._p_slices["moving"]] = discs.ravel()
+        sharp, states = self._cfg.clearance_sharpness, w[self._ocp.layout.z[1:, :4]]
+        kept = nearest_discs(gaps_to_moving(states, discs, self._vehicle), discs, self._problem_slots)  # [N, 2, K, 3]
+        p[self._p_slices["moving"]] = kept.ravel()
+        x = states[:, None, None, :]
+        car, trailer = body_point_gaps(x[..., 0], x[..., 1], x[..., 2], x[..., 3], kept[..., 0], kept[..., 1],
+                                       self._vehicle)
+        gaps = np.stack((car[:, 0], trailer[:, 1]), axis=1) - kept[..., 2]  # [N, 2, K]: each body to its own discs
         # [N, 2, 2]: per body the static term and the moving soft-min, joined as the rows join them
         return soft_min_np(np.stack((static, soft_min_np(gaps, sharp)), axis=-1), sharp)
 

@@ -62,6 +62,29 @@ class OcpLayout:
         return OcpLayout(v["z"], v["u"], s, r["dyn"], path, nlp.w.shape[0], nlp.g.shape[0])
 
 
+def structured_rows(lay: OcpLayout) -> tuple[np.ndarray, list[int]]:
+    """The rows in the stage-wise order of a structure-exploiting QP solver, ``[gap_0, path_0, gap_1, path_1, ...,
+    path_N]`` (the initial condition left out: it is a bound there), and each stage's count of path rows.
+
+    Stage k's path rows are those on its state, and on its controls: its input and, from stage 1 on, its slacks.
+    The clearance rows of stage N are stage N - 1's, as its slacks are (see :func:`_declare_stage`).
+    """
+    n = lay.u.shape[0]
+    clear = lay.g_path[n - 1, 1:]
+    paths = [np.zeros(0, dtype=int)] + [lay.g_path[k - 1] for k in range(1, n)]
+    paths[n - 1] = np.concatenate((paths[n - 1], clear))
+    paths.append(lay.g_path[n - 1, :1])
+    rows = [r for k in range(n) for r in (lay.g_dyn[k + 1], paths[k])] + [paths[n]]
+    return np.concatenate(rows), [len(r) for r in paths]
+
+
+def structured_controls(lay: OcpLayout) -> list[int]:
+    """Each stage's count of "controls" for a structure-exploiting QP solver: the variables between its state and
+    the next (its input and its clearance slacks; stage N - 1 also has stage N's, and stage N none)."""
+    n, nu, ns = lay.u.shape[0], lay.u.shape[1], lay.s.shape[1] if lay.s.size else 0
+    return [nu] + [nu + ns] * (n - 2) + [nu + 2 * ns] + [0] if n > 1 else [nu + ns, 0]
+
+
 def parameter_layout(horizon: int, n_affine: int, n_bodies: int, n_moving: int = 0) -> BlockLayout:
     """The parameter vector: what changes from one solve to the next."""
     n = horizon
@@ -75,7 +98,8 @@ def parameter_layout(horizon: int, n_affine: int, n_bodies: int, n_moving: int =
         ("clearance", (n, n_affine, 3)),  # affine disc models (g_x, g_y, a): clearance ~ g . c + a, stages 1..N
         ("shift", (n, n_bodies)),  # soft-min offsets keeping the exponentials in range (any value near the min)
         ("relax", (n, n_bodies)),  # how much each body's clearance row is relaxed (where the plan is closer)
-        ("moving", (n, n_moving, 3)),  # predicted moving-obstacle discs (x, y, radius + clearance), stages 1..N
+        # predicted moving-obstacle discs (x, y, radius + clearance) of stages 1..N, n_moving per body
+        ("moving", (n, 2 * n_moving, 3)),
     )
 
 
@@ -162,8 +186,18 @@ def _input_residuals(st: _Stage, z, u, k: int) -> list:
             st.weight("w_steer_rate") * u[1]]
 
 
-def _clearance_rows(b: NlpBuilder, st: _Stage, z, k: int) -> None:
-    """One soft row per body: ``soft_min_j(gap_j) + relax + s >= 0`` with an L1-priced slack per body.
+def _clearance_slacks(b: NlpBuilder, st: _Stage):
+    """A stage's clearance slacks, one per body, with their L1 price and a small quadratic (see
+    :func:`_clearance_rows`)."""
+    w = st.cfg.w_clearance
+    s = b.variable("s", 2, 0.0, INF, w)
+    b.residuals(*(np.sqrt(0.1 * w) * s[i] for i in range(2)))
+    return s
+
+
+def _clearance_rows(b: NlpBuilder, st: _Stage, x, s, k: int) -> None:
+    """One soft row per body at the rig pose ``x`` of stage ``k + 1``: ``soft_min_j(gap_j) + relax + s >= 0`` with
+    an L1-priced slack per body.
 
     One row per body rather than per disc: alongside a straight wall all discs of a body touch at once, more
     active rows than the body has degrees of freedom, and that degeneracy cost IPOPT tens of iterations and
@@ -172,46 +206,45 @@ def _clearance_rows(b: NlpBuilder, st: _Stage, z, k: int) -> None:
     Gauss-Newton Hessian positive definite in every direction, which the active-set QP needs.
     """
     cfg, cover = st.cfg, st.cover
-    s = b.variable("s", 2, 0.0, INF, cfg.w_clearance)
-    b.residuals(*(np.sqrt(0.1 * cfg.w_clearance) * s[i] for i in range(2)))
     if st.interpolant is not None:
-        def measure(j, x, y):
-            return st.interpolant(ca.vertcat(x, y))
+        def measure(j, px, py):
+            return st.interpolant(ca.vertcat(px, py))
     else:
         affine = st.view("clearance")[:, k * cover.count:(k + 1) * cover.count]
 
-        def measure(j, x, y):
-            return affine[0, j] * x + affine[1, j] * y + affine[2, j]
-    gaps = disc_gaps(z, cover, st.vehicle, cfg.clearance_margin, measure)
+        def measure(j, px, py):
+            return affine[0, j] * px + affine[1, j] * py + affine[2, j]
+    gaps = disc_gaps(x, cover, st.vehicle, cfg.clearance_margin, measure)
     rows = body_soft_min(gaps, cover, st.view("shift")[:, k], cfg.clearance_sharpness) + st.view("relax")[:, k]
     if st.moving_slots:
-        rows = _joined_with_moving(st, z, k, rows)
+        rows = _joined_with_moving(st, x, k, rows)
     b.rows("clearance", rows + s, 0.0, INF)
 
 
 def _joined_with_moving(st: _Stage, z, k: int, static):
-    """Each body's row term ``static[2]`` soft-min joined with its soft-min gap to the predicted moving discs.
+    """Each body's row term ``static[2]`` soft-min joined with its soft-min gap to its predicted moving discs.
 
     One row per body for both kinds, not rows of their own: the QP keeps its size and sparsity (the same stage
     variables enter), so moving obstacles cost function evaluations only. The log-sum-exp of a union is the
     log-sum-exp of the two parts' soft-mins, so joining keeps the static term as it was where no moving obstacle
     is near. A body's gap to a disc is its rectangle's smooth distance to the centre
-    (:func:`stack.core.footprint.body_point_gaps`), one term per body and disc: over the rig's disc cover it was
-    fourteen, and the generated code took minutes to compile (measured).
+    (:func:`stack.core.footprint.body_point_gaps`), one term per disc: over the rig's disc cover it was fourteen,
+    and the generated code took minutes to compile (measured). Each body has slots of its own, filled with the
+    discs nearest to it (:func:`stack.control.prediction.nearest_discs`): a passing car's six discs over both
+    bodies made the solve twice as slow as without it (bench/nmpc_moving.py).
 
     Both soft-mins are shifted by their own smallest term, not by a parameter: an obstacle tens of metres away at
     the guess and near the rig at a trial point of IPOPT's line search put a parameter shift out of the
     exponential's range (infinite rows and NaN derivatives, measured). The expression does not depend on the
     shift, so its derivatives are exact whichever term the minimum picks.
     """
-    count, sharp = st.moving_slots, st.cfg.clearance_sharpness
-    discs = st.view("moving")[:, k * count:(k + 1) * count]  # [3, S]
-    gaps = [body_point_gaps(z[0], z[1], z[2], z[3], discs[0, j], discs[1, j], st.vehicle, casadi_math())
-            for j in range(count)]
+    count, sharp, cm = st.moving_slots, st.cfg.clearance_sharpness, casadi_math()
+    discs = st.view("moving")[:, 2 * k * count:2 * (k + 1) * count]  # [3, 2 K]: the car's K, then the trailer's
     out = []
     for body in range(2):
-        moving = _stable_soft_min([gaps[j][body] - discs[2, j] for j in range(count)], sharp)
-        out.append(_stable_soft_min([static[body], moving], sharp))
+        own = [discs[:, body * count + j] for j in range(count)]
+        gaps = [body_point_gaps(z[0], z[1], z[2], z[3], d[0], d[1], st.vehicle, cm)[body] - d[2] for d in own]
+        out.append(_stable_soft_min([static[body], _stable_soft_min(gaps, sharp)], sharp))
     return ca.vertcat(*out)
 
 
@@ -224,18 +257,29 @@ def _stable_soft_min(values: list, sharpness: float):
 
 
 def _declare_stage(b: NlpBuilder, st: _Stage, z_prev, k: int):
-    """Stage ``k``: its input, the next state with its continuity row, residuals and path rows; returns that state."""
+    """Stage ``k``: its input, the next state with its continuity row, residuals and path rows; returns that state.
+
+    The last stage declares its clearance slacks before its state and writes its clearance rows on the model's
+    next state rather than on the state variable (equal wherever the continuity row holds): its rows and slacks
+    then belong to stage N - 1, where a structure-exploiting QP solver takes them as stage N - 1's constraints and
+    controls. HPIPM through CasADi takes no controls at the last stage, and a slack is one
+    (:class:`stack.control.solvers.GaussNewtonSqpBackend`).
+    """
     veh, n = st.vehicle, st.cfg.horizon
     u = b.variable("u", NU, [-veh.max_speed, -veh.max_steer_rate], [veh.max_speed, veh.max_steer_rate])
     steer_cmd = z_prev[4] + st.cfg.dt * u[1]
     x_next = st.model(z_prev[:4], z_prev[4], u[0], steer_cmd, st.view("bias"), st.view("gain"))
+    last = k == n - 1
+    s = _clearance_slacks(b, st) if st.cover is not None and last else None
     z = b.variable("z", NZ, [-INF] * 4 + [-veh.max_steer], [INF] * 4 + [veh.max_steer])
+    if st.cover is not None and not last:
+        s = _clearance_slacks(b, st)
     b.rows("dyn", z - ca.vertcat(x_next, steer_cmd), 0.0, 0.0)
     b.residuals(*_input_residuals(st, z, u, k))
-    b.residuals(*_tracking_residuals(st, z, k + 1, float(np.sqrt(st.cfg.w_terminal)) if k == n - 1 else 1.0))
+    b.residuals(*_tracking_residuals(st, z, k + 1, float(np.sqrt(st.cfg.w_terminal)) if last else 1.0))
     b.rows("hitch", z[2] - z[3], -st.hitch_limit, st.hitch_limit)
     if st.cover is not None:
-        _clearance_rows(b, st, z, k)
+        _clearance_rows(b, st, x_next if last else z[:4], s, k)
     return z
 
 
@@ -251,8 +295,8 @@ def build_tracking_ocp(vehicle: VehicleParams, cfg: ControllerConfig, cover: Dis
     than the plan itself has at that time (see :class:`stack.control.nmpc.NmpcTracker`). The soft-min
     under-estimates the closest disc by at most ln(n)/sharpness, which acts as extra margin.
 
-    ``moving_slots`` (with ``cover``) is how many predicted moving-obstacle discs each stage's clearance rows
-    keep clear of (:mod:`stack.control.prediction`); their positions are parameters, so the rows vary in time.
+    ``moving_slots`` (with ``cover``) is how many predicted moving-obstacle discs each body's clearance row keeps
+    clear of at each stage (:mod:`stack.control.prediction`); their positions are parameters, so the rows vary in time.
     """
     use_clearance = cover is not None
     if moving_slots and not use_clearance:

@@ -15,9 +15,12 @@ from stack.core.moving import MovingObstacle, place
 from stack.core.vehicle import VehicleParams
 
 PREDICTIONS = ("exact", "constant_velocity")
-SLOT_BLOCK = 8
-"""Disc slots come in blocks of this many: scenarios whose obstacles need up to as many discs share one tracker
-problem (and its compiled code); the spare slots sit :data:`FAR` away, where they weigh nothing."""
+NEAREST_PER_BODY = 3
+"""Disc slots per body and stage of the tracker's problem: each body's row keeps clear of the predicted discs
+nearest to it at the guess (:func:`nearest_discs`), whatever the obstacles' count, so every moving scenario shares
+one problem and its compiled code. Three, not all: the rows' cost grows with the slots, and a disc further than the
+third nearest at the guess weighs under exp(-sharpness x spacing) in the soft-min even where it is kept (the cover's
+discs are spaced by about their radius)."""
 FAR = 1e6
 """Where spare slots are [m]: the soft-min's weight of a gap this large is exactly zero in floating point."""
 
@@ -37,22 +40,16 @@ class MovingPrediction:
         self.reach = np.concatenate([r for _, r in covers]) + clearance if covers else np.zeros(0)
         """``[S]`` each disc's radius plus the clearance [m]."""
 
-    @property
-    def slots(self) -> int:
-        """Disc slots of the tracker's problem: the discs of all obstacles, rounded up to :data:`SLOT_BLOCK`."""
-        return -(-len(self.reach) // SLOT_BLOCK) * SLOT_BLOCK
-
     def discs(self, now: float, times: np.ndarray) -> np.ndarray:
-        """``[T, S, 3]`` every slot's predicted disc centre and reach at ``times[T]``, predicted at time ``now``."""
+        """``[T, S, 3]`` every disc's predicted centre and reach at ``times[T]``, predicted at time ``now``."""
         times = np.asarray(times, dtype=float)
-        out = np.zeros((len(times), self.slots, 3))
-        out[:, len(self.reach):, :2] = FAR
+        out = np.zeros((len(times), len(self.reach), 3))
         start = 0
         for o, centres in zip(self.obstacles, self._centres):
             pose = o.pose_at(times) if self.mode == "exact" else self._extrapolated(o, now, times)
             out[:, start:start + len(centres), :2] = place(centres, pose)
             start += len(centres)
-        out[:, :len(self.reach), 2] = self.reach
+        out[:, :, 2] = self.reach
         return out
 
     def _extrapolated(self, o: MovingObstacle, now: float, times: np.ndarray) -> np.ndarray:
@@ -69,3 +66,23 @@ def gaps_to_moving(states: np.ndarray, discs: np.ndarray, vehicle: VehicleParams
     x = np.asarray(states, dtype=float)[:, None, :]
     car, trailer = body_point_gaps(x[..., 0], x[..., 1], x[..., 2], x[..., 3], discs[..., 0], discs[..., 1], vehicle)
     return np.stack((car, trailer), axis=1) - discs[:, None, :, 2]
+
+
+def slots_for(moving: tuple[MovingObstacle, ...]) -> int:
+    """The tracker problem's disc slots per body for these obstacles (0 without any)."""
+    return NEAREST_PER_BODY if moving else 0
+
+
+def nearest_discs(gaps: np.ndarray, discs: np.ndarray, count: int = NEAREST_PER_BODY) -> np.ndarray:
+    """``[T, 2, count, 3]`` for each stage and body the ``count`` discs of ``discs[T, S, 3]`` with the smallest
+    ``gaps[T, 2, S]`` (:func:`gaps_to_moving`), padded with discs :data:`FAR` away when there are fewer."""
+    n_t, _, n_s = gaps.shape
+    out = np.zeros((n_t, 2, count, 3))
+    out[..., :2] = FAR
+    kept = min(count, n_s)
+    if kept == 0:
+        return out
+    order = np.argpartition(gaps, kept - 1, axis=-1)[..., :kept] if n_s > kept else \
+        np.broadcast_to(np.arange(n_s), (n_t, 2, n_s))
+    out[:, :, :kept] = discs[np.arange(n_t)[:, None, None], order]
+    return out

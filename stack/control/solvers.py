@@ -12,7 +12,7 @@ from typing import Protocol
 import casadi as ca
 import numpy as np
 
-from stack.control.ocp import TrackingOcp
+from stack.control.ocp import TrackingOcp, structured_controls, structured_rows
 from stack.core.config import ControllerConfig, IpoptConfig
 from stack.optim.buffered import BufferedFunction, PlainCall
 from stack.optim.compiled import CodeCache
@@ -129,14 +129,14 @@ class GaussNewtonSqpBackend:
     shifted previous solution. No line search: warm-started tracking problems sit inside the region where
     full Gauss-Newton steps contract, and a step budget is what makes the timing predictable.
 
-    ``qpsol='hpipm'`` hands the QP to HPIPM's structure-exploiting interior point, which needs the
+    ``qpsol='hpipm'`` (the default) hands the QP to HPIPM's structure-exploiting interior point, which needs the
     stage-wise form: rows ordered [gap0 lincon0 gap1 lincon1 ...] with gaps as ``A x + B u - x+``, and the
     initial condition as equal bounds on the first state. The problem's own layout is already stage-wise
-    (``z_k``, then the slacks and inputs of stage k as HPIPM's "controls"), so only the rows are permuted.
-    CasADi's HPIPM interface takes no controls at the last stage, though, so a problem with clearance slacks
-    (which stage N has) cannot use it. ``'qrqp'`` (active set) is as fast in free space but measured failing
-    or taking >100 ms per QP when many clearance rows turn active at once (the IPOPT rescue catches the
-    failures). The default ``None`` picks HPIPM when the problem allows it, else qrqp.
+    (``z_k``, then the slacks and inputs of stage k as HPIPM's "controls"; stage N's slacks and clearance rows
+    are stage N - 1's, because CasADi's HPIPM interface takes no controls at the last stage), so only the rows
+    are permuted (:func:`stack.control.ocp.structured_rows`). ``'qrqp'`` (active set) is as fast in free space
+    but measured failing or taking >100 ms per QP when many clearance rows turn active at once (the IPOPT rescue
+    catches the failures).
 
     The QP data and (qrqp) the QP are evaluated through buffers of their own, numpy nonzeros in and out, so a
     backend is not re-entrant: one solve at a time.
@@ -148,20 +148,11 @@ class GaussNewtonSqpBackend:
         w, p = ocp.w, ocp.p
         lay = ocp.layout
         n = lay.u.shape[0]
-        if qpsol is None:
-            qpsol = "qrqp" if lay.s.size else "hpipm"
+        qpsol = qpsol or "hpipm"
         self._structured = qpsol == "hpipm"
         if self._structured:
-            rows, signs = [], []
-            for k in range(n):
-                rows += list(lay.g_dyn[k + 1])
-                signs += [-1.0] * lay.g_dyn.shape[1]
-                if k >= 1:
-                    rows += list(lay.g_path[k - 1])
-                    signs += [1.0] * lay.g_path.shape[1]
-            rows += list(lay.g_path[n - 1])
-            signs += [1.0] * lay.g_path.shape[1]
-            self._rows, self._signs = np.array(rows), np.array(signs)
+            self._rows, stage_rows = structured_rows(lay)
+            self._signs = np.where(np.isin(self._rows, lay.g_dyn), -1.0, 1.0)
         else:
             self._rows, self._signs = np.arange(lay.n_g), np.ones(lay.n_g)
         self._init = lay.g_dyn[0]
@@ -186,10 +177,7 @@ class GaussNewtonSqpBackend:
             opts.update({"osqp": {"verbose": False, "eps_abs": 1e-7, "eps_rel": 1e-7, "polish": True},
                          "warm_start_primal": True, "warm_start_dual": True})
         elif qpsol == "hpipm":
-            ns = lay.s.shape[1] if lay.s.size else 0
-            opts.update({"N": n, "nx": [lay.z.shape[1]] * (n + 1),
-                         "nu": [lay.u.shape[1]] + [lay.u.shape[1] + ns] * (n - 1) + [ns],
-                         "ng": [0] + [lay.g_path.shape[1]] * n,
+            opts.update({"N": n, "nx": [lay.z.shape[1]] * (n + 1), "nu": structured_controls(lay), "ng": stage_rows,
                          "hpipm": {"iter_max": 50, "res_g_max": 1e-8, "res_b_max": 1e-8, "res_d_max": 1e-8,
                                    "res_m_max": 1e-8, "warm_start": 0, "mode": "balance"}})
         opts.update(qp_options or {})
@@ -304,7 +292,7 @@ def make_backend(cfg: ControllerConfig, ocp: TrackingOcp, code: CodeCache | None
     if cfg.solver == "ipopt":
         return ipopt
     if cfg.solver == "sqp":
-        return RescuedBackend(GaussNewtonSqpBackend(ocp, cfg.max_iter, code=code), ipopt)
+        return RescuedBackend(GaussNewtonSqpBackend(ocp, cfg.max_iter, cfg.qp_solver, code=code), ipopt)
     if cfg.solver == "rti":
-        return RescuedBackend(GaussNewtonSqpBackend(ocp, 1, code=code), ipopt)
+        return RescuedBackend(GaussNewtonSqpBackend(ocp, 1, cfg.qp_solver, code=code), ipopt)
     raise ValueError(f"unknown solver {cfg.solver!r}; expected one of {SOLVERS}")

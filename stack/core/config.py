@@ -221,9 +221,12 @@ class ControllerConfig:
     horizon: int = param(30, "N, prediction steps", lo=2, hi=200)
     dt: float = param(0.1, "prediction step and control period [s]", lo=0.01, hi=1.0)
     solver: str = param("ipopt", "'ipopt' (IPOPT to convergence), 'sqp' (Gauss-Newton SQP to convergence) or 'rti' "
-                                 "(one Gauss-Newton QP per period, the real-time iteration); QPs on HPIPM without "
-                                 "clearance rows, else qrqp; a failed QP is retried by IPOPT",
+                                 "(one Gauss-Newton QP per period, the real-time iteration); a failed QP is "
+                                 "retried by IPOPT",
                         choices=("ipopt", "sqp", "rti"))
+    qp_solver: str = param("hpipm", "the QP solver of 'sqp' and 'rti': 'hpipm' (structure-exploiting interior "
+                                    "point) or 'qrqp' (CasADi's active set; measured slow or failing where many "
+                                    "clearance rows turn active at once)", choices=("hpipm", "qrqp"))
     max_iter: int = param(60, "solver iteration cap per step", lo=1, hi=10000)
     w_trailer_pos: float = param(20.0, "weight on trailer axle position error [1/m^2]", lo=0.0, hi=1e6)
     w_trailer_yaw: float = param(10.0, "weight on trailer yaw error [1/rad^2]", lo=0.0, hi=1e6)

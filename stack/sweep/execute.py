@@ -21,7 +21,7 @@ from typing import Any, Callable, Iterable
 
 
 from stack.control import NmpcTracker, build_tracker_problem
-from stack.control.prediction import MovingPrediction
+from stack.control.prediction import slots_for
 from stack.core.bounded_cache import BoundedCache
 from stack.pipeline import Outcome, run_scenario
 from stack.planning import PlannerCache
@@ -70,7 +70,7 @@ def cached(key: Any, build: Callable[[], Any]) -> Any:
 def reusing_tracker(reference, vehicle, cfg, world) -> NmpcTracker:
     """The pipeline's tracker, on this worker's cached problem for ``(vehicle, cfg)``; ``world`` a MapContext."""
     moving = world.world.moving
-    slots = MovingPrediction(moving, cfg.moving_prediction, cfg.moving_clearance, cfg.dt).slots if moving else 0
+    slots = slots_for(moving)
     problem = cached((vehicle, cfg, slots), lambda: build_tracker_problem(vehicle, cfg, moving_slots=slots))
     return NmpcTracker(reference, vehicle, cfg, world.field, problem=problem, moving=moving)
 

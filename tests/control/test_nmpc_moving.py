@@ -76,3 +76,48 @@ def test_a_problem_built_for_other_moving_obstacles_is_refused(runs):
 def test_moving_obstacles_need_the_clearance_rows():
     with pytest.raises(ValueError, match="clearance rows"):
         NmpcTracker(straight_reverse(P), P, CFG, None, moving=(PEDESTRIAN,))
+
+
+class _Recorder:
+    """A backend that records what it was asked and returns the guess (a successful 'solve')."""
+
+    def __init__(self):
+        self.calls = []
+
+    def solve(self, w0, lam_x0, lam_g0, p):
+        from stack.control.solvers import SolveResult
+
+        self.calls.append((w0.copy(), p.copy()))
+        return SolveResult(w0.copy(), lam_x0.copy(), lam_g0.copy(), 1, "recorded", True)
+
+
+def test_the_rows_at_the_guess_are_those_of_g_and_keep_each_bodys_nearest_discs():
+    """A car (more discs than a body has slots) alongside the rig: the slacks lifted from the joined rows are those a
+    full evaluation of the rows asks for, and each body's slots hold its nearest discs."""
+    import casadi as ca
+
+    from stack.control.prediction import gaps_to_moving, nearest_discs
+
+    cfg = ControllerConfig(solver="rti", horizon=12, compiled=False)
+    car = MovingObstacle.build("car", box_polygon(0.0, 0.0, 4.5, 1.8, 0.0),
+                               [(0.0, -2.0, 2.4, 0.0), (20.0, -12.0, 2.4, 0.0)])
+    assert len(car.discs()[1]) > 3
+    ref = straight_reverse(P, duration=12.0)
+    field = distance_field(rasterise(World.build((-30, -8, 8, 8), [], 0.1)))
+    ctrl = NmpcTracker(ref, P, cfg, field, moving=(car,))
+    ocp, lay = ctrl._ocp, ctrl._ocp.layout
+    rows_of = ca.Function("g", [ocp.w, ocp.p], [ocp.g])
+    recorder = _Recorder()
+    ctrl._backend = recorder
+    for t in (0.0, 0.1, 0.2):
+        ctrl.step(t, ref.state_at(t) + np.array([0.0, 0.15, 0.0, 0.0]))  # pushed towards the car
+        w0, p = recorder.calls[-1]
+        without = w0.copy()
+        without[lay.s] = 0.0
+        g = np.asarray(rows_of(without, p)).ravel()[lay.g_path[:, 1:]]
+        assert g.min() < 0.0  # the car is within the clearance somewhere over the horizon
+        np.testing.assert_allclose(w0[lay.s], np.maximum(-g, 0.0), rtol=0, atol=1e-9)
+        all_discs = ctrl._prediction.discs(t, t + cfg.dt * np.arange(1, cfg.horizon + 1))
+        states = w0[lay.z[1:, :4]]
+        want = nearest_discs(gaps_to_moving(states, all_discs, P), all_discs)
+        np.testing.assert_allclose(p[ocp.params["moving"].slice], want.ravel(), rtol=0, atol=1e-12)

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from stack.control.prediction import FAR, SLOT_BLOCK, MovingPrediction, gaps_to_moving
+from stack.control.prediction import FAR, NEAREST_PER_BODY, MovingPrediction, gaps_to_moving, nearest_discs, slots_for
 from stack.core.footprint import body_point_gaps
 from stack.core.geometry import box_polygon
 from stack.core.moving import MovingObstacle
@@ -20,21 +20,39 @@ WALKER = MovingObstacle.build("walker", box_polygon(0.0, 0.0, 0.5, 0.5, 0.0),
 CAR = MovingObstacle.build("car", box_polygon(0.0, 0.0, 4.5, 1.8, 0.0), [(0.0, 10.0, 0.0, 0.0)])
 
 
-def test_exact_prediction_reads_the_trajectory_and_pads_its_slots_with_far_away_discs():
+def test_exact_prediction_reads_the_trajectory_for_every_disc():
     pred = MovingPrediction((WALKER, CAR), "exact", clearance=0.5, period=0.1)
     (walker, walker_r), (car, car_r) = WALKER.discs(), CAR.discs()
-    assert len(walker) + len(car) <= pred.slots == SLOT_BLOCK
     discs = pred.discs(0.0, np.array([0.0, 2.0, 6.0]))
+    assert discs.shape == (3, len(walker) + len(car), 3)
     # The walker's discs about its frame at (0, 0), (2, 0), then at (4, 2) turned by 45 degrees.
     np.testing.assert_allclose(discs[:, :len(walker), :2].mean(axis=1), [[0.0, 0.0], [2.0, 0.0], [4.0, 2.0]],
                                atol=1e-12)
     np.testing.assert_allclose(discs[0, :len(walker), 2], walker_r + 0.5)
-    both = len(walker) + len(car)
-    np.testing.assert_allclose(discs[0, len(walker):both, :2], car + [10.0, 0.0])
-    np.testing.assert_allclose(discs[0, len(walker):both, 2], car_r + 0.5)
-    assert np.all(discs[:, both:, :2] == FAR)
-    more = MovingPrediction((WALKER, CAR, WALKER, WALKER), "exact", 0.5, 0.1)
-    assert more.slots == 2 * SLOT_BLOCK
+    np.testing.assert_allclose(discs[0, len(walker):, :2], car + [10.0, 0.0])
+    np.testing.assert_allclose(discs[0, len(walker):, 2], car_r + 0.5)
+
+
+def test_every_moving_scenario_shares_one_slot_count():
+    assert slots_for(()) == 0
+    assert slots_for((WALKER,)) == slots_for((WALKER, CAR, CAR, CAR)) == NEAREST_PER_BODY
+
+
+def test_each_body_keeps_its_own_nearest_discs_and_pads_with_far_ones():
+    rng = np.random.default_rng(3)
+    gaps = rng.uniform(0.0, 10.0, (4, 2, 6))
+    discs = rng.uniform(-5.0, 5.0, (4, 6, 3))
+    kept = nearest_discs(gaps, discs, 3)
+    assert kept.shape == (4, 2, 3, 3)
+    for t in range(4):
+        for body in range(2):
+            want = discs[t, np.sort(np.argsort(gaps[t, body])[:3])]
+            got = kept[t, body]
+            np.testing.assert_allclose(got[np.lexsort(got.T[::-1])], want[np.lexsort(want.T[::-1])])
+    few = nearest_discs(gaps[:, :, :2], discs[:, :2], 3)
+    np.testing.assert_allclose(few[:, :, :2], np.broadcast_to(discs[:, None, :2], (4, 2, 2, 3)))
+    assert np.all(few[:, :, 2, :2] == FAR) and np.all(few[:, :, 2, 2] == 0.0)
+    assert np.all(nearest_discs(gaps[:, :, :0], discs[:, :0], 2)[..., :2] == FAR)
 
 
 def test_constant_velocity_extrapolates_what_it_saw_and_misses_the_turn():
