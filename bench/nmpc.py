@@ -1,7 +1,7 @@
 """NMPC benchmark: per-step solve time over the closed loop of every scenario, for each solver backend, side by side.
 
     python bench/nmpc.py [--scenarios DIR] [--seeds 0 1 2] [--solvers ipopt ipopt-compiled sqp sqp-compiled rti
-                         rti-compiled] [--out bench/results] [--cache DIR]
+                         rti-compiled sqp-hpipm-compiled rti-hpipm-compiled] [--out bench/results] [--cache DIR]
 
 Each (scenario, seed) is planned once and then driven by the NMPC tracker with every backend in turn, under
 the scenario's own disturbances with that seed, so the backends see the same reference, the same
@@ -38,19 +38,24 @@ DESCRIPTIONS = {
     "rti": "real-time iteration: one Gauss-Newton QP (qrqp) per period (IPOPT retries a failed QP)",
     "sqp-compiled": "the same SQP with its QP data on generated C",
     "rti-compiled": "the same real-time iteration with its QP data on generated C (the IPOPT rescue interpreted)",
+    "sqp-hpipm-compiled": "the compiled SQP with its QPs on HPIPM (controller.qp_solver), structure-exploiting",
+    "rti-hpipm-compiled": "the compiled real-time iteration with its QP on HPIPM",
 }
 
 
-VARIANTS = {"ipopt": ("ipopt", False), "ipopt-compiled": ("ipopt", True), "sqp": ("sqp", False),
-            "sqp-compiled": ("sqp", True), "rti": ("rti", False), "rti-compiled": ("rti", True)}
-"""Benchmark name -> (controller.solver, controller.compiled)."""
+VARIANTS = {"ipopt": ("ipopt", False, "qrqp"), "ipopt-compiled": ("ipopt", True, "qrqp"),
+            "sqp": ("sqp", False, "qrqp"), "sqp-compiled": ("sqp", True, "qrqp"), "rti": ("rti", False, "qrqp"),
+            "rti-compiled": ("rti", True, "qrqp"), "sqp-hpipm-compiled": ("sqp", True, "hpipm"),
+            "rti-hpipm-compiled": ("rti", True, "hpipm")}
+"""Benchmark name -> (controller.solver, controller.compiled, controller.qp_solver)."""
 
 
 def variant(sc, name: str):
     """``sc`` with the controller of benchmark variant ``name``."""
-    solver, compiled = VARIANTS[name]
+    solver, compiled, qp_solver = VARIANTS[name]
     cfg = sc.controller
-    return dataclasses.replace(sc, controller=dataclasses.replace(cfg, solver=solver, compiled=compiled))
+    return dataclasses.replace(sc, controller=dataclasses.replace(cfg, solver=solver, compiled=compiled,
+                                                                  qp_solver=qp_solver))
 
 
 def compile_time(sc, name: str) -> str:

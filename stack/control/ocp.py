@@ -240,10 +240,13 @@ def _joined_with_moving(st: _Stage, z, k: int, static):
     """
     count, sharp, cm = st.moving_slots, st.cfg.clearance_sharpness, casadi_math()
     discs = st.view("moving")[:, 2 * k * count:2 * (k + 1) * count]  # [3, 2 K]: the car's K, then the trailer's
+    # One call over all slots as vectors: the bodies' frames (the trailer axle, the sines) are built once per stage,
+    # not once per disc; each body's gaps to the other body's slots are left out of the graph.
+    both = body_point_gaps(z[0], z[1], z[2], z[3], discs[0, :].T, discs[1, :].T, st.vehicle, cm)
     out = []
     for body in range(2):
-        own = [discs[:, body * count + j] for j in range(count)]
-        gaps = [body_point_gaps(z[0], z[1], z[2], z[3], d[0], d[1], st.vehicle, cm)[body] - d[2] for d in own]
+        own = range(body * count, (body + 1) * count)
+        gaps = [both[body][j] - discs[2, j] for j in own]
         out.append(_stable_soft_min([static[body], _stable_soft_min(gaps, sharp)], sharp))
     return ca.vertcat(*out)
 

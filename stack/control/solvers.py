@@ -14,7 +14,7 @@ import numpy as np
 
 from stack.control.ocp import TrackingOcp, structured_controls, structured_rows
 from stack.core.config import ControllerConfig, IpoptConfig
-from stack.optim.buffered import BufferedFunction, PlainCall
+from stack.optim.buffered import BufferedFunction, FreshBufferCall
 from stack.optim.compiled import CodeCache
 
 SOLVERS = ("ipopt", "sqp", "rti")
@@ -129,14 +129,15 @@ class GaussNewtonSqpBackend:
     shifted previous solution. No line search: warm-started tracking problems sit inside the region where
     full Gauss-Newton steps contract, and a step budget is what makes the timing predictable.
 
-    ``qpsol='hpipm'`` (the default) hands the QP to HPIPM's structure-exploiting interior point, which needs the
+    ``qpsol='hpipm'`` hands the QP to HPIPM's structure-exploiting interior point, which needs the
     stage-wise form: rows ordered [gap0 lincon0 gap1 lincon1 ...] with gaps as ``A x + B u - x+``, and the
     initial condition as equal bounds on the first state. The problem's own layout is already stage-wise
     (``z_k``, then the slacks and inputs of stage k as HPIPM's "controls"; stage N's slacks and clearance rows
     are stage N - 1's, because CasADi's HPIPM interface takes no controls at the last stage), so only the rows
     are permuted (:func:`stack.control.ocp.structured_rows`). ``'qrqp'`` (active set) is as fast in free space
     but measured failing or taking >100 ms per QP when many clearance rows turn active at once (the IPOPT rescue
-    catches the failures).
+    catches the failures). qrqp is the default: on the shipped scenarios it took 0.8-1.0 ms per real-time
+    iteration where HPIPM took 2.0-2.3 ms (7 interior-point iterations; bench/nmpc.py compares them).
 
     The QP data and (qrqp) the QP are evaluated through buffers of their own, numpy nonzeros in and out, so a
     backend is not re-entrant: one solve at a time.
@@ -148,7 +149,7 @@ class GaussNewtonSqpBackend:
         w, p = ocp.w, ocp.p
         lay = ocp.layout
         n = lay.u.shape[0]
-        qpsol = qpsol or "hpipm"
+        qpsol = qpsol or "qrqp"
         self._structured = qpsol == "hpipm"
         if self._structured:
             self._rows, stage_rows = structured_rows(lay)
@@ -183,8 +184,8 @@ class GaussNewtonSqpBackend:
         opts.update(qp_options or {})
         qp = ca.conic("tracker_qp", qpsol, {"h": hess.sparsity(), "a": jg.sparsity()}, opts)
         # qrqp through a buffer (measured equal to plain calls, step after step); HPIPM gives wrong steps from
-        # the second evaluation through one buffer on (CasADi 3.8, measured), so the others are called plainly.
-        self._qp = BufferedFunction(qp, nonzeros=True) if qpsol == "qrqp" else PlainCall(qp)
+        # the second evaluation through one buffer on (CasADi 3.8, measured), so the others get a fresh buffer per call.
+        self._qp = BufferedFunction(qp, nonzeros=True) if qpsol == "qrqp" else FreshBufferCall(qp)
         # The QP's inputs in call order, each with the zeros it gets when a step does not set it.
         self._qp_inputs = tuple((name, _frozen(np.zeros(qp.nnz_in(i)))) for i, name in enumerate(qp.name_in()))
         self._qp_out = {name: i for i, name in enumerate(qp.name_out())}

@@ -224,9 +224,10 @@ class ControllerConfig:
                                  "(one Gauss-Newton QP per period, the real-time iteration); a failed QP is "
                                  "retried by IPOPT",
                         choices=("ipopt", "sqp", "rti"))
-    qp_solver: str = param("hpipm", "the QP solver of 'sqp' and 'rti': 'hpipm' (structure-exploiting interior "
-                                    "point) or 'qrqp' (CasADi's active set; measured slow or failing where many "
-                                    "clearance rows turn active at once)", choices=("hpipm", "qrqp"))
+    qp_solver: str = param("qrqp", "the QP solver of 'sqp' and 'rti': 'qrqp' (CasADi's active set; the faster "
+                                   "on the shipped scenarios, but measured slow or failing where many clearance rows "
+                                   "turn active at once) or 'hpipm' (structure-exploiting interior point)",
+                           choices=("qrqp", "hpipm"))
     max_iter: int = param(60, "solver iteration cap per step", lo=1, hi=10000)
     w_trailer_pos: float = param(20.0, "weight on trailer axle position error [1/m^2]", lo=0.0, hi=1e6)
     w_trailer_yaw: float = param(10.0, "weight on trailer yaw error [1/rad^2]", lo=0.0, hi=1e6)

@@ -55,25 +55,25 @@ class BufferedFunction:
         return self._buffer.stats()
 
 
-class PlainCall:
-    """:class:`BufferedFunction`'s interface (nonzeros in, nonzeros out, ``stats``) on a plain call of ``function``.
+class FreshBufferCall:
+    """:class:`BufferedFunction`'s interface (nonzeros in, nonzeros out, ``stats``) through a fresh buffer per call.
 
     For functions whose repeated evaluation through one buffer is not to be trusted: CasADi 3.8's HPIPM
     interface returns a wrong solution from the second evaluation through the same buffer on (measured; a
-    fresh buffer per call or a plain call is right).
+    fresh buffer per call or a plain call is right). A fresh buffer is still cheaper than a plain call's DM
+    conversions: the real-time iteration on HPIPM took 2.0-2.3 ms per step against 3.2-3.7 ms on
+    ``scenarios/parallel.yaml``, the two interleaved (measured).
     """
 
     def __init__(self, function: ca.Function) -> None:
         self.function = function
-        self._sparsity = [function.sparsity_in(i) for i in range(function.n_in())]
+        self._last: BufferedFunction | None = None
 
     def __call__(self, *args) -> list[np.ndarray]:
         """The outputs' nonzeros for the inputs' nonzeros ``args``."""
-        if len(args) != len(self._sparsity):
-            raise TypeError(f"{self.function.name()} takes {len(self._sparsity)} inputs, not {len(args)}")
-        res = self.function.call([ca.DM(sp, np.ravel(a).tolist()) for sp, a in zip(self._sparsity, args)])
-        return [np.asarray(r.nonzeros(), dtype=float) for r in res]
+        self._last = BufferedFunction(self.function, nonzeros=True)
+        return self._last(*args)
 
     def stats(self) -> dict:
-        """The statistics of the last call."""
-        return self.function.stats()
+        """The statistics of the last call (empty before the first)."""
+        return self._last.stats() if self._last is not None else {}

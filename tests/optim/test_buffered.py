@@ -56,3 +56,17 @@ def test_with_nonzeros_a_sparse_input_takes_its_nonzeros_and_the_stats_are_the_l
     args["lba"] = [2.0]  # lba > uba: CasADi's argument check raises, as on a plain call
     with pytest.raises(RuntimeError, match="Ill-posed"):
         solver(*(args.get(n, np.zeros(qp.nnz_in(i))) for i, n in enumerate(qp.name_in())))
+
+
+def test_a_fresh_buffer_call_gives_a_plain_calls_numbers_call_after_call_and_its_last_stats():
+    from stack.optim.buffered import FreshBufferCall
+
+    s, x = ca.SX.sym("s", ca.Sparsity.diag(3)), ca.SX.sym("x", 3)
+    f = ca.Function("h", [s, x], [ca.mtimes(s, x)])
+    call = FreshBufferCall(f)
+    assert call.stats() == {}
+    rng = np.random.default_rng(4)
+    for _ in range(3):
+        d, v = rng.normal(size=3), rng.normal(size=3)
+        got = call(d, v)[0]
+        np.testing.assert_allclose(got, np.asarray(f(ca.DM(ca.Sparsity.diag(3), d.tolist()), v)).ravel(), rtol=1e-15)
