@@ -24,10 +24,11 @@ import numpy as np
 from stack.control.cusp_gate import CuspGate
 from stack.control.observer import ModelErrorObserver
 from stack.control.ocp import TrackingOcp, build_tracking_ocp
-from stack.control.prediction import MovingPrediction, gaps_to_moving, nearest_discs, slots_for
+from stack.control.moving_kernel import nearest_joined_into
+from stack.control.prediction import FAR, MovingPrediction, gaps_to_moving, slots_for
 from stack.control.solvers import Backend, make_backend
 from stack.core.config import ControllerConfig
-from stack.core.footprint import DiscCover, body_point_gaps, disc_cover
+from stack.core.footprint import DiscCover, disc_cover
 from stack.core.grid import DistanceField
 from stack.core.kinematics import trailer_axle
 from stack.core.moving import MovingObstacle
@@ -331,15 +332,13 @@ class NmpcTracker:
         """Fill the moving obstacles' parameters of stages 1..N (their discs ``[N, S, 3]``) and return the joined
         rows' values at the guess ``w`` (``static[N, 2]``: the static terms there), as
         :func:`stack.control.ocp._joined_with_moving` forms them."""
-        sharp, states = self._cfg.clearance_sharpness, w[self._ocp.layout.z[1:, :4]]
-        kept = nearest_discs(gaps_to_moving(states, discs, self._vehicle), discs, self._problem_slots)  # [N, 2, K, 3]
-        p[self._p_slices["moving"]] = kept.ravel()
-        x = states[:, None, None, :]
-        car, trailer = body_point_gaps(x[..., 0], x[..., 1], x[..., 2], x[..., 3], kept[..., 0], kept[..., 1],
-                                       self._vehicle)
-        gaps = np.stack((car[:, 0], trailer[:, 1]), axis=1) - kept[..., 2]  # [N, 2, K]: each body to its own discs
-        # [N, 2, 2]: per body the static term and the moving soft-min, joined as the rows join them
-        return soft_min_np(np.stack((static, soft_min_np(gaps, sharp)), axis=-1), sharp)
+        states = w[self._ocp.layout.z[1:, :4]]
+        gaps = gaps_to_moving(states, discs, self._vehicle)
+        kept, rows = np.empty((len(states), 2, self._problem_slots, 3)), np.empty((len(states), 2))
+        nearest_joined_into(gaps, np.ascontiguousarray(discs), np.ascontiguousarray(static),
+                            self._cfg.clearance_sharpness, FAR, kept, rows)
+        p[self._p_slices["moving"]] = kept.ravel()  # [N, 2, K, 3]: each body's nearest discs
+        return rows
 
     def _command(self, w: np.ndarray) -> np.ndarray:
         """(v, steer) of the first stage, clipped to the actuator limits; finite whatever ``w`` holds."""

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from stack.core.footprint import body_point_gaps
+from stack.core.footprint import POINT_GAP_SMOOTHING, body_extents
+from stack.core.footprint_kernels import point_gaps_into
 from stack.core.moving import MovingObstacle, place
 from stack.core.vehicle import VehicleParams
 
@@ -62,10 +63,16 @@ class MovingPrediction:
 def gaps_to_moving(states: np.ndarray, discs: np.ndarray, vehicle: VehicleParams) -> np.ndarray:
     """``[T, 2, S]`` the gap between each body (car, trailer) at ``states[T, 4]`` and each predicted obstacle disc
     ``discs[T, S, 3]``: the body's smooth distance to the disc's centre (:func:`stack.core.footprint.body_point_gaps`,
-    the form the tracker's rows use) minus the disc's reach [m]."""
-    x = np.asarray(states, dtype=float)[:, None, :]
-    car, trailer = body_point_gaps(x[..., 0], x[..., 1], x[..., 2], x[..., 3], discs[..., 0], discs[..., 1], vehicle)
-    return np.stack((car, trailer), axis=1) - discs[:, None, :, 2]
+    the form the tracker's rows use) minus the disc's reach [m].
+
+    In one compiled loop (:func:`stack.core.footprint_kernels.point_gaps_into`): the tracker asks it twice a step,
+    and as numpy expressions on these small arrays it took 0.2-0.3 ms of a 1 ms real-time iteration (measured)."""
+    x = np.ascontiguousarray(states, dtype=float)
+    d = np.ascontiguousarray(discs, dtype=float)
+    out = np.empty((x.shape[0], 2, d.shape[1]))
+    point_gaps_into(x, d, vehicle.hitch_offset, vehicle.trailer_wheelbase, np.stack(body_extents(vehicle)),
+                    POINT_GAP_SMOOTHING, out)
+    return out
 
 
 def slots_for(moving: tuple[MovingObstacle, ...]) -> int:
@@ -73,16 +80,18 @@ def slots_for(moving: tuple[MovingObstacle, ...]) -> int:
     return NEAREST_PER_BODY if moving else 0
 
 
-def nearest_discs(gaps: np.ndarray, discs: np.ndarray, count: int = NEAREST_PER_BODY) -> np.ndarray:
-    """``[T, 2, count, 3]`` for each stage and body the ``count`` discs of ``discs[T, S, 3]`` with the smallest
-    ``gaps[T, 2, S]`` (:func:`gaps_to_moving`), padded with discs :data:`FAR` away when there are fewer."""
+def nearest_discs(gaps: np.ndarray, discs: np.ndarray, count: int = NEAREST_PER_BODY) -> tuple[np.ndarray, np.ndarray]:
+    """For each stage and body the ``count`` discs of ``discs[T, S, 3]`` with the smallest ``gaps[T, 2, S]``
+    (:func:`gaps_to_moving`): ``([T, 2, count, 3]`` those discs, ``[T, 2, count]`` their gaps``)``, padded with discs
+    :data:`FAR` away (and gaps of :data:`FAR`) when there are fewer."""
     n_t, _, n_s = gaps.shape
-    out = np.zeros((n_t, 2, count, 3))
-    out[..., :2] = FAR
-    kept = min(count, n_s)
-    if kept == 0:
-        return out
-    order = np.argpartition(gaps, kept - 1, axis=-1)[..., :kept] if n_s > kept else \
+    kept, kept_gaps = np.zeros((n_t, 2, count, 3)), np.full((n_t, 2, count), FAR)
+    kept[..., :2] = FAR
+    n = min(count, n_s)
+    if n == 0:
+        return kept, kept_gaps
+    order = np.argpartition(gaps, n - 1, axis=-1)[..., :n] if n_s > n else \
         np.broadcast_to(np.arange(n_s), (n_t, 2, n_s))
-    out[:, :, :kept] = discs[np.arange(n_t)[:, None, None], order]
-    return out
+    kept[:, :, :n] = discs[np.arange(n_t)[:, None, None], order]
+    kept_gaps[:, :, :n] = np.take_along_axis(gaps, order, axis=-1)
+    return kept, kept_gaps

@@ -152,3 +152,34 @@ def polygons_hit(polys, bounds, obstacles, counts, centres, radii, margin):  # p
             if hit[f]:
                 break
     return hit
+
+
+@njit(cache=True)
+def _point_gap(ax, ay, c, s, ahead, behind, half_width, px, py, eps):  # pragma: no cover - compiled
+    """One body's smooth point gap (:func:`stack.core.footprint.body_point_gaps`) about its axle ``(ax, ay)`` and
+    heading ``(cos, sin)``."""
+    dx, dy = px - ax, py - ay
+    along = c * dx + s * dy - 0.5 * (ahead - behind)
+    across = c * dy - s * dx
+    qx = math.sqrt(along * along + eps * eps) - 0.5 * (ahead + behind)
+    qy = math.sqrt(across * across + eps * eps) - half_width
+    ox = 0.5 * (qx + math.sqrt(qx * qx + eps * eps))
+    oy = 0.5 * (qy + math.sqrt(qy * qy + eps * eps))
+    return math.sqrt(ox * ox + oy * oy) - 2.2 * eps
+
+
+@njit(cache=True)
+def point_gaps_into(x, discs, hitch_offset, trailer_wheelbase, extents, eps, out):  # pragma: no cover - compiled
+    """:func:`stack.core.footprint.body_point_gaps` of each state ``x[T, 4]`` to the centres of its discs
+    ``discs[T, S, 3]``, less the discs' reach: ``out[T, 2, S]`` (car, trailer). ``extents[2, 3]`` are the bodies'
+    ``(ahead, behind, half width)``."""
+    for t in range(x.shape[0]):
+        c1, s1 = math.cos(x[t, 2]), math.sin(x[t, 2])
+        c2, s2 = math.cos(x[t, 3]), math.sin(x[t, 3])
+        tx, ty = trailer_axle_of(x[t, 0], x[t, 1], x[t, 2], x[t, 3], hitch_offset, trailer_wheelbase)
+        for j in range(discs.shape[1]):
+            px, py, reach = discs[t, j, 0], discs[t, j, 1], discs[t, j, 2]
+            out[t, 0, j] = _point_gap(x[t, 0], x[t, 1], c1, s1, extents[0, 0], extents[0, 1], extents[0, 2], px, py,
+                                      eps) - reach
+            out[t, 1, j] = _point_gap(tx, ty, c2, s2, extents[1, 0], extents[1, 1], extents[1, 2], px, py,
+                                      eps) - reach

@@ -119,5 +119,5 @@ def test_the_rows_at_the_guess_are_those_of_g_and_keep_each_bodys_nearest_discs(
         np.testing.assert_allclose(w0[lay.s], np.maximum(-g, 0.0), rtol=0, atol=1e-9)
         all_discs = ctrl._prediction.discs(t, t + cfg.dt * np.arange(1, cfg.horizon + 1))
         states = w0[lay.z[1:, :4]]
-        want = nearest_discs(gaps_to_moving(states, all_discs, P), all_discs)
+        want, _ = nearest_discs(gaps_to_moving(states, all_discs, P), all_discs)
         np.testing.assert_allclose(p[ocp.params["moving"].slice], want.ravel(), rtol=0, atol=1e-12)

@@ -42,17 +42,18 @@ def test_each_body_keeps_its_own_nearest_discs_and_pads_with_far_ones():
     rng = np.random.default_rng(3)
     gaps = rng.uniform(0.0, 10.0, (4, 2, 6))
     discs = rng.uniform(-5.0, 5.0, (4, 6, 3))
-    kept = nearest_discs(gaps, discs, 3)
-    assert kept.shape == (4, 2, 3, 3)
+    kept, kept_gaps = nearest_discs(gaps, discs, 3)
+    assert kept.shape == (4, 2, 3, 3) and kept_gaps.shape == (4, 2, 3)
     for t in range(4):
         for body in range(2):
-            want = discs[t, np.sort(np.argsort(gaps[t, body])[:3])]
-            got = kept[t, body]
-            np.testing.assert_allclose(got[np.lexsort(got.T[::-1])], want[np.lexsort(want.T[::-1])])
-    few = nearest_discs(gaps[:, :, :2], discs[:, :2], 3)
+            nearest = np.argsort(gaps[t, body])[:3]  # by gap, as `order` sorts the kept ones
+            order = np.argsort(kept_gaps[t, body])
+            np.testing.assert_array_equal(kept_gaps[t, body, order], gaps[t, body, nearest])
+            np.testing.assert_array_equal(kept[t, body, order], discs[t, nearest])
+    few, few_gaps = nearest_discs(gaps[:, :, :2], discs[:, :2], 3)
     np.testing.assert_allclose(few[:, :, :2], np.broadcast_to(discs[:, None, :2], (4, 2, 2, 3)))
-    assert np.all(few[:, :, 2, :2] == FAR) and np.all(few[:, :, 2, 2] == 0.0)
-    assert np.all(nearest_discs(gaps[:, :, :0], discs[:, :0], 2)[..., :2] == FAR)
+    assert np.all(few[:, :, 2, :2] == FAR) and np.all(few[:, :, 2, 2] == 0.0) and np.all(few_gaps[:, :, 2] == FAR)
+    assert np.all(nearest_discs(gaps[:, :, :0], discs[:, :0], 2)[0][..., :2] == FAR)
 
 
 def test_constant_velocity_extrapolates_what_it_saw_and_misses_the_turn():

@@ -35,3 +35,21 @@ def test_disc_centres_are_those_of_the_namespace_form(p):
     expected = np.stack((np.stack(xs, axis=-1), np.stack(ys, axis=-1)), axis=-1)
     np.testing.assert_allclose(cover.centres(x, p), expected, rtol=0.0, atol=1e-12)
     assert cover.centres(np.zeros((0, 4)), p).shape == (0, cover.count, 2)
+
+
+@pytest.mark.parametrize("p", RIGS, ids=["default", "long"])
+def test_the_point_gap_loop_is_the_array_forms_point_gap_less_the_reach(p):
+    from stack.core.footprint import POINT_GAP_SMOOTHING, body_extents, body_point_gaps
+    from stack.core.footprint_kernels import point_gaps_into
+
+    rng = np.random.default_rng(8)
+    x = _states(rng, 20, p)
+    discs = np.concatenate((x[:, None, :2] + rng.uniform(-8, 8, (20, 5, 2)), rng.uniform(0, 2, (20, 5, 1))), axis=2)
+    out = np.empty((20, 2, 5))
+    point_gaps_into(x, discs, p.hitch_offset, p.trailer_wheelbase, np.stack(body_extents(p)), POINT_GAP_SMOOTHING,
+                    out)
+    s = x[:, None, :]
+    car, trailer = body_point_gaps(s[..., 0], s[..., 1], s[..., 2], s[..., 3], discs[..., 0], discs[..., 1], p)
+    np.testing.assert_allclose(out[:, 0], car - discs[..., 2], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(out[:, 1], trailer - discs[..., 2], rtol=0, atol=1e-12)
+    assert (out < 0).any() and (out > 0).any()  # points inside and outside the bodies
