@@ -7,7 +7,8 @@ without one, with the metrics the log recorded) and fails when they disagree.
 The per-tick cross-track error, yaw error and clearance are not taken from the log's error channel: they are
 recomputed from the logged true states, the logged plans (the initial one until a run's first replan, then each
 plan it adopted from its adoption tick on) and the map and model error of the logged resolved scenario, so
-``--check`` also catches a wrong error computation in the live loop. ``replans`` counts the plans a run adopted.
+``--check`` also catches a wrong error computation in the live loop. ``replans`` counts the plans a run adopted. The
+distance to moving obstacles is recomputed the same way, from the resolved scenario's trajectories.
 
 A CLI: the only place here that prints and returns exit codes.
 """
@@ -25,6 +26,9 @@ from pathlib import Path
 
 import yaml
 
+import numpy as np
+
+from stack.core.moving import moving_clearances, touched
 from stack.core.records import RunResult
 from stack.core.rig import actual_vehicle
 from stack.core.vehicle import VehicleParams
@@ -67,16 +71,23 @@ def plan_segments(session: LoggedSession, run: LoggedRun) -> list[PlanSegment]:
 
 
 def recomputed_result(session: LoggedSession, run: LoggedRun, scenario: Scenario) -> RunResult:
-    """The logged run with ``e_ct``, ``e_yaw`` and ``clearance`` recomputed as the live loop computes them.
+    """The logged run with ``e_ct``, ``e_yaw``, ``clearance`` and the distance to the moving obstacles recomputed as
+    the live loop computes them, and, for a collision, what it touched.
 
     From the logged true states against the logged plans, piecewise (:func:`plan_segments`; references built with
     the believed rig, the logged ``vehicle``), each tick against the leg its delivered speed drove, with the
-    simulated rig's geometry (:func:`simulated_rig`) and the scenario's map.
+    simulated rig's geometry (:func:`simulated_rig`) and the scenario's map and moving obstacles. Whether the
+    controller waited for them is the log's own (``yielding`` in the solver channel).
     """
-    e_ct, e_yaw, clearance = tick_errors(run.result.t, run.result.x, plan_segments(session, run), scenario.world,
-                                         session.vehicle, simulated_rig(session, scenario),
-                                         run.result.u_applied[:, 0], scenario.sim.stop_speed)
-    return dataclasses.replace(run.result, e_ct=e_ct, e_yaw=e_yaw, clearance=clearance)
+    rig, r = simulated_rig(session, scenario), run.result
+    e_ct, e_yaw, clearance = tick_errors(r.t, r.x, plan_segments(session, run), scenario.world, session.vehicle, rig,
+                                         r.u_applied[:, 0], scenario.sim.stop_speed)
+    moving = scenario.world.moving
+    distances = [moving_clearances(x, rig, moving, t) for t, x in zip(r.t, r.x)] if moving else []
+    nearest = np.array([d.min() for d in distances]) if moving else np.full(len(r.t), np.inf)
+    hit = touched(r.x[-1], rig, scenario.world.obstacles, moving, distances[-1] if distances else np.zeros(0)) \
+        if r.outcome == "collision" and len(r.t) else ""
+    return dataclasses.replace(r, e_ct=e_ct, e_yaw=e_yaw, clearance=clearance, moving_clearance=nearest, hit=hit)
 
 
 def logged_run_metrics(session: LoggedSession, run: LoggedRun, scenario: Scenario) -> dict:

@@ -16,12 +16,13 @@ from stack.core.moving import MovingObstacle, place
 from stack.core.vehicle import VehicleParams
 
 PREDICTIONS = ("exact", "constant_velocity")
-NEAREST_PER_BODY = 3
+NEAREST_PER_BODY = 2
 """Disc slots per body and stage of the tracker's problem: each body's row keeps clear of the predicted discs
 nearest to it at the guess (:func:`nearest_discs`), whatever the obstacles' count, so every moving scenario shares
-one problem and its compiled code. Three, not all: the rows' cost grows with the slots, and a disc further than the
-third nearest at the guess weighs under exp(-sharpness x spacing) in the soft-min even where it is kept (the cover's
-discs are spaced by about their radius)."""
+one problem and its compiled code. Two, not all: the rows' cost grows with the slots (with every disc of a passing
+car the solve took twice as long as without it; with two, 1.0-1.3 times, bench/nmpc_moving.py), and a disc beyond the
+second nearest at the guess is a cover spacing further, where the soft-min gives it a weight of exp(-sharpness x
+spacing) anyway."""
 FAR = 1e6
 """Where spare slots are [m]: the soft-min's weight of a gap this large is exactly zero in floating point."""
 

@@ -95,3 +95,15 @@ def moving_clearances(x: np.ndarray, params: VehicleParams, obstacles: tuple[Mov
     for i, o in enumerate(obstacles):
         out[i] = float(signed_distance(bodies, o.polygon_at(time)[None]).min())
     return out
+
+
+def touched(x: np.ndarray, params: VehicleParams, static_obstacles, moving: tuple[MovingObstacle, ...],
+            moving_distances: np.ndarray) -> str:
+    """What a colliding rig at state ``x[4]`` touches: the nearest moving obstacle's name when it overlaps one
+    (``moving_distances[M]`` from :func:`moving_clearances`), else the static obstacle (polygons
+    ``static_obstacles``) it overlaps most, as ``map.obstacles[i]``, else 'the map edge'."""
+    if moving_distances.size and moving_distances.min() < 0.0:
+        return moving[int(np.argmin(moving_distances))].name
+    bodies = body_polygons(np.asarray(x, dtype=float), params)
+    depth = [float(signed_distance(bodies, o[None]).min()) for o in static_obstacles]
+    return f"map.obstacles[{int(np.argmin(depth))}]" if depth else "the map edge"

@@ -17,8 +17,7 @@ from stack.optim.blocks import plant_function
 from stack.core.vehicle import VehicleParams
 from stack.core.world import FootprintChecker, bounds_clearance
 from stack.core.footprint import body_polygons, fold_angle
-from stack.core.geometry import signed_distance
-from stack.core.moving import MovingObstacle, moving_clearances
+from stack.core.moving import MovingObstacle, moving_clearances, touched
 
 
 @dataclass(frozen=True, slots=True)
@@ -87,13 +86,8 @@ class Plant:
         return moving_clearances(state.x, self.params, self.moving, t) if self.moving else np.zeros(0)
 
     def hit(self, state: PlantState, moving: np.ndarray) -> str:
-        """What a colliding rig touches: the nearest moving obstacle's name when it overlaps one (``moving`` from
-        :meth:`moving_clearance`), else the static obstacle it overlaps most, as ``map.obstacles[i]``."""
-        if moving.size and moving.min() < 0.0:
-            return self.moving[int(np.argmin(moving))].name
-        bodies = body_polygons(state.x, self.params)
-        depth = [float(signed_distance(bodies, o[None]).min()) for o in self.checker.world.obstacles]
-        return f"map.obstacles[{int(np.argmin(depth))}]" if depth else "the map edge"
+        """What a colliding rig touches (:func:`stack.core.moving.touched`; ``moving`` from :meth:`moving_clearance`)."""
+        return touched(state.x, self.params, self.checker.world.obstacles, self.moving, moving)
 
     def event(self, state: PlantState, clearance: float | None = None,
               moving: np.ndarray | None = None) -> str | None:

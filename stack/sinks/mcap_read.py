@@ -154,6 +154,10 @@ def _run(label: str, messages: dict[str, list[dict]], end: dict | None, path: Pa
                        e_yaw=col(errors, "e_yaw"), clearance=col(errors, "clearance"),
                        solve_ms=col(solver, "solve_ms"), iterations=col(solver, "iterations", int),
                        failed=col(solver, "failed", bool), outcome=end["outcome"] if end else UNFINISHED,
+                       moving_clearance=col(errors, "moving_clearance") if errors and "moving_clearance" in errors[0]
+                       else np.full(n, np.inf),
+                       yielding=col(solver, "yielding", bool) if solver and "yielding" in solver[0]
+                       else np.zeros(n, dtype=bool),
                        replan_times=np.array([p.t[0] for p in replans if len(p.t)], dtype=float))
     recorded = json.loads(end["metrics_json"]) if end and "metrics_json" in end else None
     return LoggedRun(result=result, x_reference=states(ref), finished=end is not None, recorded_metrics=recorded,

@@ -371,3 +371,33 @@ def test_an_altered_replan_fails_the_check(replanned, tmp_path, capsys, change, 
     assert "open_loop" not in err
     if key == "replans":
         assert "replans: log 0 != recorded 1" in err
+
+
+def test_a_moving_obstacle_runs_distances_waits_and_what_the_replay_hit_are_recomputed_from_its_log(tmp_path,
+                                                                                                   capsys):
+    """``aisle_crossing`` without disturbances, run into a folder: the replay hits the pedestrian and the tracker
+    waits for them. The log alone gives back both runs' closest approach, the wait and what was hit, and --check
+    holds them to metrics.json."""
+    from stack.core.config import DisturbanceConfig
+    from stack.run_folder import run_into_folder
+    from pathlib import Path
+
+    from stack.scenario import load
+
+    sc = load(Path(__file__).resolve().parents[2] / "scenarios" / "aisle_crossing.yaml")
+    none = DisturbanceConfig(steer_bias=0.0, steer_noise=0.0, speed_scale_error=0.0, trailer_yaw_rate_noise=0.0,
+                             process_noise_position=0.0, process_noise_yaw=0.0, initial_offset=0.0,
+                             initial_yaw_offset=0.0, measurement_noise_position=0.0, measurement_noise_yaw=0.0,
+                             model_error=NO_MODEL_ERROR)
+    folder = tmp_path / "run"
+    folder.mkdir()
+    run_into_folder(folder, dataclasses.replace(sc, disturbances=none), 0)
+    recorded = json.loads((folder / "metrics.json").read_text())["runs"]
+    assert main(["--json", str(folder)]) == 0
+    rows = {r["run"]: r for r in json.loads(capsys.readouterr().out)}
+    assert rows["open_loop"]["hit"] == recorded["open_loop"]["hit"] == sc.map.moving[0].name
+    for run in ("open_loop", "closed_loop"):
+        assert rows[run]["min_moving_distance_m"] == pytest.approx(recorded[run]["min_moving_distance_m"], abs=1e-12)
+        assert rows[run]["moving_wait_s"] == pytest.approx(recorded[run]["moving_wait_s"], abs=1e-12)
+    assert rows["closed_loop"]["moving_wait_s"] > 1.0 and rows["open_loop"]["min_moving_distance_m"] < 0.0
+    assert main(["--check", str(folder)]) == 0
