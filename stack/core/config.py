@@ -135,8 +135,9 @@ class PlannerConfig:
     goal_position: float = param(0.1, "goal connections must end this close (and within the scenario's "
                                       "tolerance) [m]", lo=0.001, hi=10.0)
     goal_yaw: float = param(2.0, "and within this trailer heading error", deg=True, lo=0.01, hi=180.0)
-    allow_forward: bool = param(False, "both gears: forward primitives (the car leads), a Reeds-Shepp cost-to-go and a "
-                                       "stop at each change of gear, for starts that reverse alone cannot get from")
+    allow_forward: bool = param(False, "both gears: forward primitives (the car leads), a Reeds-Shepp cost-to-go, a "
+                                       "stop at each change of gear and a goal connection that pulls forward and "
+                                       "reverses onto the goal's line, for starts that reverse alone cannot get from")
     forward_penalty: float = param(2.0, "cost multiplier on forward travel", lo=1.0, hi=100.0)
     gear_change_penalty: float = param(5.0, "cost of a change of gear [m]", lo=0.0, hi=1e4)
     car_discs: int = param(4, "discs covering the car body in the search's clearance pre-check", lo=1, hi=50)

@@ -38,6 +38,7 @@ from stack.planning.search import Budget, Path, SearchEnd, best_first
 from stack.planning.curve_length import CurveLength
 from stack.planning.line_shot import LOOK_AHEADS, LineKernel, line_shot
 from stack.planning.primitives import holds_virtual_steer
+from stack.planning.pull_shot import pull_shot
 from stack.planning.shot import goal_shot, shot_due, shot_kernel, shot_lengths, shot_radii
 
 
@@ -78,7 +79,8 @@ class HybridSpace:
 
     def connect(self, nodes: list[Node], idx: int, expansions: int) -> Path | None:
         """A reverse Dubins connection from ``nodes[idx]`` to the goal when one is due, else one along the goal's line
-        (:mod:`~stack.planning.line_shot`, when ``cfg.line_shot``), if it is safe."""
+        (:mod:`~stack.planning.line_shot`, when ``cfg.line_shot``), else, with both gears, a pull forward and one
+        along the line (:mod:`~stack.planning.pull_shot`), if it is safe."""
         node, p, g = nodes[idx], self.vehicle, self.goal.goal
         tx, ty = trailer_axle_xy(*node.state.tolist(), p, math)
         if not shot_due(expansions, math.hypot(tx - g.x, ty - g.y), self.cfg):
@@ -87,6 +89,8 @@ class HybridSpace:
                          kernel=self.shot_kernel, shortest=self.shot_lengths)
         if shot is None and self.line_kernel is not None:
             shot = line_shot(node.state, g, self.cfg.speed, self.cfg.sample_dt, self.safety, p, self.line_kernel)
+            if shot is None and self.cfg.allow_forward:
+                shot = pull_shot(node.state, g, self.cfg.speed, self.cfg.sample_dt, self.safety, p, self.line_kernel)
         if shot is None:
             return None
         self.log.add(shot[0][None], np.zeros(1, dtype=bool))

@@ -1,0 +1,84 @@
+"""Goal connection with a shuffle: pull forward along the goal's line, stop, then reverse onto it
+(:mod:`~stack.planning.line_shot`). Tried only with both gears allowed.
+
+A trailer that has reached the bay's depth at the wrong heading cannot be turned on the spot in reverse: the
+line connection turns it only as it travels, and there is no travel left. The search then shuffles inside the bay
+with forward and reverse primitives, node by node: on ``three_point``'s worst start 928 of its 1820 expansions had
+the trailer in the bay, a median 21 degrees off the goal's heading and 0.65 m from the goal along its line
+(measured). Pulling forward lets the car straighten the trailer, which follows it (forward, a trailer is stable),
+and gives the line connection the travel it needs. The car's rear axle pursues the goal's line forward for each of
+:data:`PULLS`; the first pull after which the line connection stops at the goal, and whose forward leg passes the
+safety checks, is returned.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from stack.core.config import Goal
+from stack.core.kinematics import trailer_axle_xy
+from stack.core.vehicle import VehicleParams
+from stack.planning.line_shot import LATERAL, YAW, LineKernel, line_coordinates, line_shot
+from stack.planning.primitives import drive
+from stack.planning.safety import SafetyChecker
+
+PULLS = (3.0, 5.0, 7.0)
+"""How far forward [m] the car pulls before it reverses onto the line: a trailer's length or so straightens the
+trailer; further costs travel."""
+LOOK = 6.0
+"""The forward pursuit's look-ahead along the line [m]."""
+BEHIND, AHEAD = 1.0, 3.0
+"""Tried from trailer axles at most this far past the goal along its line and at most this far before it [m] (and
+within the line connection's lateral and heading corridor): where the trailer has reached the bay's depth."""
+
+
+def pull_due(tx: float, ty: float, yaw: float, goal: tuple[float, float, float]) -> bool:
+    """Whether a node with its trailer axle at ``(tx, ty)`` and yaw ``yaw`` is deep enough in the goal's corridor
+    for a pull-out connection (:data:`BEHIND`, :data:`AHEAD`, the line connection's lateral and heading bounds)."""
+    remaining, lateral = line_coordinates(tx, ty, goal)
+    yaw_error = abs((yaw - goal[2] + math.pi) % (2.0 * math.pi) - math.pi)
+    return -BEHIND <= remaining <= AHEAD and abs(lateral) <= LATERAL and yaw_error <= YAW
+
+
+def pull_rollout(x0: np.ndarray, goal: tuple[float, float, float], speed: float, dt: float, steps: int,
+                 p: VehicleParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Forward from ``x0`` with the car's rear axle pursuing the goal's line (:data:`LOOK` ahead of its foot point,
+    in the goal's heading), its front steer clipped to the limit: ``(x[1, S + 1, 4], u[1, S, 2], feasible[1])``."""
+    gx, gy, gyaw = goal
+    c, s = math.cos(gyaw), math.sin(gyaw)
+
+    def command(k: int, x: np.ndarray):
+        along = (x[:, 0] - gx) * c + (x[:, 1] - gy) * s + LOOK
+        dx, dy = gx + along * c - x[:, 0], gy + along * s - x[:, 1]
+        alpha = np.arctan2(dy, dx) - x[:, 2]
+        steer = np.arctan2(2.0 * p.wheelbase * np.sin(alpha), np.hypot(dx, dy))
+        # Never "infeasible": a pursuit that asks for more than the limit just steers at it (drive clips).
+        return np.column_stack((np.full(len(x), speed), steer)), np.zeros(len(x), dtype=bool)
+
+    return drive(x0, 1, steps, dt, command, p)
+
+
+def pull_shot(x0: np.ndarray, goal: Goal, speed: float, dt: float, safety: SafetyChecker, p: VehicleParams,
+              kernel: LineKernel | None = None) -> tuple[np.ndarray, np.ndarray] | None:
+    """Pull forward from ``x0``, then reverse onto the goal's line to the goal: ``(x[S+1, 4], u[S, 2])`` or None.
+
+    Tried only from the corridor of :func:`pull_due`. One forward rollout to the longest pull; each pull's prefix
+    must pass the safety checks, and the line connection from its end must reach the goal
+    (:func:`~stack.planning.line_shot.line_shot`).
+    """
+    target = (goal.x, goal.y, goal.yaw)
+    tx, ty = trailer_axle_xy(*np.asarray(x0, dtype=float).tolist(), p, math)
+    if not pull_due(tx, ty, float(x0[3]), target):
+        return None
+    ends = [int(math.ceil(d / (speed * dt))) for d in PULLS]
+    xs, us, _ = pull_rollout(x0, target, speed, dt, ends[-1], p)
+    for n in ends:
+        ok, _ = safety.screen(xs[:, : n + 1])
+        if not ok[0]:
+            return None  # a longer pull drives the same samples first
+        back = line_shot(xs[0, n], goal, speed, dt, safety, p, kernel)
+        if back is not None:
+            return np.concatenate((xs[0, : n + 1], back[0][1:])), np.concatenate((us[0, :n], back[1]))
+    return None

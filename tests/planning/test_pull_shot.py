@@ -1,0 +1,89 @@
+"""The goal connection that pulls forward and reverses onto the goal's line (stack.planning.pull_shot): its
+corridor, the shuffle it drives, and what it buys the search with both gears."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+
+from stack.core.config import Goal, GoalTolerance, PlannerConfig
+from stack.core.kinematics import state_from_trailer, trailer_axle
+from stack.core.map_context import MapContext
+from stack.core.plan import gears_of
+from stack.core.vehicle import VehicleParams
+from stack.core.world import World
+from stack.planning import clearance_cap
+from stack.planning.hybrid_astar import plan_hybrid_astar
+from stack.planning.line_shot import LOOK_AHEADS, LineKernel, line_shot
+from stack.planning.pull_shot import pull_due, pull_shot
+from stack.planning.safety import SafetyChecker
+from stack.scenario import load
+
+P = VehicleParams()
+OPEN = World.build((-40.0, -40.0, 40.0, 40.0), [], 0.1)
+GOAL = Goal(0.0, -5.6, math.pi / 2, GoalTolerance(0.3, math.radians(5.0)))
+TARGET = (GOAL.x, GOAL.y, GOAL.yaw)
+SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
+
+
+def _checker(world: World = OPEN) -> SafetyChecker:
+    cfg = PlannerConfig()
+    return SafetyChecker.build(MapContext.build(world, P, clearance_cap(P, cfg)), cfg)
+
+
+def _askew() -> np.ndarray:
+    """The trailer 0.3 m past the goal, 0.45 m beside its line and 12 deg off its heading, the car folded 20 deg:
+    the node three_point's worst start connected from (measured)."""
+    return state_from_trailer(-0.45, -5.93, GOAL.yaw - math.radians(12.3), math.radians(-19.9), P)
+
+
+def test_the_corridor_is_the_goals_depth_near_its_line_and_heading():
+    assert pull_due(-0.45, -5.93, GOAL.yaw - math.radians(12.3), TARGET)
+    assert not pull_due(0.0, 0.0, GOAL.yaw, TARGET)  # 5.6 m before the goal: the line connection's business
+    assert not pull_due(0.0, -7.0, GOAL.yaw, TARGET)  # 1.4 m past it
+    assert not pull_due(2.0, -5.6, GOAL.yaw, TARGET)  # 2 m beside the line
+    assert not pull_due(0.0, -5.6, GOAL.yaw + math.radians(45.0), TARGET)
+
+
+def test_an_askew_trailer_at_the_goals_depth_is_pulled_out_and_reversed_in_where_the_line_alone_fails():
+    x0, safety, kernel = _askew(), _checker(), LineKernel.build(P, 0.1, len(LOOK_AHEADS))
+    assert line_shot(x0, GOAL, 1.0, 0.1, safety, P, kernel) is None
+    shot = pull_shot(x0, GOAL, 1.0, 0.1, safety, P, kernel)
+    assert shot is not None
+    xs, us = shot
+    assert len(us) == len(xs) - 1 and np.abs(us[:, 1]).max() <= P.max_steer + 1e-9
+    gears = gears_of(us[:, 0])
+    changes = np.count_nonzero(np.diff(gears[gears != 0]))
+    assert gears[0] == 1 and gears[-1] == -1 and changes == 1  # forward, one stop, reverse
+    end = trailer_axle(xs[-1], P)
+    assert math.hypot(end[0] - GOAL.x, end[1] - GOAL.y) <= GOAL.tolerance.position
+    assert abs(xs[-1, 3] - GOAL.yaw) <= GOAL.tolerance.yaw
+    assert safety.screen(xs[None])[0][0]
+
+
+def test_a_blocked_pull_is_refused_and_outside_the_corridor_nothing_is_driven():
+    ahead = World.build((-40.0, -40.0, 40.0, 40.0), [np.array([[-3.0, 2.5], [3.0, 2.5], [3.0, 2.7], [-3.0, 2.7]])],
+                        0.1)  # a wall 1.5 m in front of the car's bumper: less than the shortest pull
+    assert _checker(ahead).screen(_askew()[None, None])[0][0]
+    assert pull_shot(_askew(), GOAL, 1.0, 0.1, _checker(ahead), P) is None
+    assert pull_shot(state_from_trailer(0.0, 3.0, GOAL.yaw, 0.0, P), GOAL, 1.0, 0.1, _checker(), P) is None
+
+
+# Measured, the search alone from three_point's worst start of bench/planner.py's grid (10, 3, facing away): 1820
+# expansions without the pull-out connection, 780 with it. The test asks for fewer than three quarters.
+def test_the_pull_out_cuts_the_worst_start_facing_away_from_the_bay(monkeypatch):
+    from stack.planning import hybrid_astar
+
+    sc = load(SCENARIOS / "three_point.yaml")
+    start = dataclasses.replace(sc.start, x=10.0, y=3.0, yaw=math.pi, hitch=0.0)
+    world = MapContext.build(sc.world, sc.vehicle, clearance_cap(sc.vehicle, sc.planner))
+    cfg = dataclasses.replace(sc.planner, time_budget=600.0, refine=dataclasses.replace(sc.planner.refine,
+                                                                                        enabled=False))
+    assert cfg.allow_forward
+    with_pull = plan_hybrid_astar(world, sc.vehicle, start, sc.goal, cfg).stats.expansions
+    monkeypatch.setattr(hybrid_astar, "pull_shot", lambda *args, **kwargs: None)
+    without = plan_hybrid_astar(world, sc.vehicle, start, sc.goal, cfg).stats.expansions
+    assert with_pull < 0.75 * without, (with_pull, without)
