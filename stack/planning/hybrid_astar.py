@@ -38,7 +38,7 @@ from stack.planning.search import Budget, Path, SearchEnd, best_first
 from stack.planning.curve_length import CurveLength
 from stack.planning.line_shot import LOOK_AHEADS, LineKernel, line_shot
 from stack.planning.primitives import holds_virtual_steer
-from stack.planning.pull_shot import pull_shot
+from stack.planning.pull_shot import PULL_AFTER, pull_shot
 from stack.planning.shot import goal_shot, shot_due, shot_kernel, shot_lengths, shot_radii
 
 
@@ -89,7 +89,7 @@ class HybridSpace:
                          kernel=self.shot_kernel, shortest=self.shot_lengths)
         if shot is None and self.line_kernel is not None:
             shot = line_shot(node.state, g, self.cfg.speed, self.cfg.sample_dt, self.safety, p, self.line_kernel)
-            if shot is None and self.cfg.allow_forward:
+            if shot is None and self.cfg.allow_forward and expansions > PULL_AFTER:
                 shot = pull_shot(node.state, g, self.cfg.speed, self.cfg.sample_dt, self.safety, p, self.line_kernel)
         if shot is None:
             return None

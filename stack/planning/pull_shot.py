@@ -8,7 +8,8 @@ the trailer in the bay, a median 21 degrees off the goal's heading and 0.65 m fr
 (measured). Pulling forward lets the car straighten the trailer, which follows it (forward, a trailer is stable),
 and gives the line connection the travel it needs. The car's rear axle pursues the goal's line forward for each of
 :data:`PULLS`; the first pull after which the line connection stops at the goal, and whose forward leg passes the
-safety checks, is returned.
+safety checks, is returned. It costs length (twice the pull), so the search tries it only once it has been at work
+for a while (:data:`PULL_AFTER`).
 """
 
 from __future__ import annotations
@@ -29,6 +30,11 @@ PULLS = (3.0, 5.0, 7.0)
 trailer; further costs travel."""
 LOOK = 6.0
 """The forward pursuit's look-ahead along the line [m]."""
+PULL_AFTER = 300
+"""The connection is tried only once a search has expanded this many nodes: a pull-out is a detour of twice the
+pull, so where the search finds its way in reverse soon it should (tried from the first expansion on, the median
+plan with both gears on the perpendicular grid of bench/planner.py grew from 21.4 to 26.3 m; from the 300th on it
+stays 21.4 m, and the worst start there takes 302 expansions instead of 858; measured with the search alone)."""
 BEHIND, AHEAD = 1.0, 3.0
 """Tried from trailer axles at most this far past the goal along its line and at most this far before it [m] (and
 within the line connection's lateral and heading corridor): where the trailer has reached the bay's depth."""
