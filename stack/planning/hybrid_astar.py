@@ -89,7 +89,7 @@ class HybridSpace:
                          kernel=self.shot_kernel, shortest=self.shot_lengths)
         if shot is None and self.line_kernel is not None:
             shot = line_shot(node.state, g, self.cfg.speed, self.cfg.sample_dt, self.safety, p, self.line_kernel)
-            if shot is None and self.cfg.allow_forward and expansions > PULL_AFTER:
+            if shot is None and self.cfg.allow_forward and self.cfg.pull_shot and expansions > PULL_AFTER:
                 shot = pull_shot(node.state, g, self.cfg.speed, self.cfg.sample_dt, self.safety, p, self.line_kernel)
         if shot is None:
             return None

@@ -74,16 +74,14 @@ def test_a_blocked_pull_is_refused_and_outside_the_corridor_nothing_is_driven():
 
 # Measured, the search alone from three_point's worst start of bench/planner.py's grid (10, 3, facing away): 1820
 # expansions without the pull-out connection, 780 with it. The test asks for fewer than three quarters.
-def test_the_pull_out_cuts_the_worst_start_facing_away_from_the_bay(monkeypatch):
-    from stack.planning import hybrid_astar
-
+def test_the_pull_out_cuts_the_worst_start_facing_away_from_the_bay_and_is_switched_in_the_config():
     sc = load(SCENARIOS / "three_point.yaml")
     start = dataclasses.replace(sc.start, x=10.0, y=3.0, yaw=math.pi, hitch=0.0)
     world = MapContext.build(sc.world, sc.vehicle, clearance_cap(sc.vehicle, sc.planner))
-    cfg = dataclasses.replace(sc.planner, time_budget=600.0, refine=dataclasses.replace(sc.planner.refine,
-                                                                                        enabled=False))
-    assert cfg.allow_forward
-    with_pull = plan_hybrid_astar(world, sc.vehicle, start, sc.goal, cfg).stats.expansions
-    monkeypatch.setattr(hybrid_astar, "pull_shot", lambda *args, **kwargs: None)
-    without = plan_hybrid_astar(world, sc.vehicle, start, sc.goal, cfg).stats.expansions
-    assert with_pull < 0.75 * without, (with_pull, without)
+    counts = {}
+    for on in (True, False):
+        cfg = dataclasses.replace(sc.planner, pull_shot=on, time_budget=600.0,
+                                  refine=dataclasses.replace(sc.planner.refine, enabled=False))
+        assert cfg.allow_forward
+        counts[on] = plan_hybrid_astar(world, sc.vehicle, start, sc.goal, cfg).stats.expansions
+    assert counts[True] < 0.75 * counts[False], counts
