@@ -1,10 +1,10 @@
 """What moving obstacles cost the NMPC per step: each moving scenario with its obstacles and without, side by side.
 
-    python bench/nmpc_moving.py [--scenarios aisle_crossing passing_car] [--seeds 0 1 2] [--solvers ipopt rti]
+    python bench/nmpc_moving.py [--scenarios aisle_crossing passing_car] [--seeds 0 1 2 3 4 5] [--solvers ipopt rti]
 
-For each (scenario, seed, solver) the closed loop runs twice, interleaved so both share the machine's load: as
-shipped (the tracker's clearance rows join the predicted moving discs, and its reference waits for them) and with
-``map.moving`` emptied (the same plan, the problem without moving terms). Reported per step: the solve time the
+For each (scenario, seed, solver) the closed loop runs twice, interleaved so both share the machine's load (their
+order alternating seed by seed): as shipped (the tracker's clearance rows join the predicted moving discs, and its
+reference waits for them) and with ``map.moving`` emptied (the same plan, the problem without moving terms). Reported per step: the solve time the
 tracker measures (its parameters, the moving predictions included, and the backend) and the wall time of the whole
 ``step`` (the yield check and the warm start too), as medians and 95th percentiles pooled over the ticks of the
 seeds, and the ratio with / without. Compiled code as shipped (``controller.compiled``; the first run compiles
@@ -65,7 +65,7 @@ def stats(runs: list[dict], key: str) -> tuple[float, float]:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenarios", nargs="+", default=["aisle_crossing", "passing_car"])
-    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4, 5])
     ap.add_argument("--solvers", nargs="+", default=["ipopt", "rti"], choices=["ipopt", "sqp", "rti"])
     ap.add_argument("--out", default=str(ROOT / "bench" / "results"))
     args = ap.parse_args()
@@ -78,8 +78,10 @@ def main() -> int:
                                                                                       solver=solver))
             without = dataclasses.replace(with_moving, map=dataclasses.replace(with_moving.map, moving=()))
             runs = {"with": [], "without": []}
-            for seed in args.seeds:
-                for label, sc in (("with", with_moving), ("without", without)):
+            for i, seed in enumerate(args.seeds):
+                pair = (("with", with_moving), ("without", without))
+                # ABBA: the order alternates seed by seed, so a drift in the machine's speed favours neither.
+                for label, sc in (pair if i % 2 == 0 else pair[::-1]):
                     print(f"{name} {solver} seed {seed}: {label} moving obstacles", flush=True)
                     runs[label].append(closed_loop(sc, seed))
             raw[f"{name}/{solver}"] = runs
@@ -91,7 +93,8 @@ def main() -> int:
     lines = ["# NMPC with moving obstacles", "",
              f"{meta['when']}, commit {meta['commit']}, `{meta['command']}`, seeds {args.seeds}, load average "
              f"{meta['load_before']} before and {meta['load_after']} after (1, 5, 15 min).", "",
-             "Per control step, pooled over the seeds' ticks, the two variants of each case interleaved seed by seed. "
+             "Per control step, pooled over the seeds' ticks, the two variants of each case interleaved seed by seed, "
+             "their order alternating (ABBA). "
              "'solve' is the tracker's own solve time (parameters and moving predictions included); 'step' the "
              "wall time of its whole step (the yield check too). Target (issue 14): with / without <= 1.5.", "",
              "| scenario | solver | solve without med / p95 [ms] | solve with med / p95 [ms] | ratio med / p95 | "
