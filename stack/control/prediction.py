@@ -84,7 +84,8 @@ def slots_for(moving: tuple[MovingObstacle, ...]) -> int:
 def nearest_discs(gaps: np.ndarray, discs: np.ndarray, count: int = NEAREST_PER_BODY) -> tuple[np.ndarray, np.ndarray]:
     """For each stage and body the ``count`` discs of ``discs[T, S, 3]`` with the smallest ``gaps[T, 2, S]``
     (:func:`gaps_to_moving`): ``([T, 2, count, 3]`` those discs, ``[T, 2, count]`` their gaps``)``, padded with discs
-    :data:`FAR` away (and gaps of :data:`FAR`) when there are fewer."""
+    :data:`FAR` away (and gaps of :data:`FAR`) when there are fewer. The array form of the selection the tracker
+    makes each step in a compiled loop (:func:`stack.control.moving_kernel.nearest_joined_into`)."""
     n_t, _, n_s = gaps.shape
     kept, kept_gaps = np.zeros((n_t, 2, count, 3)), np.full((n_t, 2, count), FAR)
     kept[..., :2] = FAR

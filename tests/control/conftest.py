@@ -114,3 +114,22 @@ def disturbance_type():
 def run_loop_fixture():
     """The :func:`run_loop` closed-loop simulator."""
     return run_loop
+
+
+class RecordingBackend:
+    """A solver backend that records what it was asked and returns the guess (a successful 'solve')."""
+
+    def __init__(self):
+        self.calls = []
+
+    def solve(self, w0, lam_x0, lam_g0, p):
+        from stack.control.solvers import SolveResult
+
+        self.calls.append((w0.copy(), p.copy()))
+        return SolveResult(w0.copy(), lam_x0.copy(), lam_g0.copy(), 1, "recorded", True)
+
+
+@pytest.fixture
+def recorder():
+    """A fresh :class:`RecordingBackend`, to put in place of a tracker's backend."""
+    return RecordingBackend()

@@ -186,22 +186,9 @@ def _old_clearance_models(ctrl, w, x_ref):
     return models, shift, relax, body_soft_min_np(gap, n_car, k) + relax
 
 
-class _Recorder:
-    """A backend that records what it was asked and returns the guess (a successful 'solve')."""
-
-    def __init__(self):
-        self.calls = []
-
-    def solve(self, w0, lam_x0, lam_g0, p):
-        from stack.control.solvers import SolveResult
-
-        self.calls.append((w0.copy(), p.copy()))
-        return SolveResult(w0.copy(), lam_x0.copy(), lam_g0.copy(), 1, "recorded", True)
-
-
 @pytest.mark.parametrize("generated", [False, True], ids=["numpy", "generated"])
 def test_the_parameters_clearance_models_and_slacks_are_those_of_the_per_piece_formulation_and_of_g(
-        straight, walled, generated, tmp_path):
+        straight, walled, generated, tmp_path, recorder):
     import casadi as ca
 
     from stack.optim.clearance import DiscLinearisation
@@ -217,7 +204,6 @@ def test_the_parameters_clearance_models_and_slacks_are_those_of_the_per_piece_f
         assert ctrl._linearisation.compiled
     ocp, lay = ctrl._ocp, ctrl._ocp.layout
     rows_of = ca.Function("g", [ocp.w, ocp.p], [ocp.g])
-    recorder = _Recorder()
     ctrl._backend = recorder
     rng = np.random.default_rng(11)
     for i in range(6):

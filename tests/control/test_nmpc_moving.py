@@ -78,20 +78,7 @@ def test_moving_obstacles_need_the_clearance_rows():
         NmpcTracker(straight_reverse(P), P, CFG, None, moving=(PEDESTRIAN,))
 
 
-class _Recorder:
-    """A backend that records what it was asked and returns the guess (a successful 'solve')."""
-
-    def __init__(self):
-        self.calls = []
-
-    def solve(self, w0, lam_x0, lam_g0, p):
-        from stack.control.solvers import SolveResult
-
-        self.calls.append((w0.copy(), p.copy()))
-        return SolveResult(w0.copy(), lam_x0.copy(), lam_g0.copy(), 1, "recorded", True)
-
-
-def test_the_rows_at_the_guess_are_those_of_g_and_keep_each_bodys_nearest_discs():
+def test_the_rows_at_the_guess_are_those_of_g_and_keep_each_bodys_nearest_discs(recorder):
     """A car (more discs than a body has slots) alongside the rig: the slacks lifted from the joined rows are those a
     full evaluation of the rows asks for, and each body's slots hold its nearest discs."""
     import casadi as ca
@@ -107,7 +94,6 @@ def test_the_rows_at_the_guess_are_those_of_g_and_keep_each_bodys_nearest_discs(
     ctrl = NmpcTracker(ref, P, cfg, field, moving=(car,))
     ocp, lay = ctrl._ocp, ctrl._ocp.layout
     rows_of = ca.Function("g", [ocp.w, ocp.p], [ocp.g])
-    recorder = _Recorder()
     ctrl._backend = recorder
     for t in (0.0, 0.1, 0.2):
         ctrl.step(t, ref.state_at(t) + np.array([0.0, 0.15, 0.0, 0.0]))  # pushed towards the car
