@@ -26,10 +26,12 @@ from stack.planning.primitives import drive
 from stack.planning.safety import SafetyChecker
 
 PULLS = (3.0, 5.0, 7.0)
-"""How far forward [m] the car pulls before it reverses onto the line: a trailer's length or so straightens the
-trailer; further costs travel."""
+"""How far forward [m] the car pulls before it reverses onto the line, shortest first (each costs twice its length).
+With 2.5 and 4.5 m and a 3 m look-ahead the trailer ended 1.6-2.4 m beside the line, outside the line connection's
+corridor, and the worst start still took 1529 expansions (measured)."""
 LOOK = 6.0
-"""The forward pursuit's look-ahead along the line [m]."""
+"""The forward pursuit's look-ahead along the line [m]: long, so the car turns onto the line gently and the trailer,
+which cuts inside the car's path, is not swung out."""
 PULL_AFTER = 300
 """The connection is tried only once a search has expanded this many nodes: a pull-out is a detour of twice the
 pull, so where the search finds its way in reverse soon it should (tried from the first expansion on, the median
