@@ -28,10 +28,11 @@ ROOT = Path(__file__).resolve().parent.parent
 MINIMAL = ROOT / "tests" / "data" / "minimal.yaml"
 
 
-def short_scenario(tmp_path: Path) -> Path:
-    """The minimal scenario cut to 2 s of simulated time per run (20 ticks): enough to stream, quick to run."""
+def short_scenario(tmp_path: Path, seconds: float = 2.0) -> Path:
+    """The minimal scenario cut to ``seconds`` of simulated time per run (10 ticks a second): enough to stream, quick
+    to run."""
     path = tmp_path / "short.yaml"
-    path.write_text(MINIMAL.read_text(encoding="utf-8") + "sim: {time_limit: 2.0}\n", encoding="utf-8")
+    path.write_text(MINIMAL.read_text(encoding="utf-8") + f"sim: {{time_limit: {seconds}}}\n", encoding="utf-8")
     return path
 
 
@@ -87,7 +88,9 @@ def read_until(proc: subprocess.Popen, prefix: str, seen: list[str], timeout: fl
 
 def test_serve_and_foxglove_stream_the_run_and_stay_up_while_it_lingers(tmp_path, foxglove_client, rrd_rows):
     out, web_port = tmp_path / "run", free_port()
-    proc = subprocess.Popen([sys.executable, "-m", "stack.cli", str(short_scenario(tmp_path)), "--out", str(out),
+    # 8 s (80 ticks): long enough for a subscription that lands after the closed loop's first tick, under load, to
+    # see more of it than its last message (a 2 s run was outpaced in a fresh clone's CI: one tick arrived).
+    proc = subprocess.Popen([sys.executable, "-m", "stack.cli", str(short_scenario(tmp_path, 8.0)), "--out", str(out),
                              "--serve", str(web_port), "--foxglove", "0", "--linger", "120"],
                             cwd=ROOT, env=headless_env(), stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
@@ -140,8 +143,8 @@ def test_serve_and_foxglove_stream_the_run_and_stay_up_while_it_lingers(tmp_path
     assert all(got[topic][-1] == last[topic] for topic in mcap_topics)  # up to each one's last message
     # It watched the run, not only the latched end: more than the one message a late subscriber is sent. How many
     # depends on how soon its subscription lands (the channel is advertised at the closed loop's first tick, and
-    # a short run's 20 ticks can outpace it: 7 of them arrived once under load).
+    # a 2 s run's 20 ticks outpaced it under load: 7 of them arrived once, and once only the last).
     # (A subscriber may get a channel's latest message twice: once live, once latched.)
     times = [t for t, _ in got["/closed_loop/state"]]
-    assert len(set(times)) >= 2 and times == sorted(times)
+    assert len(set(times)) >= 2 and times == sorted(times), (len(times), sorted(set(times))[:3])
     assert_whole_files(out)
