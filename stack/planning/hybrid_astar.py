@@ -38,7 +38,7 @@ from stack.planning.search import Budget, Path, SearchEnd, best_first
 from stack.planning.curve_length import CurveLength
 from stack.planning.line_shot import LOOK_AHEADS, LineKernel, line_shot
 from stack.planning.primitives import holds_virtual_steer
-from stack.planning.pull_shot import PULL_AFTER, pull_shot
+from stack.planning.pull_shot import PULL_AFTER, PullTries, pull_shot
 from stack.planning.shot import goal_shot, shot_due, shot_kernel, shot_lengths, shot_radii
 
 
@@ -72,6 +72,8 @@ class HybridSpace:
     """The CasADi rollout of the goal connection along the goal's line (None when ``cfg.line_shot`` is off)."""
     score_args: tuple
     """Every argument of :func:`~stack.planning.score_kernel.score_children` after the parent's, gathered once."""
+    pull_tries: PullTries
+    """The pull-out connections this search may still try (local to it)."""
 
     def key(self, node: Node) -> tuple[int, int, int, int]:
         """The node's closed-set cell."""
@@ -90,7 +92,8 @@ class HybridSpace:
         if shot is None and self.line_kernel is not None:
             shot = line_shot(node.state, g, self.cfg.speed, self.cfg.sample_dt, self.safety, p, self.line_kernel)
             if shot is None and self.cfg.allow_forward and self.cfg.pull_shot and expansions > PULL_AFTER:
-                shot = pull_shot(node.state, g, self.cfg.speed, self.cfg.sample_dt, self.safety, p, self.line_kernel)
+                shot = pull_shot(node.state, g, self.cfg.speed, self.cfg.sample_dt, self.safety, p, self.line_kernel,
+                                 self.pull_tries)
         if shot is None:
             return None
         self.log.add(shot[0][None], np.zeros(1, dtype=bool))
@@ -166,7 +169,7 @@ def plan_hybrid_astar(world: MapContext, vehicle: VehicleParams, start: StartPos
                         else None,
                         (cost_weights(cfg), p.hitch_offset, p.trailer_wheelbase, cell_resolutions(cfg),
                          goal_test.region, heuristic.cost2d, heuristic.origin[0], heuristic.origin[1],
-                         heuristic.resolution))
+                         heuristic.resolution), PullTries())
     root = Node(x0, -1, 0.0, 0.0, 0, x0[None], np.zeros((0, 2)), cell_key(x0, cfg, p))
     end = best_first(space, root, priority(0.0, h0, cfg), Budget(cfg.max_expansions, cfg.time_budget, clock, t0))
     if end.path is not None:

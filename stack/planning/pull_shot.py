@@ -37,9 +37,27 @@ PULL_AFTER = 300
 pull, so where the search finds its way in reverse soon it should (tried from the first expansion on, the median
 plan with both gears on the perpendicular grid of bench/planner.py grew from 21.4 to 26.3 m; from the 300th on it
 stays 21.4 m, and the worst start there takes 302 expansions instead of 858; measured with the search alone)."""
+PULL_TRIES = 40
+"""At most this many are tried per search (each about 10 ms): where the first dozens from the bay's depth fail,
+the rest mostly fail too, and on a 3.5 m trailer facing away from the bay unlimited tries took one search past its
+10 s budget (measured)."""
 BEHIND, AHEAD = 1.0, 3.0
 """Tried from trailer axles at most this far past the goal along its line and at most this far before it [m] (and
 within the line connection's lateral and heading corridor): where the trailer has reached the bay's depth."""
+
+
+class PullTries:
+    """How many pull-out connections one search may still try (:data:`PULL_TRIES`; local to that search)."""
+
+    def __init__(self, limit: int = PULL_TRIES) -> None:
+        self.left = limit
+
+    def take(self) -> bool:
+        """Use up one try; False when none is left."""
+        if self.left <= 0:
+            return False
+        self.left -= 1
+        return True
 
 
 def pull_due(tx: float, ty: float, yaw: float, goal: tuple[float, float, float]) -> bool:
@@ -69,16 +87,17 @@ def pull_rollout(x0: np.ndarray, goal: tuple[float, float, float], speed: float,
 
 
 def pull_shot(x0: np.ndarray, goal: Goal, speed: float, dt: float, safety: SafetyChecker, p: VehicleParams,
-              kernel: LineKernel | None = None) -> tuple[np.ndarray, np.ndarray] | None:
+              kernel: LineKernel | None = None, tries: PullTries | None = None) -> tuple[np.ndarray, np.ndarray] | None:
     """Pull forward from ``x0``, then reverse onto the goal's line to the goal: ``(x[S+1, 4], u[S, 2])`` or None.
 
-    Tried only from the corridor of :func:`pull_due`. One forward rollout to the longest pull; each pull's prefix
+    Tried only from the corridor of :func:`pull_due`, and while ``tries`` has one left (each try from the corridor
+    uses one up). One forward rollout to the longest pull; each pull's prefix
     must pass the safety checks, and the line connection from its end must reach the goal
     (:func:`~stack.planning.line_shot.line_shot`).
     """
     target = (goal.x, goal.y, goal.yaw)
     tx, ty = trailer_axle_xy(*np.asarray(x0, dtype=float).tolist(), p, math)
-    if not pull_due(tx, ty, float(x0[3]), target):
+    if not pull_due(tx, ty, float(x0[3]), target) or (tries is not None and not tries.take()):
         return None
     ends = [int(math.ceil(d / (speed * dt))) for d in PULLS]
     xs, us, _ = pull_rollout(x0, target, speed, dt, ends[-1], p)

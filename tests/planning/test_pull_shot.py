@@ -85,3 +85,14 @@ def test_the_pull_out_cuts_the_worst_start_facing_away_from_the_bay_and_is_switc
         assert cfg.allow_forward
         counts[on] = plan_hybrid_astar(world, sc.vehicle, start, sc.goal, cfg).stats.expansions
     assert counts[True] < 0.75 * counts[False], counts
+
+
+def test_a_search_tries_at_most_its_budget_and_only_tries_from_the_corridor_use_it_up():
+    from stack.planning.pull_shot import PullTries
+
+    safety, kernel = _checker(), LineKernel.build(P, 0.1, len(LOOK_AHEADS))
+    tries = PullTries(1)
+    outside = state_from_trailer(0.0, 3.0, GOAL.yaw, 0.0, P)
+    assert pull_shot(outside, GOAL, 1.0, 0.1, safety, P, kernel, tries) is None and tries.left == 1
+    assert pull_shot(_askew(), GOAL, 1.0, 0.1, safety, P, kernel, tries) is not None and tries.left == 0
+    assert pull_shot(_askew(), GOAL, 1.0, 0.1, safety, P, kernel, tries) is None  # none left
