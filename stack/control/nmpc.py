@@ -324,7 +324,9 @@ class NmpcTracker:
                 rows = self._join_moving(p, moving, w0, rows)
             # Slacks where the rows at the guess need them: an interior-point start with slacks at their bound
             # where the rows are violated is the worst case for IPOPT; where the rows hold they cost nothing.
-            # The rows are the affine models' values at the guess, exact there: no evaluation of g is needed.
+            # The rows are the affine models' values at the guess, exact there: no evaluation of g is needed (the
+            # last stage's rows are on the model's next state, which equals the guess's last state: every warm
+            # start rolls its tail out through the model).
             w0[self._ocp.layout.s] = np.maximum(-rows, 0.0)
         return self._backend.solve(w0, lam_x0, lam_g0, p)
 
