@@ -24,9 +24,8 @@ import math
 import sys
 from pathlib import Path
 
-import yaml
-
 import numpy as np
+import yaml
 
 from stack.core.moving import moving_clearances, touched
 from stack.core.records import RunResult
