@@ -12,6 +12,7 @@ plus the L1 price of the clearance slacks. Nothing here knows about a particular
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -157,6 +158,12 @@ class _Stage:
     interpolant: ca.Function | None
     hitch_limit: float
     moving_slots: int
+    tracking: ca.Function | None = None
+    """:func:`_tracking_function`, once built."""
+    clearance: ca.Function | None = None
+    """:func:`_clearance_function`, once built (with a cover)."""
+    moving: ca.Function | None = None
+    """:func:`_moving_function`, once built (with moving slots)."""
 
     def view(self, name: str):
         return self.params.view(self.p, name)
@@ -165,15 +172,26 @@ class _Stage:
         return float(np.sqrt(getattr(self.cfg, name)))
 
 
-def _tracking_residuals(st: _Stage, z, k: int, scale: float) -> list:
-    """Trailer axle position and yaw, car position and yaw, against reference stage ``k``."""
+def _tracking_function(st: _Stage) -> ca.Function:
+    """``(z[4], x_ref[4]) -> [6]``: trailer axle position and yaw, car position and yaw, against the reference.
+
+    Each per-stage term is one Function built once and called on every stage's symbols, which CasADi inlines in
+    C++: building the same expressions stage by stage in Python took most of the problem's build (measured).
+    """
     veh, cm = st.vehicle, casadi_math()
-    xr = st.view("x_ref")[:, k]
+    z, xr = ca.SX.sym("z", 4), ca.SX.sym("x_ref", 4)
     tx, ty = trailer_axle_xy(z[0], z[1], z[2], z[3], veh, cm)
     rtx, rty = trailer_axle_xy(xr[0], xr[1], xr[2], xr[3], veh, cm)
-    wt, wy, wc, wcy = (scale * st.weight(n) for n in ("w_trailer_pos", "w_trailer_yaw", "w_car_pos", "w_car_yaw"))
-    return [wt * (tx - rtx), wt * (ty - rty), wy * (z[3] - xr[3]), wc * (z[0] - xr[0]), wc * (z[1] - xr[1]),
-            wcy * (z[2] - xr[2])]
+    wt, wy, wc, wcy = (st.weight(n) for n in ("w_trailer_pos", "w_trailer_yaw", "w_car_pos", "w_car_yaw"))
+    r = ca.vertcat(wt * (tx - rtx), wt * (ty - rty), wy * (z[3] - xr[3]), wc * (z[0] - xr[0]),
+                   wc * (z[1] - xr[1]), wcy * (z[2] - xr[2]))
+    return ca.Function("tracking_residuals", [z, xr], [r])
+
+
+def _tracking_residuals(st: _Stage, z, k: int, scale: float) -> list:
+    """:func:`_tracking_function` against reference stage ``k``, scaled by ``scale``."""
+    r = scale * st.tracking(z[:4], st.view("x_ref")[:, k])
+    return [r[i] for i in range(r.shape[0])]
 
 
 def _input_residuals(st: _Stage, z, u, k: int) -> list:
@@ -205,24 +223,42 @@ def _clearance_rows(b: NlpBuilder, st: _Stage, x, s, k: int) -> None:
     degenerate when both rows were active. A small quadratic on the slacks beside the L1 price keeps the
     Gauss-Newton Hessian positive definite in every direction, which the active-set QP needs.
     """
-    cfg, cover = st.cfg, st.cover
+    cover = st.cover
+    shift, relax = st.view("shift")[:, k], st.view("relax")[:, k]
     if st.interpolant is not None:
+        rows = st.clearance(x, shift, relax)
+    else:
+        rows = st.clearance(x, st.view("clearance")[:, k * cover.count:(k + 1) * cover.count], shift, relax)
+    if st.moving_slots:
+        count = st.moving_slots
+        rows = st.moving(x, st.view("moving")[:, 2 * k * count:2 * (k + 1) * count], rows)
+    b.rows("clearance", rows + s, 0.0, INF)
+
+
+def _clearance_function(st: _Stage) -> ca.Function:
+    """Both bodies' static row terms at one stage: ``(x[4], affine[3, D], shift[2], relax[2]) -> [2]`` with the
+    affine disc models, ``(x[4], shift[2], relax[2]) -> [2]`` with the interpolated field."""
+    cfg, cover = st.cfg, st.cover
+    x, shift, relax = ca.SX.sym("x", 4), ca.SX.sym("shift", 2), ca.SX.sym("relax", 2)
+    if st.interpolant is not None:
+        models = []
+
         def measure(j, px, py):
             return st.interpolant(ca.vertcat(px, py))
     else:
-        affine = st.view("clearance")[:, k * cover.count:(k + 1) * cover.count]
+        affine = ca.SX.sym("affine", 3, cover.count)
+        models = [affine]
 
         def measure(j, px, py):
             return affine[0, j] * px + affine[1, j] * py + affine[2, j]
     gaps = disc_gaps(x, cover, st.vehicle, cfg.clearance_margin, measure)
-    rows = body_soft_min(gaps, cover, st.view("shift")[:, k], cfg.clearance_sharpness) + st.view("relax")[:, k]
-    if st.moving_slots:
-        rows = _joined_with_moving(st, x, k, rows)
-    b.rows("clearance", rows + s, 0.0, INF)
+    rows = body_soft_min(gaps, cover, shift, cfg.clearance_sharpness) + relax
+    return ca.Function("stage_clearance", [x, *models, shift, relax], [rows])
 
 
-def _joined_with_moving(st: _Stage, z, k: int, static):
-    """Each body's row term ``static[2]`` soft-min joined with its soft-min gap to its predicted moving discs.
+def _moving_function(st: _Stage) -> ca.Function:
+    """``(z[4], discs[3, 2 K], static[2]) -> [2]``: each body's row term ``static`` soft-min joined with its soft-min
+    gap to its K predicted moving discs (the car's K, then the trailer's).
 
     One row per body for both kinds, not rows of their own: the QP keeps its size and sparsity (the same stage
     variables enter), so moving obstacles cost function evaluations only. The log-sum-exp of a union is the
@@ -239,7 +275,7 @@ def _joined_with_moving(st: _Stage, z, k: int, static):
     shift, so its derivatives are exact whichever term the minimum picks.
     """
     count, sharp, cm = st.moving_slots, st.cfg.clearance_sharpness, casadi_math()
-    discs = st.view("moving")[:, 2 * k * count:2 * (k + 1) * count]  # [3, 2 K]: the car's K, then the trailer's
+    z, discs, static = ca.SX.sym("z", 4), ca.SX.sym("discs", 3, 2 * count), ca.SX.sym("static", 2)
     # One call over all slots as vectors: the bodies' frames (the trailer axle, the sines) are built once per stage,
     # not once per disc; each body's gaps to the other body's slots are left out of the graph.
     both = body_point_gaps(z[0], z[1], z[2], z[3], discs[0, :].T, discs[1, :].T, st.vehicle, cm)
@@ -248,7 +284,7 @@ def _joined_with_moving(st: _Stage, z, k: int, static):
         own = range(body * count, (body + 1) * count)
         gaps = [both[body][j] - discs[2, j] for j in own]
         out.append(_stable_soft_min([static[body], _stable_soft_min(gaps, sharp)], sharp))
-    return ca.vertcat(*out)
+    return ca.Function("moving_join", [z, discs, static], [ca.vertcat(*out)])
 
 
 def _stable_soft_min(values: list, sharpness: float):
@@ -310,6 +346,9 @@ def build_tracking_ocp(vehicle: VehicleParams, cfg: ControllerConfig, cover: Dis
     p = ca.SX.sym("p", params.size)
     st = _Stage(vehicle, cfg, params, p, stage_model(vehicle, cfg.dt, cfg.substeps), cover, interp,
                 hitch_limit(vehicle), moving_slots)
+    st = dataclasses.replace(st, tracking=_tracking_function(st),
+                             clearance=_clearance_function(st) if use_clearance else None,
+                             moving=_moving_function(st) if moving_slots else None)
     b = NlpBuilder()
     z = b.variable("z", NZ, -INF, INF)
     b.rows("dyn", z - ca.vertcat(st.view("x0"), st.view("steer0")), 0.0, 0.0)

@@ -31,6 +31,24 @@ from stack.planning.line_shot import LineKernel
 from stack.planning.primitives import STEER_TOLERANCE, Rollout, primitive_steer_range, reverse_command
 
 
+def _drive_step(p: VehicleParams, dt: float) -> ca.Function:
+    """One sample at virtual steer ``delta_t`` and trailer speed ``v_t`` (``active`` 0 stands still):
+    ``(x[4], delta_t, v_t, active, peak) -> (x+, u[2], peak+)``, ``peak`` the largest front steer asked for.
+
+    One Function called on every sample's symbols, which CasADi inlines in C++ (built in Python sample by sample,
+    the kernel's build cost every run a quarter of a second, measured).
+    """
+    m = casadi_math()
+    x, delta_t, v_t, active, peak = (ca.SX.sym(n, k) for n, k in (("x", 4), ("delta_t", 1), ("v_t", 1),
+                                                                  ("active", 1), ("peak", 1)))
+    v_r, steer = reverse_command(x[2] - x[3], v_t, delta_t, p, m)
+    v_r = active * v_r
+    peak_next = ca.fmax(peak, active * ca.fabs(steer))
+    steer = m.clip(steer, -p.max_steer, p.max_steer)
+    return ca.Function("drive_step", [x, delta_t, v_t, active, peak],
+                       [hold_vector(x, v_r, steer, dt, p, m), ca.vertcat(v_r, steer), peak_next])
+
+
 @dataclass(frozen=True, slots=True)
 class DriveKernel:
     """``width`` branches of ``chunk`` samples each per call, under per-sample virtual steer and speed."""
@@ -59,16 +77,12 @@ class DriveKernel:
         m = casadi_math()
         x0 = ca.SX.sym("x0", 4)
         delta_t, v_t, active = ca.SX.sym("delta_t", chunk), ca.SX.sym("v_t", chunk), ca.SX.sym("active", chunk)
+        step = _drive_step(p, dt)
         x, xs, us, peak = x0, [], [], ca.SX(0.0)
         for k in range(chunk):
-            hitch = x[2] - x[3]
-            v_r, steer = reverse_command(hitch, v_t[k], delta_t[k], p, m)
-            v_r = active[k] * v_r
-            peak = ca.fmax(peak, active[k] * ca.fabs(steer))
-            steer = m.clip(steer, -p.max_steer, p.max_steer)
-            x = hold_vector(x, v_r, steer, dt, p, m)
+            x, u, peak = step(x, delta_t[k], v_t[k], active[k], peak)
             xs.append(x)
-            us.append(ca.vertcat(v_r, steer))
+            us.append(u)
         one = ca.Function("drive", [x0, delta_t, v_t, active], [ca.horzcat(*xs), ca.horzcat(*us), peak])
         steers, speed = ca.SX.sym("delta_t", width), ca.SX.sym("v_t")
         branches = [one(x0, ca.repmat(steers[j], chunk, 1), ca.repmat(speed, chunk, 1), ca.DM.ones(chunk))
@@ -159,12 +173,14 @@ class ForwardKernel:
         m = casadi_math()
         steer = np.linspace(p.max_steer, -p.max_steer, count)
         x0, speed = ca.SX.sym("x0", 4), ca.SX.sym("speed")
+        x, v, delta_f = ca.SX.sym("x", 4), ca.SX.sym("v"), ca.SX.sym("steer")
+        step = ca.Function("hold_step", [x, v, delta_f], [hold_vector(x, v, delta_f, dt, p, m)])  # see _drive_step
         cols, inputs = [], []
         for delta in steer:
             x = x0
             cols.append(x0)
             for _ in range(steps):
-                x = hold_vector(x, speed, float(delta), dt, p, m)
+                x = step(x, speed, float(delta))
                 cols.append(x)
                 inputs.append(ca.vertcat(speed, float(delta)))
         f = ca.Function("forward", [x0, speed], [ca.horzcat(*cols), ca.horzcat(*inputs)])

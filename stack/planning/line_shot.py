@@ -99,6 +99,26 @@ def pursuit(x, goal, look, speed: float, dt: float, p: VehicleParams, m: Any = N
     return v_t, delta_t, remaining
 
 
+def _pursuit_step(p: VehicleParams, dt: float) -> ca.Function:
+    """One sample of :func:`pursuit` driven: ``(x[4], goal[4], look, speed, peak) -> (x+, u[2], peak+)``, with
+    ``peak`` the largest front steer asked for while moving.
+
+    One Function called on every sample's symbols (CasADi inlines the call in C++): the same expressions built
+    sample by sample in Python took most of the kernel's build, which every run pays (measured).
+    """
+    m = casadi_math()
+    x, goal, look, speed, peak = ca.SX.sym("x", 4), ca.SX.sym("goal", 4), ca.SX.sym("look"), ca.SX.sym("speed"), \
+        ca.SX.sym("peak")
+    v_t, delta_t, _ = pursuit(ca.vertsplit(x), ca.vertsplit(goal), look, speed, dt, p, m)
+    hitch = x[2] - x[3]
+    v_r = rear_speed_for_trailer_speed(-v_t, hitch, delta_t, m)
+    steer = steer_for_virtual(hitch, delta_t, p, m)
+    peak_next = ca.fmax(peak, ca.if_else(v_t > 0.0, ca.fabs(steer), 0.0))
+    steer = m.clip(steer, -p.max_steer, p.max_steer)
+    return ca.Function("pursuit_step", [x, goal, look, speed, peak],
+                       [hold_vector(x, v_r, steer, dt, p, m), ca.vertcat(v_r, steer), peak_next])
+
+
 @dataclass(frozen=True, slots=True)
 class LineKernel:
     """:func:`line_rollout` of ``width`` look-aheads, ``chunk`` samples per CasADi call."""
@@ -120,19 +140,14 @@ class LineKernel:
         m = casadi_math()
         x0, goal, look, speed = ca.SX.sym("x0", 4, width), ca.SX.sym("goal", 4), ca.SX.sym("look", width), \
             ca.SX.sym("speed")
+        step = _pursuit_step(p, dt)
         xs, us, peaks = [], [], []
         for j in range(width):
             x, peak = x0[:, j], ca.SX(0.0)
             for _ in range(chunk):
-                v_t, delta_t, _ = pursuit(ca.vertsplit(x), ca.vertsplit(goal), look[j], speed, dt, p, m)
-                hitch = x[2] - x[3]
-                v_r = rear_speed_for_trailer_speed(-v_t, hitch, delta_t, m)
-                steer = steer_for_virtual(hitch, delta_t, p, m)
-                peak = ca.fmax(peak, ca.if_else(v_t > 0.0, ca.fabs(steer), 0.0))
-                steer = m.clip(steer, -p.max_steer, p.max_steer)
-                x = hold_vector(x, v_r, steer, dt, p, m)
+                x, u, peak = step(x, goal, look[j], speed, peak)
                 xs.append(x)
-                us.append(ca.vertcat(v_r, steer))
+                us.append(u)
             peaks.append(peak)
         f = ca.Function("line_shot", [x0, goal, look, speed], [ca.horzcat(*xs), ca.horzcat(*us), ca.horzcat(*peaks)])
         return LineKernel(BufferedFunction(f if code is None else code.function("search_line_shot", f)), width, chunk,
