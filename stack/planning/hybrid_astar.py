@@ -38,7 +38,7 @@ from stack.planning.search import Budget, Path, SearchEnd, best_first
 from stack.planning.curve_length import CurveLength
 from stack.planning.line_shot import LOOK_AHEADS, LineKernel, line_shot
 from stack.planning.primitives import holds_virtual_steer
-from stack.planning.pull_shot import PULL_AFTER, PullTries, pull_shot
+from stack.planning.pull_shot import PULL_AFTER, PullTries, connection_cost, pull_shot
 from stack.planning.shot import goal_shot, shot_due, shot_kernel, shot_lengths, shot_radii
 
 
@@ -82,7 +82,8 @@ class HybridSpace:
     def connect(self, nodes: list[Node], idx: int, expansions: int) -> Path | None:
         """A reverse Dubins connection from ``nodes[idx]`` to the goal when one is due, else one along the goal's line
         (:mod:`~stack.planning.line_shot`, when ``cfg.line_shot``), else, with both gears, a pull forward and one
-        along the line (:mod:`~stack.planning.pull_shot`), if it is safe."""
+        along the line (:mod:`~stack.planning.pull_shot`), if it is safe. A pull-out is held back, not returned
+        (:meth:`settle`), and a later connection is returned only where it is cheaper than the one held."""
         node, p, g = nodes[idx], self.vehicle, self.goal.goal
         tx, ty = trailer_axle_xy(*node.state.tolist(), p, math)
         if not shot_due(expansions, math.hypot(tx - g.x, ty - g.y), self.cfg):
@@ -91,15 +92,23 @@ class HybridSpace:
                          kernel=self.shot_kernel, shortest=self.shot_lengths)
         if shot is None and self.line_kernel is not None:
             shot = line_shot(node.state, g, self.cfg.speed, self.cfg.sample_dt, self.safety, p, self.line_kernel)
-            if shot is None and self.cfg.allow_forward and self.cfg.pull_shot and expansions > PULL_AFTER:
-                shot = pull_shot(node.state, g, self.cfg.speed, self.cfg.sample_dt, self.safety, p, self.line_kernel,
-                                 self.pull_tries)
+        pulled = False
+        if shot is None and self.line_kernel is not None and self.cfg.allow_forward and self.cfg.pull_shot \
+                and expansions > PULL_AFTER:
+            shot = pull_shot(node.state, g, self.cfg.speed, self.cfg.sample_dt, self.safety, p, self.line_kernel,
+                             self.pull_tries)
+            pulled = True
         if shot is None:
             return None
         self.log.add(shot[0][None], np.zeros(1, dtype=bool))
         path = join_branches(nodes, Node(shot[0][-1], idx, node.g, 0.0, -1, shot[0], shot[1],
                                               cell_key(shot[0][-1], self.cfg, p)))
-        return path if self.goal.accept(path) else None
+        if not self.goal.accept(path):
+            return None
+        if pulled:
+            self.pull_tries.hold(path, self._cost(path), expansions)
+            return None
+        return self._cheaper(path)
 
     def children(self, nodes: list[Node], idx: int) -> Iterator[tuple[Node, float]]:
         """The admissible branches of ``nodes[idx]`` with a finite cost-to-go, each with its priority."""
@@ -122,7 +131,19 @@ class HybridSpace:
         if not child.in_goal:
             return None
         path = join_branches(nodes, child)
-        return path if self.goal.accept(path) else None
+        return self._cheaper(path) if self.goal.accept(path) else None
+
+    def _cost(self, path: Path) -> float:
+        """What ``path`` costs from the start, as pull-outs are compared (:func:`~stack.planning.pull_shot.connection_cost`)."""
+        return connection_cost(path[1], self.cfg.sample_dt, 0, self.cfg.forward_penalty, self.cfg.gear_change_penalty)
+
+    def _cheaper(self, path: Path) -> Path:
+        """``path``, or the pull-out held back where that is cheaper."""
+        return path if self.pull_tries.held is None else self.pull_tries.cheaper(path, self._cost(path))
+
+    def settle(self, priority: float, expansions: int) -> Path | None:
+        """The pull-out connection held back, once it is due (:meth:`~stack.planning.pull_shot.PullTries.due`)."""
+        return self.pull_tries.due(priority, expansions)
 
 
 def invalid_ends(checker: FootprintChecker, x0: np.ndarray, hitch: float, goal: Goal,

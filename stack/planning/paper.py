@@ -114,6 +114,10 @@ class PaperSpace:
         """The path to ``child`` when its trailer ends inside the goal tolerance."""
         return join_branches(nodes, child) if in_goal(child.state, self.goal, self.vehicle) else None
 
+    def settle(self, priority: float, expansions: int) -> None:
+        """None: the paper's search holds nothing back."""
+        return None
+
 
 def plan_paper(world: MapContext, vehicle: VehicleParams, start: StartPose, goal: Goal, cfg: PlannerConfig,
                clock: Callable[[], float] = time.perf_counter) -> Plan:

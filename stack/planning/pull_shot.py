@@ -8,8 +8,9 @@ the trailer in the bay, a median 21 degrees off the goal's heading and 0.65 m fr
 (measured). Pulling forward lets the car straighten the trailer, which follows it (forward, a trailer is stable),
 and gives the line connection the travel it needs. The car's rear axle pursues the goal's line forward for each of
 :data:`PULLS`; the first pull after which the line connection stops at the goal, and whose forward leg passes the
-safety checks, is returned. It costs length (twice the pull), so the search tries it only once it has been at work
-for a while (:data:`PULL_AFTER`).
+safety checks, is the connection. It costs length (twice the pull), so the search tries it only once it has been at
+work for a while (:data:`PULL_AFTER`), and holds it back a while longer in case it finds a cheaper way in
+(:class:`PullTries`).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from stack.core.vehicle import VehicleParams
 from stack.planning.line_shot import LATERAL, YAW, LineKernel, line_coordinates, line_shot
 from stack.planning.primitives import drive
 from stack.planning.safety import SafetyChecker
+from stack.planning.search import Path
 
 PULLS = (3.0, 5.0, 7.0)
 """How far forward [m] the car pulls before it reverses onto the line, shortest first (each costs twice its length).
@@ -41,23 +43,71 @@ PULL_TRIES = 40
 """At most this many are tried per search (each about 10 ms): where the first dozens from the bay's depth fail,
 the rest mostly fail too, and on a 3.5 m trailer facing away from the bay unlimited tries took one search past its
 10 s budget (measured)."""
+PULL_GRACE = 600
+"""Expansions a pull-out found is held back at most while the search looks for a cheaper way in
+(:class:`PullTries`): the search alone found the shorter plans of the perpendicular grid's and the aisle's hard
+starts 90-560 expansions after the first pull-out (measured)."""
+PULL_HOLD_UNTIL = 1000
+"""Nor past this expansion: held from the 780th, ``three_point``'s worst start took 1.2 s with the whole grace, and
+a start facing away from the bay is to plan within 1 s (measured, bench/planner.py's grid)."""
 BEHIND, AHEAD = 1.0, 3.0
 """Tried from trailer axles at most this far past the goal along its line and at most this far before it [m] (and
 within the line connection's lateral and heading corridor): where the trailer has reached the bay's depth."""
 
 
 class PullTries:
-    """How many pull-out connections one search may still try (:data:`PULL_TRIES`; local to that search)."""
+    """How many pull-out connections one search may still try (:data:`PULL_TRIES`), and the cheapest one found,
+    held back while the search looks on for a cheaper way in (local to that search).
 
-    def __init__(self, limit: int = PULL_TRIES) -> None:
-        self.left = limit
+    A pull-out found at the 300th expansion was often twice as long as what the search alone found a few hundred
+    expansions later (the aisle's starts: 28.6-34.6 m against 16.5-20.9 m, measured), so it is returned only once
+    :data:`PULL_GRACE` expansions have passed (at the latest at the :data:`PULL_HOLD_UNTIL`-th) or the search ends,
+    unless the search finds a cheaper path first. Paths are compared by :func:`connection_cost` from the start:
+    the search's own cost-to-come also prices the steering and the proximity of obstacles, which a connection's
+    samples do not carry, and that bias kept the pull-outs in a narrow bay (measured).
+    """
+
+    def __init__(self, limit: int = PULL_TRIES, grace: int = PULL_GRACE, until: int = PULL_HOLD_UNTIL) -> None:
+        self.left, self.grace, self.until = limit, grace, until
+        self.held: Path | None = None
+        self.cost, self.since = math.inf, 0
 
     def take(self) -> bool:
-        """Use up one try; False when none is left."""
-        if self.left <= 0:
+        """Use up one try; False when none is left or one is held (while one is held, the search's time goes to
+        the search: a try costs about ten expansions, and trying on doubled the worst start's time, measured)."""
+        if self.left <= 0 or self.held is not None:
             return False
         self.left -= 1
         return True
+
+    def hold(self, path: Path, cost: float, expansions: int) -> None:
+        """Keep ``path`` of ``cost`` (:func:`connection_cost` from the start), found at the ``expansions``-th, if it
+        is the cheapest so far."""
+        if cost < self.cost:
+            self.since = expansions if self.held is None else self.since
+            self.held, self.cost = path, cost
+
+    def cheaper(self, path: Path, cost: float) -> Path:
+        """``path`` of ``cost``, or the held one where that is cheaper."""
+        return self.held if self.held is not None and self.cost < cost else path
+
+    def due(self, priority: float, expansions: int) -> Path | None:
+        """The held path once its grace is up, or when the search is over (``priority`` ``inf``); else None."""
+        if self.held is None or (priority < math.inf and expansions - self.since < self.grace
+                                 and expansions < self.until):
+            return None
+        return self.held
+
+
+def connection_cost(u: np.ndarray, dt: float, gear: int, forward_penalty: float, gear_change_penalty: float) -> float:
+    """The travel and gear changes of inputs ``u[S, 2]`` held ``dt`` each, from a node in ``gear`` (0: the start),
+    priced as the search prices them (:func:`~stack.planning.cost.branch_cost` without its steering and proximity
+    terms)."""
+    v = np.asarray(u, dtype=float)[:, 0]
+    moving = np.sign(v[v != 0.0])
+    travel = float(np.sum(np.abs(v) * np.where(v > 0.0, forward_penalty, 1.0)) * dt)
+    gears = np.concatenate(([gear], moving)) if gear != 0 else moving
+    return travel + gear_change_penalty * float(np.count_nonzero(np.diff(gears)))
 
 
 def pull_due(tx: float, ty: float, yaw: float, goal: tuple[float, float, float]) -> bool:

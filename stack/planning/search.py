@@ -33,6 +33,11 @@ class Space(Protocol):
     def arrive(self, nodes: list, child) -> Path | None:
         """The goal test of a new ``child`` (already in ``nodes``): the path ending there, or None."""
 
+    def settle(self, priority: float, expansions: int) -> Path | None:
+        """A path the space holds back (a costly connection found earlier, while the search looks for a cheaper
+        one) that the search is to return now, before popping a node of ``priority`` (``inf``: the search is
+        over), after ``expansions``; or None."""
+
 
 @dataclass(frozen=True, slots=True)
 class Budget:
@@ -66,7 +71,8 @@ class SearchEnd:
 
 def best_first(space: Space, start, priority: float, budget: Budget) -> SearchEnd:
     """Pop the lowest priority, skip closed cells, try the goal connection, push the children that improve
-    their cell's cost-to-come (``child.g``), and stop at a path, the budget or an empty queue."""
+    their cell's cost-to-come (``child.g``), and stop at a path, the budget or an empty queue; a path the space
+    holds back (:meth:`Space.settle`) is returned when the space says so, and at the budget or an empty queue."""
     nodes, queue = [start], [(priority, 0)]
     closed: set = set()
     start_key = space.key(start)
@@ -74,8 +80,11 @@ def best_first(space: Space, start, priority: float, budget: Budget) -> SearchEn
     expansions = 0
     while queue:
         if budget.spent(expansions):
-            return SearchEnd(None, "budget", expansions)
-        _, idx = heapq.heappop(queue)
+            return _end(space.settle(math.inf, expansions), "budget", expansions)
+        f, idx = heapq.heappop(queue)
+        held = space.settle(f, expansions)
+        if held is not None:
+            return SearchEnd(held, "found", expansions)
         key = space.key(nodes[idx])
         if key is not None:
             if key in closed:
@@ -96,4 +105,9 @@ def best_first(space: Space, start, priority: float, budget: Budget) -> SearchEn
             if path is not None:
                 return SearchEnd(path, "found", expansions)
             heapq.heappush(queue, (f, len(nodes) - 1))
-    return SearchEnd(None, "unreachable", expansions)
+    return _end(space.settle(math.inf, expansions), "unreachable", expansions)
+
+
+def _end(held: Path | None, reason: str, expansions: int) -> SearchEnd:
+    """The end of a search stopped for ``reason``: the path held back, if the space has one."""
+    return SearchEnd(held, "found", expansions) if held is not None else SearchEnd(None, reason, expansions)

@@ -96,3 +96,55 @@ def test_a_search_tries_at_most_its_budget_and_only_tries_from_the_corridor_use_
     assert pull_shot(outside, GOAL, 1.0, 0.1, safety, P, kernel, tries) is None and tries.left == 1
     assert pull_shot(_askew(), GOAL, 1.0, 0.1, safety, P, kernel, tries) is not None and tries.left == 0
     assert pull_shot(_askew(), GOAL, 1.0, 0.1, safety, P, kernel, tries) is None  # none left
+
+
+def test_a_pull_out_is_held_until_its_grace_is_up_or_the_search_ends_and_a_cheaper_path_wins():
+    from stack.planning.pull_shot import PullTries
+
+    a, b, c = ((np.full((2, 4), v), np.zeros((1, 2))) for v in (1.0, 2.0, 3.0))
+    tries = PullTries(grace=100, until=1000)
+    assert tries.due(math.inf, 0) is None and tries.take()  # nothing held, tries left
+    tries.hold(a, 30.0, 310)
+    assert not tries.take()  # while one is held, no more are tried
+    tries.hold(b, 35.0, 320)  # costlier: not kept
+    assert tries.due(1e9, 409) is None and tries.due(1e9, 410) is a  # grace counted from the first hold
+    assert tries.due(0.0, 350) is None and tries.due(math.inf, 350) is a  # the search is over
+    assert tries.cheaper(c, 29.0) is c and tries.cheaper(c, 31.0) is a
+    tries.hold(b, 20.0, 500)
+    assert tries.cheaper(c, 25.0) is b and tries.due(0.0, 410) is b  # the grace still runs from 310
+    late = PullTries(grace=600, until=1000)
+    late.hold(a, 30.0, 780)
+    assert late.due(0.0, 999) is None and late.due(0.0, 1000) is a  # never held past the 1000th
+
+
+def test_a_connections_cost_is_its_travel_forward_priced_and_its_gear_changes():
+    from stack.planning.pull_shot import connection_cost
+
+    u = np.array([[1.0, 0.2], [1.0, 0.0], [0.0, 0.0], [-0.5, 0.1], [-0.5, 0.0]])
+    # 0.2 m forward at 1.5, 0.1 m in reverse, from a reverse node: two gear changes at 2.0.
+    assert math.isclose(connection_cost(u, 0.1, -1, 1.5, 2.0), 0.2 * 1.5 + 0.1 + 2 * 2.0)
+    assert math.isclose(connection_cost(u, 0.1, 1, 1.5, 2.0), 0.2 * 1.5 + 0.1 + 2.0)
+    assert math.isclose(connection_cost(u, 0.1, 0, 1.5, 2.0), 0.2 * 1.5 + 0.1 + 2.0)  # the start has no gear
+
+
+def test_a_pull_out_held_back_gives_way_to_the_shorter_plan_the_search_finds_later(monkeypatch):
+    """The aisle's own start with both gears: a pull-out is found at the 300th expansion, twice as long as the
+    reverse plan the search alone finds some ninety expansions later (measured); held back, it gives way."""
+    import functools
+
+    import stack.planning.hybrid_astar as hybrid_astar
+    from stack.planning.pull_shot import PullTries
+
+    sc = load(SCENARIOS / "aisle_crossing.yaml")
+    world = MapContext.build(sc.world, sc.vehicle, clearance_cap(sc.vehicle, sc.planner))
+    base = dataclasses.replace(sc.planner, allow_forward=True, time_budget=600.0,
+                               refine=dataclasses.replace(sc.planner.refine, enabled=False))
+
+    def length(cfg):
+        x = plan_hybrid_astar(world, sc.vehicle, sc.start, sc.goal, cfg).x
+        return float(np.sum(np.hypot(*np.diff(x[:, :2], axis=0).T)))
+
+    held, alone = length(base), length(dataclasses.replace(base, pull_shot=False))
+    monkeypatch.setattr(hybrid_astar, "PullTries", functools.partial(PullTries, grace=0))
+    at_once = length(base)
+    assert held == alone and at_once > 1.5 * alone, (held, alone, at_once)

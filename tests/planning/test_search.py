@@ -4,6 +4,7 @@ the stop test, an empty queue, the goal connection and the goal test."""
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass, field
 
 import pytest
@@ -28,15 +29,27 @@ class Line:
     size: int = 10
     closed_set: bool = True
     connect_at: int | None = None
+    held_at: tuple[int, float] | None = None
+    """(state, cost): a connection found from that state is held back until a pop of at least that priority."""
     expanded: list = field(default_factory=list)
     tested: list = field(default_factory=list)
+    settled: list = field(default_factory=list)
+    holding: bool = False
 
     def key(self, node):
         return node.state if self.closed_set else None
 
     def connect(self, nodes, idx, expansions):
         self.expanded.append((nodes[idx].state, expansions))
+        if self.held_at is not None and nodes[idx].state == self.held_at[0]:
+            self.holding = True
         return ("shot", nodes[idx].state) if nodes[idx].state == self.connect_at else None
+
+    def settle(self, priority, expansions):
+        self.settled.append(priority)
+        if self.holding and priority >= self.held_at[1]:
+            return ("held", self.held_at[0])
+        return None
 
     def children(self, nodes, idx):
         n = nodes[idx]
@@ -107,3 +120,26 @@ def test_the_start_itself_is_only_a_goal_through_the_connection(start):
     space = Line(goal=start, connect_at=start)
     end = best_first(space, Toy(start, -1, 0.0), 0.0, _budget())
     assert (end.path, end.expansions, space.tested) == (("shot", start), 1, [])
+
+
+def test_a_held_path_is_returned_at_the_first_pop_whose_priority_reaches_its_cost():
+    space = Line(goal=99, held_at=(3, 6.5))  # the goal is off the line: only the held path ends the search
+    end = best_first(space, Toy(0, -1, 0.0), 0.0, _budget())
+    assert (end.reason, end.path) == ("found", ("held", 3))
+    # Priorities along the line are g + |99 - s| >= 96: the pop right after the hold settles it.
+    assert end.expansions == 4 and space.settled[-1] >= 6.5
+
+
+def test_a_held_path_ends_a_search_that_would_run_out_of_budget_or_queue():
+    budget_space = Line(goal=99, held_at=(2, math.inf))
+    end = best_first(budget_space, Toy(0, -1, 0.0), 0.0, _budget(n=5))
+    assert (end.reason, end.path, end.expansions) == ("found", ("held", 2), 5)
+    assert budget_space.settled[-1] == math.inf
+    queue_space = Line(goal=99, size=4, held_at=(2, math.inf))
+    end = best_first(queue_space, Toy(0, -1, 0.0), 0.0, _budget())
+    assert (end.reason, end.path, end.expansions) == ("found", ("held", 2), 4)
+
+
+def test_without_a_held_path_budget_and_empty_queue_end_as_before():
+    end = best_first(Line(goal=99, size=4), Toy(0, -1, 0.0), 0.0, _budget())
+    assert (end.reason, end.path) == ("unreachable", None)
