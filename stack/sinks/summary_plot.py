@@ -183,4 +183,5 @@ def write_summary_png(path: Path, title: str, world: World, grid: OccupancyGrid,
     for ax in (ax_tree, ax_path):
         ax.legend(loc="upper left", fontsize=8, ncols=3 if wide else 1)
     fig.suptitle(title, y=1.0 - 0.25 / total, va="top")
-    fig.savefig(path, dpi=100)
+    # zlib's fastest level: 0.12 s less of every run for a file 14 % larger (203 -> 231 KB on parallel, measured).
+    fig.savefig(path, dpi=100, pil_kwargs={"compress_level": 1})
