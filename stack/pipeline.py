@@ -69,6 +69,31 @@ class Outcome:
     """The simulated rig (the believed vehicle plus the model error)."""
 
 
+@dataclass(frozen=True, slots=True)
+class Prepared:
+    """What a run does before it drives: its map in every form and its plan, or why there is none.
+
+    Disturbance seeds change only what reality does, so a sweep worker keeps this for the next run of the same
+    map, rig, start, goal and planner (:mod:`stack.sweep.execute`) instead of planning the same plan again.
+    """
+
+    map: MapContext
+    """The map the run uses."""
+    plan: Plan | None
+    """The plan, None when planning failed."""
+    failure: PlanningFailed | None
+    """Why there is no plan."""
+
+
+def prepare(sc: Scenario, cache: PlannerCache, clock: Callable[[], float] = time.perf_counter) -> Prepared:
+    """Build the map and plan ``sc`` (its kernels and solvers from ``cache``)."""
+    world = build_map(sc)
+    try:
+        return Prepared(world, run_planner(world, sc.vehicle, sc.start, sc.goal, sc.planner, clock, cache), None)
+    except PlanningFailed as e:
+        return Prepared(world, None, e)
+
+
 def _loop_setup(sc: Scenario, world: MapContext, rig: VehicleParams, reference: Reference, seed: int) -> LoopSetup:
     """The plant of the simulated rig and the disturbances both runs meet."""
     period = sc.controller.dt
@@ -112,33 +137,38 @@ def _replanning(sc: Scenario, world: MapContext, vehicle: VehicleParams, clock,
 
 def run_scenario(sc: Scenario, seed: int, sinks: Iterable[Sink], progress: Callable[[str], None] = lambda s: None,
                  clock: Callable[[], float] = time.perf_counter, stop: Callable[[], bool] = lambda: False,
-                 make_tracker: TrackerFactory | None = None, planner_cache: PlannerCache | None = None) -> Outcome:
+                 make_tracker: TrackerFactory | None = None, planner_cache: PlannerCache | None = None,
+                 prepared: Prepared | None = None) -> Outcome:
     """Plan and run both controllers; sinks get everything. Sinks are NOT closed here (the caller does).
 
     ``stop`` is polled every tick of the runs (see :func:`stack.loop.run`); ``make_tracker`` builds the
     closed-loop controller (default :func:`default_tracker`; a sweep worker passes one reusing its solvers);
     ``planner_cache`` keeps the planner's built kernels and solvers (a sweep worker passes its own; default a
-    fresh one whose compile notices go to ``progress``).
+    fresh one whose compile notices go to ``progress``). ``prepared`` is this scenario's map and plan from an
+    earlier run (:func:`prepare`; default: built and planned now).
     """
     # One cache for the run's compiled code, so a missing compiler is said once, not once per user.
     code = CodeCache.default(progress)
     make_tracker = make_tracker or functools.partial(default_tracker, code=code)
     sinks = list(sinks)
-    vehicle, world = sc.vehicle, build_map(sc)
+    vehicle = sc.vehicle
     rig = actual_vehicle(vehicle, sc.disturbances.model_error)
     metrics: dict = {"schema": 1, "scenario": sc.name, "seed": seed}
     progress(f"planning ({sc.planner.algorithm})")
     cache = planner_cache if planner_cache is not None else PlannerCache.default(code=code)
+    prepared = prepared if prepared is not None else prepare(sc, cache, clock)
+    world, plan = prepared.map, prepared.plan
 
     def begin(plan: Plan | None, explored, runs: tuple[str, ...]) -> None:
+        if not sinks:  # the resolved scenario's text is for the sinks alone (a YAML dump per run, measured 35 ms)
+            return
         ctx = RunContext(sc.name, seed, dump(sc), world.world, vehicle, rig, world.grid, world.inflated, plan,
                          explored, sc.goal, runs)
         for s in sinks:
             s.begin(ctx)
 
-    try:
-        plan = run_planner(world, vehicle, sc.start, sc.goal, sc.planner, clock, cache)
-    except PlanningFailed as e:
+    if plan is None:
+        e = prepared.failure
         metrics["plan"] = failed_plan_metrics(e.stats)
         begin(None, e.explored, ())
         return Outcome(metrics, None, e, {}, False, world, rig)

@@ -155,6 +155,34 @@ def polygons_hit(polys, bounds, obstacles, counts, centres, radii, margin):  # p
 
 
 @njit(cache=True)
+def polygons_clearance(polys, bounds, obstacles, counts):  # pragma: no cover - compiled
+    """Exact signed distance of each convex polygon ``polys[F, n, 2]`` to the map edge ``bounds = (x0, y0, x1,
+    y1)`` and the nearest obstacle ``obstacles[M, V, 2]`` (the first ``counts[m]`` vertices): ``out[F]``, negative
+    (minus the penetration depth) where it overlaps one or has a vertex outside the map.
+
+    :meth:`stack.core.world.FootprintChecker.polygon_clearance`, which the loop asks of every tick of every run: as
+    numpy expressions over obstacle groups it was an eighth of a Monte Carlo run's time (measured).
+    """
+    x0, y0, x1, y1 = bounds[0], bounds[1], bounds[2], bounds[3]
+    nv = polys.shape[1]
+    out = np.empty(polys.shape[0])
+    for f in range(polys.shape[0]):
+        poly = polys[f]
+        d = np.inf
+        for k in range(nv):
+            px, py = poly[k, 0], poly[k, 1]
+            d = min(d, min(min(px - x0, x1 - px), min(py - y0, y1 - py)))
+        for m in range(obstacles.shape[0]):
+            obstacle, n = obstacles[m], counts[m]
+            gap = separation_of(poly, nv, obstacle, n)
+            if gap > 0.0:
+                gap = min(_vertex_edge_distance(poly, nv, obstacle, n), _vertex_edge_distance(obstacle, n, poly, nv))
+            d = min(d, gap)
+        out[f] = d
+    return out
+
+
+@njit(cache=True)
 def _point_gap(ax, ay, c, s, ahead, behind, half_width, px, py, eps):  # pragma: no cover - compiled
     """One body's smooth point gap (:func:`stack.core.footprint.body_point_gaps`) about its axle ``(ax, ay)`` and
     heading ``(cos, sin)``."""

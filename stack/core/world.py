@@ -8,8 +8,8 @@ import numpy as np
 
 from stack.core.cells import cell_lookup
 from stack.core.footprint import body_polygons
-from stack.core.footprint_kernels import polygons_hit
-from stack.core.geometry import counter_clockwise, signed_distance
+from stack.core.footprint_kernels import polygons_clearance, polygons_hit
+from stack.core.geometry import counter_clockwise
 from stack.core.moving import MovingObstacle
 from stack.core.vehicle import VehicleParams
 
@@ -45,13 +45,6 @@ class World:
         """The same world with the convex polygons ``extra`` standing still in it as well."""
         return World.build(self.bounds, list(self.obstacles) + list(extra), self.resolution, self.moving)
 
-    def obstacle_groups(self) -> list[np.ndarray]:
-        """Obstacles stacked by vertex count, ``[M_k, n_k, 2]``, for vectorised checks."""
-        by_n: dict[int, list[np.ndarray]] = {}
-        for poly in self.obstacles:
-            by_n.setdefault(len(poly), []).append(poly)
-        return [np.stack(v) for v in by_n.values()]
-
 
 def bounds_clearance(polys: np.ndarray, bounds) -> np.ndarray:
     """Signed distance from polygons ``[..., n, 2]`` to the outside of the map (negative when a vertex is out)."""
@@ -68,8 +61,6 @@ class FootprintChecker:
     """The map."""
     params: VehicleParams
     """Body dimensions."""
-    groups: tuple[np.ndarray, ...]
-    """Obstacles stacked by vertex count."""
     padded: np.ndarray
     """``[M, V, 2]`` every obstacle, its vertices padded with its last one to the largest count V."""
     counts: np.ndarray
@@ -88,15 +79,15 @@ class FootprintChecker:
         counts = np.array([len(o) for o in world.obstacles], dtype=np.int64)
         centres = np.array([o.mean(axis=0) for o in world.obstacles]).reshape(-1, 2)
         radii = np.array([np.linalg.norm(o - c, axis=-1).max() for o, c in zip(world.obstacles, centres)])
-        return FootprintChecker(world, params, tuple(world.obstacle_groups()), padded, counts, centres,
+        return FootprintChecker(world, params, padded, counts, centres,
                                 radii.reshape(-1))
 
     def polygon_clearance(self, polys: np.ndarray) -> np.ndarray:
         """Exact signed distance from convex polygons ``[..., n, 2]`` to the nearest obstacle or map edge ``[...]``."""
-        out = bounds_clearance(polys, self.world.bounds)
-        for g in self.groups:
-            out = np.minimum(out, signed_distance(polys[..., None, :, :], g).min(axis=-1))
-        return out
+        polys = np.asarray(polys, dtype=float)
+        flat = np.ascontiguousarray(polys.reshape((-1,) + polys.shape[-2:]))
+        out = polygons_clearance(flat, np.asarray(self.world.bounds, dtype=float), self.padded, self.counts)
+        return out.reshape(polys.shape[:-2])
 
     def clearance(self, x: np.ndarray) -> np.ndarray:
         """Exact minimum distance from either body to any obstacle or the map edge ``[...]``; negative inside."""

@@ -9,6 +9,7 @@ arrives (the caller appends it to disk), so nothing is lost to an interrupt but 
 from __future__ import annotations
 
 import concurrent.futures as cf
+import json
 import os
 import signal
 import socket
@@ -23,7 +24,7 @@ from typing import Any, Callable, Iterable
 from stack.control import NmpcTracker, build_tracker_problem
 from stack.control.prediction import slots_for
 from stack.core.bounded_cache import BoundedCache
-from stack.pipeline import Outcome, run_scenario
+from stack.pipeline import Outcome, Prepared, prepare, run_scenario
 from stack.planning import PlannerCache
 from stack.run_folder import run_into_folder
 from stack.scenario import Scenario, parse
@@ -75,14 +76,35 @@ def reusing_tracker(reference, vehicle, cfg, world) -> NmpcTracker:
     return NmpcTracker(reference, vehicle, cfg, world.field, problem=problem, moving=moving)
 
 
-def _run(sc: Scenario, seed: int, folder: Path | None) -> Outcome | None:
-    """Metrics only (no sinks) or, with a folder, the run folder stack-run writes."""
+PLANNING_KEYS = ("map", "vehicle", "planner", "start", "goal")
+"""The parts of a scenario its map and plan depend on (:func:`stack.pipeline.prepare`): runs that agree on them
+(a Monte Carlo over disturbance seeds) share one plan."""
+PREPARED_CACHE_SIZE = 2
+"""Plans kept per worker thread, apart from the problems: a start grid plans anew each run and must not push the
+compiled problems out."""
+
+
+def prepared_for(sc: Scenario, scenario: dict, planner: PlannerCache) -> Prepared:
+    """``sc``'s map and plan, from this thread's cache when an earlier run had the same :data:`PLANNING_KEYS` in its
+    file-format ``scenario`` (planning is deterministic, so the plan is the one it would plan again; the metrics
+    then report the planning time of the run that planned it)."""
+    store = getattr(_PROBLEMS, "prepared", None)
+    if store is None:
+        store = _PROBLEMS.prepared = BoundedCache(PREPARED_CACHE_SIZE)
+    key = json.dumps({k: scenario.get(k) for k in PLANNING_KEYS}, sort_keys=True)
+    return store.get(key, lambda: prepare(sc, planner))
+
+
+def _run(sc: Scenario, scenario: dict, seed: int, folder: Path | None) -> Outcome | None:
+    """Metrics only (no sinks) or, with a folder, the run folder stack-run writes; ``scenario`` is ``sc`` in file
+    format."""
     # The planner's kernels and solvers are keyed by what they are built from, so one cache serves every run.
     planner = cached(("planner cache",), PlannerCache.default)
+    prepared = prepared_for(sc, scenario, planner)
     if folder is None:
-        return run_scenario(sc, seed, [], make_tracker=reusing_tracker, planner_cache=planner)
+        return run_scenario(sc, seed, [], make_tracker=reusing_tracker, planner_cache=planner, prepared=prepared)
     folder.mkdir(parents=True, exist_ok=False)
-    return run_into_folder(folder, sc, seed, make_tracker=reusing_tracker, planner_cache=planner)
+    return run_into_folder(folder, sc, seed, make_tracker=reusing_tracker, planner_cache=planner, prepared=prepared)
 
 
 def success(metrics: dict, label: str) -> bool:
@@ -114,8 +136,9 @@ def execute(task: Task) -> dict:
     record["worker"] = f"{socket.gethostname()}:{os.getpid()}"
     record["folder"] = task.folder
     try:
-        sc = parse(task.run.scenario_dict(), task.source, default_name="scenario")
-        out = _run(sc, task.run.seed, Path(task.folder) if task.folder else None)
+        scenario = task.run.scenario_dict()
+        sc = parse(scenario, task.source, default_name="scenario")
+        out = _run(sc, scenario, task.run.seed, Path(task.folder) if task.folder else None)
         if out is None or out.interrupted:
             record.update(status="interrupted", error=None, metrics=None)
         else:

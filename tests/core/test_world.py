@@ -86,10 +86,28 @@ def test_collides_agrees_with_exact_clearance_on_random_poses(margin):
     assert bool(checker.collides(x[0], margin)) == bool(hit[0])
 
 
+def test_the_compiled_clearance_is_the_array_geometrys_signed_distance_on_random_poses():
+    from stack.core.geometry import signed_distance
+    from stack.core.world import bounds_clearance
+
+    world = _cluttered_world()
+    checker = FootprintChecker.build(world, P)
+    x = _random_states(np.random.default_rng(31), 400)
+    polys = body_polygons(x, P)  # [400, 2, 4, 2]
+    expected = bounds_clearance(polys, world.bounds)
+    for o in world.obstacles:
+        expected = np.minimum(expected, signed_distance(polys, o[None]))
+    np.testing.assert_allclose(checker.polygon_clearance(polys), expected, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(checker.clearance(x), expected.min(axis=-1), rtol=0, atol=1e-12)
+    assert (expected < 0).any() and (expected > 0).any()  # overlaps and gaps both tested
+    assert checker.clearance(x[0]).shape == ()  # one state: a number
+
+
 def test_collides_handles_a_world_without_obstacles():
     checker = FootprintChecker.build(World.build((-20, -20, 20, 20), []), P)
     x = np.stack([state_from_trailer(0, 0, 0, 0, P), state_from_trailer(19.5, 0, 0, 0, P)])
     assert checker.collides(x).tolist() == [False, True]  # the map edge is an obstacle
+    assert checker.clearance(x)[1] < 0.0 < checker.clearance(x)[0]
 
 
 # --- the paper's centre-line test against the exact footprint ------------------------------------------------

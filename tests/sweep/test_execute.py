@@ -63,6 +63,27 @@ def test_worker_builds_the_nmpc_problem_once_and_reuse_changes_no_result(monkeyp
     assert comparable([row(fresh)]) == comparable([pool_row])
 
 
+def test_runs_of_one_planning_problem_share_one_plan_and_sharing_changes_no_result(monkeypatch, small_sweep,
+                                                                                  pool_sweep, read_rows, comparable):
+    plans = []
+    real = ex.prepare
+
+    def counting(sc, planner):
+        plans.append((sc.start.x, sc.start.y))
+        return real(sc, planner)
+
+    monkeypatch.setattr(ex, "prepare", counting)
+    spec = load_sweep(small_sweep)
+    runs = expand(spec, load(spec.scenario))  # two starts times two seeds
+    by_start = sorted(runs, key=lambda r: (r.scenario_dict()["start"]["x"], r.seed))
+    records = in_fresh_thread(lambda: [ex.execute(ex.Task(r, f"small run {r.index}")) for r in by_start])
+    assert all(r["status"] == "ok" for r in records), [r["error"] for r in records]
+    assert len(plans) == 2 and plans[0] != plans[1]  # one plan per start: the second seed took the first's
+    # A shared plan drives as a fresh one would: the rows equal those of the pool sweep of the same runs.
+    pool_rows = {r["key"]: r for r in read_rows(pool_sweep[0])}
+    assert comparable([row(r) for r in records]) == comparable([pool_rows[r.key] for r in by_start])
+
+
 def test_problem_cache_is_per_thread_and_bounded():
     def fill():
         built = []
