@@ -134,7 +134,8 @@ class PlannerConfig:
                                    "trailer within the virtual steer its hitch admits) from nodes just before the goal")
     pull_shot: bool = param(True, "with both gears, also try a goal connection that pulls forward along the goal's "
                                   "line and reverses onto it, from trailers at the goal's depth once a search has "
-                                  "expanded 300 nodes (bounds the search; the plan is longer by twice the pull)")
+                                  "expanded 300 nodes, and held back for up to 600 more while the search looks for "
+                                  "a shorter way in (bounds the search; such a plan is longer by twice the pull)")
     goal_position: float = param(0.1, "goal connections must end this close (and within the scenario's "
                                       "tolerance) [m]", lo=0.001, hi=10.0)
     goal_yaw: float = param(2.0, "and within this trailer heading error", deg=True, lo=0.01, hi=180.0)

@@ -156,6 +156,32 @@ def invalid_ends(checker: FootprintChecker, x0: np.ndarray, hitch: float, goal: 
     return None
 
 
+SECOND_OPINION_AFTER = 2000
+"""In reverse gear only, a search still going after this many expansions starts again under the pose bound of the
+search with both gears (:func:`_second_opinion`). The starts of bench/planner.py's reverse grids that the first search
+solves take at most 303 expansions with the default rig, 257 with a 3.5 m trailer and 343 with the compact_utility
+preset (measured)."""
+
+
+def _second_opinion(space: HybridSpace, root: Node, heuristic: Heuristic, spent: int, cfg: PlannerConfig,
+                    clock: Callable[[], float], t0: float) -> SearchEnd:
+    """The search again from ``root`` under ``heuristic`` with what is left of the budget after ``spent``
+    expansions; its end counts them all.
+
+    The reverse Dubins bound at the trailer's steady-turn radius, a true lower bound in reverse, can hold the
+    search in a basin: a 3.5 m trailer from one kerbside start ran out of its 20000 expansions, while the
+    Reeds-Shepp length at the goal connections' radius, which the search with both gears uses, led it to a
+    reverse-only plan in 29 (measured). Used from the start, that bound cost the bay grids up to 2137 expansions
+    and one failure (measured), so it is the second opinion, not the first.
+    """
+    h = float(heuristic(trailer_axle(root.state, space.vehicle)[None], np.array([root.state[3]]))[0])
+    if not math.isfinite(h):
+        return SearchEnd(None, "budget", spent)
+    again = best_first(dataclasses.replace(space, heuristic=heuristic, pull_tries=PullTries()), root,
+                       priority(0.0, h, cfg), Budget(cfg.max_expansions - spent, cfg.time_budget, clock, t0))
+    return SearchEnd(again.path, again.reason, spent + again.expansions)
+
+
 def plan_hybrid_astar(world: MapContext, vehicle: VehicleParams, start: StartPose, goal: Goal, cfg: PlannerConfig,
                       clock: Callable[[], float] = time.perf_counter, kernels: SearchKernels | None = None,
                       grids: CostToGoGrids | None = None) -> Plan:
@@ -173,9 +199,12 @@ def plan_hybrid_astar(world: MapContext, vehicle: VehicleParams, start: StartPos
     if reason is not None:
         return conclude("hybrid_astar", SearchEnd(None, reason, 0), cfg.sample_dt, log, clock() - t0)
     radii = shot_radii(p, cfg.shot_steer_fraction)
-    heuristic = build_heuristic(world.field, (goal.x, goal.y, goal.yaw), prune_radius(p, cfg, world.field.resolution),
-                                p.trailer_wheelbase / math.tan(p.max_virtual_steer), not cfg.allow_forward, max(radii),
-                                grids)
+
+    def heuristic_for(reverse_only: bool) -> Heuristic:
+        return build_heuristic(world.field, (goal.x, goal.y, goal.yaw), prune_radius(p, cfg, world.field.resolution),
+                               p.trailer_wheelbase / math.tan(p.max_virtual_steer), reverse_only, max(radii), grids)
+
+    heuristic = heuristic_for(not cfg.allow_forward)
     h0 = float(heuristic(trailer_axle(x0, p)[None], np.array([x0[3]]))[0])
     if not math.isfinite(h0):
         return conclude("hybrid_astar", SearchEnd(None, "unreachable", 0), cfg.sample_dt, log, clock() - t0)
@@ -192,7 +221,10 @@ def plan_hybrid_astar(world: MapContext, vehicle: VehicleParams, start: StartPos
                          goal_test.region, heuristic.cost2d, heuristic.origin[0], heuristic.origin[1],
                          heuristic.resolution), PullTries())
     root = Node(x0, -1, 0.0, 0.0, 0, x0[None], np.zeros((0, 2)), cell_key(x0, cfg, p))
-    end = best_first(space, root, priority(0.0, h0, cfg), Budget(cfg.max_expansions, cfg.time_budget, clock, t0))
+    first = cfg.max_expansions if cfg.allow_forward else min(cfg.max_expansions, SECOND_OPINION_AFTER)
+    end = best_first(space, root, priority(0.0, h0, cfg), Budget(first, cfg.time_budget, clock, t0))
+    if end.reason == "budget" and first < cfg.max_expansions:
+        end = _second_opinion(space, root, heuristic_for(False), end.expansions, cfg, clock, t0)
     if end.path is not None:
         end = dataclasses.replace(end, path=with_stops(end.path, cfg.sample_dt, p.max_steer_rate))
     return conclude("hybrid_astar", end, cfg.sample_dt, log, clock() - t0)

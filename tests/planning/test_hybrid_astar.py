@@ -318,3 +318,23 @@ def test_start_facing_away_from_the_bay_succeeds_with_forward_gear():
     assert set(np.unique(p.gear[:-1])) == {-1, 0, 1} and _gear_changes(p) >= 1
     assert p.gear[0] == 1 and p.gear[-2] == -1  # it starts forward, as it must, and backs into the bay
     assert_stops_at_every_gear_change(p, sc.vehicle)
+
+
+def test_a_reverse_search_held_in_a_basin_plans_under_the_second_opinion(monkeypatch):
+    """A 3.5 m trailer from a kerbside start: under the reverse Dubins bound alone the search runs out of budget;
+    restarted under the Reeds-Shepp bound of the search with both gears it plans, still in reverse only."""
+    import stack.planning.hybrid_astar as hybrid_astar
+
+    sc = load(SCENARIOS / "parallel.yaml")
+    rig = dataclasses.replace(sc.vehicle, trailer_wheelbase=3.5)
+    world = MapContext.build(sc.world, rig, clearance_cap(rig, sc.planner))
+    start = StartPose(12.0, 5.8, math.radians(-5.0), 0.0)
+    cfg = dataclasses.replace(sc.planner, allow_forward=False, max_expansions=4000, time_budget=600.0,
+                              refine=dataclasses.replace(sc.planner.refine, enabled=False))
+    found = plan_hybrid_astar(world, rig, start, sc.goal, cfg)
+    assert hybrid_astar.SECOND_OPINION_AFTER < found.stats.expansions < cfg.max_expansions
+    assert np.all(found.u[:-1, 0] <= 0.0)  # reverse only
+    monkeypatch.setattr(hybrid_astar, "SECOND_OPINION_AFTER", cfg.max_expansions)
+    with pytest.raises(PlanningFailed) as failed:
+        plan_hybrid_astar(world, rig, start, sc.goal, cfg)
+    assert failed.value.stats.reason == "budget" and failed.value.stats.expansions == cfg.max_expansions
