@@ -34,7 +34,7 @@ from stack.planning.node import Node, cell_key, cell_resolutions
 from stack.planning.score_kernel import score_children
 from stack.planning.drive_kernel import DriveKernel, ForwardKernel, SearchKernels
 from stack.planning.safety import SafetyChecker
-from stack.planning.search import Budget, Path, SearchEnd, best_first
+from stack.planning.search import BestFirst, Budget, Path, SearchEnd, best_first
 from stack.planning.curve_length import CurveLength
 from stack.planning.line_shot import LOOK_AHEADS, LineKernel, line_shot
 from stack.planning.primitives import holds_virtual_steer
@@ -157,16 +157,20 @@ def invalid_ends(checker: FootprintChecker, x0: np.ndarray, hitch: float, goal: 
 
 
 SECOND_OPINION_AFTER = 2000
-"""In reverse gear only, a search still going after this many expansions starts again under the pose bound of the
-search with both gears (:func:`_second_opinion`). The starts of bench/planner.py's reverse grids that the first search
-solves take at most 303 expansions with the default rig, 257 with a 3.5 m trailer and 343 with the compact_utility
-preset (measured)."""
+"""In reverse gear only, a search still going after this many expansions asks a second opinion: a search under the
+pose bound of the search with both gears (:func:`_second_opinion`), for at most :data:`SECOND_OPINION_SPAN`
+expansions, before it goes on itself. The starts of bench/planner.py's reverse grids that the first search solves
+take at most 303 expansions with the default rig, 257 with a 3.5 m trailer and 343 with the compact_utility preset;
+``three_point``'s starts facing away from the bay, up to 3615 (measured)."""
+SECOND_OPINION_SPAN = 500
+"""The second opinion's expansions at most; where it does not plan, the first search goes on (``three_point``'s
+reverse-only starts, measured: restarted for good, 10 of them ran out of budget)."""
 
 
 def _second_opinion(space: HybridSpace, root: Node, heuristic: Heuristic, spent: int, cfg: PlannerConfig,
                     clock: Callable[[], float], t0: float) -> SearchEnd:
-    """The search again from ``root`` under ``heuristic`` with what is left of the budget after ``spent``
-    expansions; its end counts them all.
+    """A search from ``root`` under ``heuristic`` for at most :data:`SECOND_OPINION_SPAN` expansions of what is
+    left of the budget after ``spent``.
 
     The reverse Dubins bound at the trailer's steady-turn radius, a true lower bound in reverse, can hold the
     search in a basin: a 3.5 m trailer from one kerbside start ran out of its 20000 expansions, while the
@@ -176,10 +180,10 @@ def _second_opinion(space: HybridSpace, root: Node, heuristic: Heuristic, spent:
     """
     h = float(heuristic(trailer_axle(root.state, space.vehicle)[None], np.array([root.state[3]]))[0])
     if not math.isfinite(h):
-        return SearchEnd(None, "budget", spent)
-    again = best_first(dataclasses.replace(space, heuristic=heuristic, pull_tries=PullTries()), root,
-                       priority(0.0, h, cfg), Budget(cfg.max_expansions - spent, cfg.time_budget, clock, t0))
-    return SearchEnd(again.path, again.reason, spent + again.expansions)
+        return SearchEnd(None, "unreachable", 0)
+    budget = Budget(min(SECOND_OPINION_SPAN, cfg.max_expansions - spent), cfg.time_budget, clock, t0)
+    return best_first(dataclasses.replace(space, heuristic=heuristic, pull_tries=PullTries()), root,
+                      priority(0.0, h, cfg), budget)
 
 
 def plan_hybrid_astar(world: MapContext, vehicle: VehicleParams, start: StartPose, goal: Goal, cfg: PlannerConfig,
@@ -221,10 +225,16 @@ def plan_hybrid_astar(world: MapContext, vehicle: VehicleParams, start: StartPos
                          goal_test.region, heuristic.cost2d, heuristic.origin[0], heuristic.origin[1],
                          heuristic.resolution), PullTries())
     root = Node(x0, -1, 0.0, 0.0, 0, x0[None], np.zeros((0, 2)), cell_key(x0, cfg, p))
+    search = BestFirst(space, root, priority(0.0, h0, cfg))
     first = cfg.max_expansions if cfg.allow_forward else min(cfg.max_expansions, SECOND_OPINION_AFTER)
-    end = best_first(space, root, priority(0.0, h0, cfg), Budget(first, cfg.time_budget, clock, t0))
-    if end.reason == "budget" and first < cfg.max_expansions:
-        end = _second_opinion(space, root, heuristic_for(False), end.expansions, cfg, clock, t0)
+    end = search.run(Budget(first, cfg.time_budget, clock, t0))
+    if end.reason == "budget" and end.expansions == first < cfg.max_expansions:
+        second = _second_opinion(space, root, heuristic_for(False), end.expansions, cfg, clock, t0)
+        if second.path is not None:
+            end = SearchEnd(second.path, "found", end.expansions + second.expansions)
+        else:  # the first search goes on, the second's expansions taken from its budget
+            resumed = search.run(Budget(cfg.max_expansions - second.expansions, cfg.time_budget, clock, t0))
+            end = SearchEnd(resumed.path, resumed.reason, resumed.expansions + second.expansions)
     if end.path is not None:
         end = dataclasses.replace(end, path=with_stops(end.path, cfg.sample_dt, p.max_steer_rate))
     return conclude("hybrid_astar", end, cfg.sample_dt, log, clock() - t0)

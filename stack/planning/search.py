@@ -69,43 +69,57 @@ class SearchEnd:
     """Nodes expanded."""
 
 
-def best_first(space: Space, start, priority: float, budget: Budget) -> SearchEnd:
-    """Pop the lowest priority, skip closed cells, try the goal connection, push the children that improve
-    their cell's cost-to-come (``child.g``), and stop at a path, the budget or an empty queue; a path the space
-    holds back (:meth:`Space.settle`) is returned when the space says so, and at the budget or an empty queue."""
-    nodes, queue = [start], [(priority, 0)]
-    closed: set = set()
-    start_key = space.key(start)
-    best_g = {} if start_key is None else {start_key: start.g}
-    expansions = 0
-    while queue:
-        if budget.spent(expansions):
-            return _end(space.settle(math.inf, expansions), "budget", expansions)
-        f, idx = heapq.heappop(queue)
-        held = space.settle(f, expansions)
-        if held is not None:
-            return SearchEnd(held, "found", expansions)
-        key = space.key(nodes[idx])
-        if key is not None:
-            if key in closed:
-                continue
-            closed.add(key)
-        expansions += 1
-        path = space.connect(nodes, idx, expansions)
-        if path is not None:
-            return SearchEnd(path, "found", expansions)
-        for child, f in space.children(nodes, idx):
-            ckey = space.key(child)
-            if ckey is not None:
-                if ckey in closed or best_g.get(ckey, math.inf) <= child.g:
+class BestFirst:
+    """One search's queue, closed set and count, run in one go or in parts (:meth:`run` again, with a larger
+    budget, takes up where the budget stopped it)."""
+
+    def __init__(self, space: Space, start, priority: float) -> None:
+        self.space = space
+        self.nodes, self.queue = [start], [(priority, 0)]
+        self.closed: set = set()
+        start_key = space.key(start)
+        self.best_g = {} if start_key is None else {start_key: start.g}
+        self.expansions = 0
+
+    def run(self, budget: Budget) -> SearchEnd:
+        """Pop the lowest priority, skip closed cells, try the goal connection, push the children that improve
+        their cell's cost-to-come (``child.g``), and stop at a path, the budget or an empty queue; a path the space
+        holds back (:meth:`Space.settle`) is returned when the space says so, and at the budget or an empty
+        queue. ``budget`` counts this search's expansions from its start, not from this call."""
+        space, nodes, queue, closed, best_g = self.space, self.nodes, self.queue, self.closed, self.best_g
+        while queue:
+            if budget.spent(self.expansions):
+                return _end(space.settle(math.inf, self.expansions), "budget", self.expansions)
+            f, idx = heapq.heappop(queue)
+            held = space.settle(f, self.expansions)
+            if held is not None:
+                return SearchEnd(held, "found", self.expansions)
+            key = space.key(nodes[idx])
+            if key is not None:
+                if key in closed:
                     continue
-                best_g[ckey] = child.g
-            nodes.append(child)
-            path = space.arrive(nodes, child)
+                closed.add(key)
+            self.expansions += 1
+            path = space.connect(nodes, idx, self.expansions)
             if path is not None:
-                return SearchEnd(path, "found", expansions)
-            heapq.heappush(queue, (f, len(nodes) - 1))
-    return _end(space.settle(math.inf, expansions), "unreachable", expansions)
+                return SearchEnd(path, "found", self.expansions)
+            for child, f in space.children(nodes, idx):
+                ckey = space.key(child)
+                if ckey is not None:
+                    if ckey in closed or best_g.get(ckey, math.inf) <= child.g:
+                        continue
+                    best_g[ckey] = child.g
+                nodes.append(child)
+                path = space.arrive(nodes, child)
+                if path is not None:
+                    return SearchEnd(path, "found", self.expansions)
+                heapq.heappush(queue, (f, len(nodes) - 1))
+        return _end(space.settle(math.inf, self.expansions), "unreachable", self.expansions)
+
+
+def best_first(space: Space, start, priority: float, budget: Budget) -> SearchEnd:
+    """:meth:`BestFirst.run` of a new search from ``start`` (queued at ``priority``) within ``budget``."""
+    return BestFirst(space, start, priority).run(budget)
 
 
 def _end(held: Path | None, reason: str, expansions: int) -> SearchEnd:

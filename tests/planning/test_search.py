@@ -143,3 +143,15 @@ def test_a_held_path_ends_a_search_that_would_run_out_of_budget_or_queue():
 def test_without_a_held_path_budget_and_empty_queue_end_as_before():
     end = best_first(Line(goal=99, size=4), Toy(0, -1, 0.0), 0.0, _budget())
     assert (end.reason, end.path) == ("unreachable", None)
+
+
+def test_a_search_stopped_by_its_budget_goes_on_where_it_stopped():
+    from stack.planning.search import BestFirst
+
+    whole, parts = Line(goal=8), Line(goal=8)
+    end = best_first(whole, Toy(0, -1, 0.0), 8.0, _budget())
+    search = BestFirst(parts, Toy(0, -1, 0.0), 8.0)
+    assert search.run(_budget(n=3)).reason == "budget"
+    resumed = search.run(_budget())  # the budget counts from the search's start
+    assert (resumed.path, resumed.expansions) == (end.path, end.expansions)
+    assert parts.expanded == whole.expanded  # nothing expanded twice, nothing skipped
