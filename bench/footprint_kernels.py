@@ -52,6 +52,14 @@ def numpy_centres(cover, x, p):
     return out
 
 
+def _obstacle_groups(obstacles) -> list[np.ndarray]:
+    """The obstacles stacked by vertex count, ``[M_k, n_k, 2]``, as the numpy formulation took them."""
+    by_n: dict[int, list[np.ndarray]] = {}
+    for poly in obstacles:
+        by_n.setdefault(len(poly), []).append(poly)
+    return [np.stack(v) for v in by_n.values()]
+
+
 def numpy_collides(checker, x, margin):
     """FootprintChecker.collides as numpy array expressions (the formulation before the compiled loop)."""
     polys = body_polygons(x, checker.params)
@@ -60,7 +68,7 @@ def numpy_collides(checker, x, margin):
     hit_flat = hit.reshape(-1).copy()
     body_c = flat.mean(axis=-2)
     body_r = np.linalg.norm(flat - body_c[..., None, :], axis=-1).max(axis=-1)
-    for g in checker.groups:
+    for g in _obstacle_groups(checker.world.obstacles):
         c = g.mean(axis=1)
         r = np.linalg.norm(g - c[:, None, :], axis=-1).max(axis=1)
         near = np.linalg.norm(body_c[:, :, None, :] - c, axis=-1) < body_r[..., None] + r + margin

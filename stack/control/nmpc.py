@@ -333,7 +333,7 @@ class NmpcTracker:
     def _join_moving(self, p: np.ndarray, discs: np.ndarray, w: np.ndarray, static: np.ndarray) -> np.ndarray:
         """Fill the moving obstacles' parameters of stages 1..N (their discs ``[N, S, 3]``) and return the joined
         rows' values at the guess ``w`` (``static[N, 2]``: the static terms there), as
-        :func:`stack.control.ocp._joined_with_moving` forms them."""
+        :func:`stack.control.ocp._moving_function` forms them."""
         states = w[self._ocp.layout.z[1:, :4]]
         gaps = gaps_to_moving(states, discs, self._vehicle)
         kept, rows = np.empty((len(states), 2, self._problem_slots, 3)), np.empty((len(states), 2))

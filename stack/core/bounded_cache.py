@@ -15,12 +15,15 @@ class BoundedCache:
     size: int = 8
     _values: OrderedDict = field(default_factory=OrderedDict, repr=False)
 
-    def get(self, key: Any, build: Callable[[], Any]) -> Any:
-        """The value for ``key``, from ``build()`` on first use."""
+    def get(self, key: Any, build: Callable[[], Any], keep: Callable[[Any], bool] = lambda value: True) -> Any:
+        """The value for ``key``, from ``build()`` on first use; a built value for which ``keep`` is False is returned
+        without being kept (the next call builds again)."""
         if key in self._values:
             self._values.move_to_end(key)
             return self._values[key]
         value = build()
+        if not keep(value):
+            return value
         self._values[key] = value
         while len(self._values) > self.size:
             self._values.popitem(last=False)

@@ -196,6 +196,7 @@ def plan_hybrid_astar(world: MapContext, vehicle: VehicleParams, start: StartPos
     """
     t0 = clock()
     kernels = kernels if kernels is not None else SearchKernels()
+    grids = grids if grids is not None else CostToGoGrids()  # the second opinion reads the same 2-D grid
     p, log = vehicle, ExploredLog(vehicle)
     safety = SafetyChecker.build(world, cfg)
     x0 = state_from_trailer(start.x, start.y, start.yaw, start.hitch, p)

@@ -137,7 +137,6 @@ class LineKernel:
     def build(p: VehicleParams, dt: float, width: int, chunk: int = CHUNK,
               code: CodeCache | None = None) -> "LineKernel":
         """The kernel for rig ``p`` at sample period ``dt``, on generated C from ``code`` when given."""
-        m = casadi_math()
         x0, goal, look, speed = ca.SX.sym("x0", 4, width), ca.SX.sym("goal", 4), ca.SX.sym("look", width), \
             ca.SX.sym("speed")
         step = _pursuit_step(p, dt)

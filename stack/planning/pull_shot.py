@@ -82,7 +82,7 @@ class PullTries:
 
     def hold(self, path: Path, cost: float, expansions: int) -> None:
         """Keep ``path`` of ``cost`` (:func:`connection_cost` from the start), found at the ``expansions``-th, if it
-        is the cheapest so far."""
+        is the cheapest so far. (A search offers one at most: none is tried while one is held.)"""
         if cost < self.cost:
             self.since = expansions if self.held is None else self.since
             self.held, self.cost = path, cost

@@ -1,8 +1,9 @@
 """The best-first search loop both planners run: the open queue, the closed set and the stop test, nothing else.
 
-What a node is, how it expands (primitives and safety), what a move costs, when a node is a goal and how
-it connects to the goal analytically come from the planner through a :class:`Space`, the way nav2's Smac
-planner keeps its loop apart from its node type, motion table, collision checker and analytic expansion.
+What a node is, how it expands (primitives and safety), what a move costs, when a node is a goal, how it connects
+to the goal analytically and which found path it holds back for a while come from the planner through a
+:class:`Space`, the way nav2's Smac planner keeps its loop apart from its node type, motion table, collision
+checker and analytic expansion. A search can run in parts (:class:`BestFirst`), so a planner can pause it.
 """
 
 from __future__ import annotations
@@ -35,8 +36,9 @@ class Space(Protocol):
 
     def settle(self, priority: float, expansions: int) -> Path | None:
         """A path the space holds back (a costly connection found earlier, while the search looks for a cheaper
-        one) that the search is to return now, before popping a node of ``priority`` (``inf``: the search is
-        over), after ``expansions``; or None."""
+        one) that the search is to return now, or None: asked with each node popped, of ``priority``, before it
+        is expanded (the node is dropped when a path comes back), and with ``inf`` when the search stops at its
+        budget or an empty queue; ``expansions`` so far."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -85,7 +87,8 @@ class BestFirst:
         """Pop the lowest priority, skip closed cells, try the goal connection, push the children that improve
         their cell's cost-to-come (``child.g``), and stop at a path, the budget or an empty queue; a path the space
         holds back (:meth:`Space.settle`) is returned when the space says so, and at the budget or an empty
-        queue. ``budget`` counts this search's expansions from its start, not from this call."""
+        queue. ``budget`` counts this search's expansions from its start, not from this call; a search stopped
+        by its budget goes on at the next call, unless the space handed over a held path then."""
         space, nodes, queue, closed, best_g = self.space, self.nodes, self.queue, self.closed, self.best_g
         while queue:
             if budget.spent(self.expansions):

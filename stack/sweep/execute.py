@@ -24,6 +24,7 @@ from typing import Any, Callable, Iterable
 from stack.control import NmpcTracker, build_tracker_problem
 from stack.control.prediction import slots_for
 from stack.core.bounded_cache import BoundedCache
+from stack.core.config import PlannerConfig
 from stack.pipeline import Outcome, Prepared, prepare, run_scenario
 from stack.planning import PlannerCache
 from stack.run_folder import run_into_folder
@@ -54,7 +55,8 @@ class Task:
 #
 # This is the one piece of process state in the sweep package, on purpose: "once per worker" needs a place that
 # outlives a task. It is per thread (a CasADi solver object is not to be shared between threads), bounded, and
-# holds only values built deterministically from hashable frozen configs, so it changes no result.
+# holds only values built deterministically from hashable frozen configs (and plans no wall-time budget cut),
+# so it changes no result.
 _PROBLEMS = threading.local()
 PROBLEM_CACHE_SIZE = 8
 """Distinct (vehicle, controller) pairs kept per worker thread (a controller.horizon sweep makes a few)."""
@@ -86,13 +88,27 @@ compiled problems out."""
 
 def prepared_for(sc: Scenario, scenario: dict, planner: PlannerCache) -> Prepared:
     """``sc``'s map and plan, from this thread's cache when an earlier run had the same :data:`PLANNING_KEYS` in its
-    file-format ``scenario`` (planning is deterministic, so the plan is the one it would plan again; the metrics
-    then report the planning time of the run that planned it)."""
+    file-format ``scenario``; the metrics then report the planning time of the run that planned it.
+
+    Only a plan that would come out the same if planned again is kept (:func:`repeatable`): the planner is
+    deterministic, but its wall-time budgets are not, and a search or a refinement they cut on a busy moment
+    must not be handed to every later seed.
+    """
     store = getattr(_PROBLEMS, "prepared", None)
     if store is None:
         store = _PROBLEMS.prepared = BoundedCache(PREPARED_CACHE_SIZE)
     key = json.dumps({k: scenario.get(k) for k in PLANNING_KEYS}, sort_keys=True)
-    return store.get(key, lambda: prepare(sc, planner))
+    return store.get(key, lambda: prepare(sc, planner), lambda prepared: repeatable(prepared, sc.planner))
+
+
+def repeatable(prepared: Prepared, cfg: PlannerConfig) -> bool:
+    """Whether no wall-time budget of ``cfg`` can have cut ``prepared``'s planning: the search ended within its
+    time budget, and the whole refinement took less than the cap of one of its solves."""
+    if prepared.plan is None:
+        return prepared.failure.stats.planning_time_s < cfg.time_budget
+    refine = prepared.plan.refine
+    return prepared.plan.stats.planning_time_s < cfg.time_budget and (refine is None
+                                                                      or refine.time_s < cfg.refine.time_budget)
 
 
 def _run(sc: Scenario, scenario: dict, seed: int, folder: Path | None) -> Outcome | None:

@@ -17,3 +17,11 @@ def test_values_are_built_once_and_the_least_recently_used_goes_first():
     cache.get("a", build("a"))
     cache.get("b", build("b"))
     assert built == ["a", "b", "c", "b"]
+
+
+def test_a_value_not_to_keep_is_returned_and_built_again_next_time():
+    cache, built = BoundedCache(2), []
+    build = lambda: built.append(1) or len(built)  # noqa: E731
+    assert cache.get("k", build, keep=lambda v: False) == 1 and len(cache) == 0
+    assert cache.get("k", build, keep=lambda v: v > 1) == 2 and len(cache) == 1
+    assert cache.get("k", build) == 2 and built == [1, 1]  # kept from the second call on

@@ -322,7 +322,8 @@ def test_start_facing_away_from_the_bay_succeeds_with_forward_gear():
 
 def test_a_reverse_search_held_in_a_basin_plans_under_the_second_opinion(monkeypatch):
     """A 3.5 m trailer from a kerbside start: under the reverse Dubins bound alone the search runs out of budget;
-    restarted under the Reeds-Shepp bound of the search with both gears it plans, still in reverse only."""
+    paused for a second opinion under the Reeds-Shepp bound of the search with both gears, it plans, still in
+    reverse only."""
     import stack.planning.hybrid_astar as hybrid_astar
 
     sc = load(SCENARIOS / "parallel.yaml")
@@ -338,3 +339,19 @@ def test_a_reverse_search_held_in_a_basin_plans_under_the_second_opinion(monkeyp
     with pytest.raises(PlanningFailed) as failed:
         plan_hybrid_astar(world, rig, start, sc.goal, cfg)
     assert failed.value.stats.reason == "budget" and failed.value.stats.expansions == cfg.max_expansions
+
+
+def test_a_second_opinion_that_does_not_plan_lets_the_first_search_go_on_where_it_stopped(monkeypatch):
+    import stack.planning.hybrid_astar as hybrid_astar
+
+    sc = load(SCENARIOS / "perpendicular.yaml")
+    world = MapContext.build(sc.world, sc.vehicle, clearance_cap(sc.vehicle, sc.planner))
+    cfg = dataclasses.replace(sc.planner, allow_forward=False, time_budget=600.0,
+                              refine=dataclasses.replace(sc.planner.refine, enabled=False))
+    alone = plan_hybrid_astar(world, sc.vehicle, sc.start, sc.goal, cfg)
+    assert alone.stats.expansions > 3
+    monkeypatch.setattr(hybrid_astar, "SECOND_OPINION_AFTER", 2)
+    monkeypatch.setattr(hybrid_astar, "SECOND_OPINION_SPAN", 1)  # too short to plan: the first search goes on
+    paused = plan_hybrid_astar(world, sc.vehicle, sc.start, sc.goal, cfg)
+    np.testing.assert_array_equal(paused.x, alone.x)
+    assert paused.stats.expansions == alone.stats.expansions + 1  # the second opinion's one expansion counted

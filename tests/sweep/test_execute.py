@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from stack.scenario import load, to_dict
+from stack.scenario import load, parse, to_dict
 from stack.sweep import execute as ex
 from stack.sweep.executors import process_pool
 from stack.sweep.expand import Run, expand
@@ -82,6 +82,35 @@ def test_runs_of_one_planning_problem_share_one_plan_and_sharing_changes_no_resu
     # A shared plan drives as a fresh one would: the rows equal those of the pool sweep of the same runs.
     pool_rows = {r["key"]: r for r in read_rows(pool_sweep[0])}
     assert comparable([row(r) for r in records]) == comparable([pool_rows[r.key] for r in by_start])
+
+
+@pytest.mark.parametrize("cut", ["search", "refinement", None])
+def test_a_plan_a_wall_time_budget_may_have_cut_is_planned_again_by_the_next_run(monkeypatch, small_sweep, cut):
+    import dataclasses
+
+    from stack.planning import PlannerCache
+
+    spec = load_sweep(small_sweep)
+    run = expand(spec, load(spec.scenario))[0]
+    sc = parse(run.scenario_dict(), "test", default_name="scenario")
+    real, calls = ex.prepare, []
+
+    def timed(sc, planner):  # the plan as if the search or a refinement solve had used its whole time budget
+        calls.append(1)
+        prepared = real(sc, planner)
+        plan = prepared.plan
+        if cut == "search":
+            plan = dataclasses.replace(plan, stats=dataclasses.replace(plan.stats,
+                                                                       planning_time_s=sc.planner.time_budget))
+        elif cut == "refinement":
+            plan = dataclasses.replace(plan, refine=dataclasses.replace(plan.refine,
+                                                                        time_s=sc.planner.refine.time_budget))
+        return dataclasses.replace(prepared, plan=plan)
+
+    monkeypatch.setattr(ex, "prepare", timed)
+    planner = PlannerCache()
+    in_fresh_thread(lambda: [ex.prepared_for(sc, run.scenario_dict(), planner) for _ in range(2)])
+    assert len(calls) == (1 if cut is None else 2)
 
 
 def test_problem_cache_is_per_thread_and_bounded():
