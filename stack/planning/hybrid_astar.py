@@ -164,7 +164,7 @@ take at most 303 expansions with the default rig, 257 with a 3.5 m trailer and 3
 ``three_point``'s starts facing away from the bay, up to 3615 (measured)."""
 SECOND_OPINION_SPAN = 500
 """The second opinion's expansions at most; where it does not plan, the first search goes on (``three_point``'s
-reverse-only starts, measured: restarted for good, 10 of them ran out of budget)."""
+reverse-only starts, measured: restarted for good, at least four of them ran out of budget)."""
 
 
 def _second_opinion(space: HybridSpace, root: Node, heuristic: Heuristic, spent: int, cfg: PlannerConfig,
