@@ -94,6 +94,11 @@ def prepare(sc: Scenario, cache: PlannerCache, clock: Callable[[], float] = time
         return Prepared(world, None, e)
 
 
+Preparer = Callable[[Scenario, PlannerCache], Prepared]
+"""Gives a run its map and plan (:func:`prepare`, or an earlier run's of the same problem), with the planner's
+cache."""
+
+
 def _loop_setup(sc: Scenario, world: MapContext, rig: VehicleParams, reference: Reference, seed: int) -> LoopSetup:
     """The plant of the simulated rig and the disturbances both runs meet."""
     period = sc.controller.dt
@@ -138,14 +143,14 @@ def _replanning(sc: Scenario, world: MapContext, vehicle: VehicleParams, clock,
 def run_scenario(sc: Scenario, seed: int, sinks: Iterable[Sink], progress: Callable[[str], None] = lambda s: None,
                  clock: Callable[[], float] = time.perf_counter, stop: Callable[[], bool] = lambda: False,
                  make_tracker: TrackerFactory | None = None, planner_cache: PlannerCache | None = None,
-                 prepared: Prepared | None = None) -> Outcome:
+                 preparer: Preparer | None = None) -> Outcome:
     """Plan and run both controllers; sinks get everything. Sinks are NOT closed here (the caller does).
 
     ``stop`` is polled every tick of the runs (see :func:`stack.loop.run`); ``make_tracker`` builds the
     closed-loop controller (default :func:`default_tracker`; a sweep worker passes one reusing its solvers);
     ``planner_cache`` keeps the planner's built kernels and solvers (a sweep worker passes its own; default a
-    fresh one whose compile notices go to ``progress``). ``prepared`` is this scenario's map and plan from an
-    earlier run (:func:`prepare`; default: built and planned now).
+    fresh one whose compile notices go to ``progress``). ``preparer`` gives the map and plan, where the
+    planning would be (default :func:`prepare`; a sweep worker's may hand back an earlier run's).
     """
     # One cache for the run's compiled code, so a missing compiler is said once, not once per user.
     code = CodeCache.default(progress)
@@ -156,7 +161,7 @@ def run_scenario(sc: Scenario, seed: int, sinks: Iterable[Sink], progress: Calla
     metrics: dict = {"schema": 1, "scenario": sc.name, "seed": seed}
     progress(f"planning ({sc.planner.algorithm})")
     cache = planner_cache if planner_cache is not None else PlannerCache.default(code=code)
-    prepared = prepared if prepared is not None else prepare(sc, cache, clock)
+    prepared = preparer(sc, cache) if preparer is not None else prepare(sc, cache, clock)
     world, plan = prepared.map, prepared.plan
 
     def begin(plan: Plan | None, explored, runs: tuple[str, ...]) -> None:

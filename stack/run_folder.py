@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Callable
 
 from stack.core.kinematics import trailer_axle
-from stack.pipeline import Outcome, Prepared, TrackerFactory, run_scenario
+from stack.pipeline import Outcome, Preparer, TrackerFactory, run_scenario
 from stack.planning import PlannerCache
 from stack.scenario import Scenario, ScenarioError, dump
 from stack.sinks.csv_sink import CsvSink
@@ -56,13 +56,13 @@ def run_into_folder(folder: Path, sc: Scenario, seed: int, *, progress: Callable
                     stop: Callable[[], bool] = lambda: False,
                     make_tracker: TrackerFactory | None = None,
                     planner_cache: PlannerCache | None = None, live: LiveSession | None = None,
-                    prepared: Prepared | None = None) -> Outcome | None:
+                    preparer: Preparer | None = None) -> Outcome | None:
     """Run ``sc`` with every sink writing into the existing, empty ``folder``; None when interrupted in planning.
 
     A KeyboardInterrupt before the tick loop polls ``stop`` (planning, set-up) ends the run with None; the
     files written so far are closed and ``metrics.json`` says it was interrupted. With ``live`` the Rerun and
-    MCAP sinks also stream to its viewers (the files are the same); the caller closes it. ``prepared``: the map and
-    plan of an earlier run of the same problem (:func:`stack.pipeline.prepare`).
+    MCAP sinks also stream to its viewers (the files are the same); the caller closes it. ``preparer`` gives the
+    map and plan (:data:`stack.pipeline.Preparer`).
     """
     write_text(folder / "scenario.resolved.yaml", dump(sc))
     rec_id = recording_id(sc.name, seed, _dt.datetime.now())
@@ -73,7 +73,7 @@ def run_into_folder(folder: Path, sc: Scenario, seed: int, *, progress: Callable
     out = None
     try:
         out = run_scenario(sc, seed, sinks, progress=progress, stop=stop, make_tracker=make_tracker,
-                           planner_cache=planner_cache, prepared=prepared)
+                           planner_cache=planner_cache, preparer=preparer)
     except KeyboardInterrupt:
         out = None
     finally:

@@ -134,7 +134,8 @@ class HybridSpace:
         return self._cheaper(path) if self.goal.accept(path) else None
 
     def _cost(self, path: Path) -> float:
-        """What ``path`` costs from the start, as pull-outs are compared (:func:`~stack.planning.pull_shot.connection_cost`)."""
+        """What ``path`` costs from the start, as pull-outs are compared
+        (:func:`~stack.planning.pull_shot.connection_cost`)."""
         return connection_cost(path[1], self.cfg.sample_dt, 0, self.cfg.forward_penalty, self.cfg.gear_change_penalty)
 
     def _cheaper(self, path: Path) -> Path:

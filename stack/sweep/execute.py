@@ -116,11 +116,15 @@ def _run(sc: Scenario, scenario: dict, seed: int, folder: Path | None) -> Outcom
     format."""
     # The planner's kernels and solvers are keyed by what they are built from, so one cache serves every run.
     planner = cached(("planner cache",), PlannerCache.default)
-    prepared = prepared_for(sc, scenario, planner)
+
+    # Called where the run plans (a run folder's resolved scenario is written first, as stack-run writes it).
+    def preparer(sc: Scenario, cache: PlannerCache) -> Prepared:
+        return prepared_for(sc, scenario, cache)
+
     if folder is None:
-        return run_scenario(sc, seed, [], make_tracker=reusing_tracker, planner_cache=planner, prepared=prepared)
+        return run_scenario(sc, seed, [], make_tracker=reusing_tracker, planner_cache=planner, preparer=preparer)
     folder.mkdir(parents=True, exist_ok=False)
-    return run_into_folder(folder, sc, seed, make_tracker=reusing_tracker, planner_cache=planner, prepared=prepared)
+    return run_into_folder(folder, sc, seed, make_tracker=reusing_tracker, planner_cache=planner, preparer=preparer)
 
 
 def success(metrics: dict, label: str) -> bool:
