@@ -15,6 +15,7 @@ interrupted (Ctrl-C or SIGTERM).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import datetime as _dt
 import os
 import signal
@@ -22,15 +23,18 @@ import sys
 import time
 from pathlib import Path
 
-# Rerun's native logger reads RUST_LOG once, when rerun is first imported (through stack.run_folder below). A live
-# viewer that goes away is reported in one line of ours; without this its gRPC client adds lines of retries.
+# Rerun's native logger reads RUST_LOG once, when rerun is first imported (here or in the sink process, which
+# inherits it). A live viewer that goes away is reported in one line of ours; without this its gRPC client adds
+# lines of retries.
 os.environ.setdefault("RUST_LOG", "warn,re_grpc_client=off,re_sdk::recording_stream=off")
 
+# Only light modules at the top: the sink process is started before the run's own imports (1.3 s) and its
+# (rerun, matplotlib: 1.3 s more) overlap them on the second core. The heavy ones are imported in `run`.
 from stack.console import EXIT_INTERRUPTED, ArgumentError, Parser, run_command  # noqa: E402
-from stack.run_folder import new_run_folder, run_into_folder  # noqa: E402
-from stack.scenario import ScenarioError, load  # noqa: E402
-from stack.sinks.live import (DEFAULT_FOXGLOVE_PORT, DEFAULT_SERVE_PORT, DEFAULT_VIEW_PORT,  # noqa: E402
-                              LiveConfig, LiveSession)
+from stack.core.errors import ScenarioError  # noqa: E402
+from stack.sinks.live_base import (DEFAULT_FOXGLOVE_PORT, DEFAULT_SERVE_PORT, DEFAULT_VIEW_PORT,  # noqa: E402
+                                   LiveConfig)
+from stack.sinks.sink_process import FOLDER_SINKS, SinkProcess  # noqa: E402
 
 EXIT_OK, EXIT_NO_PLAN, EXIT_UNSAFE = 0, 3, 4
 
@@ -91,6 +95,7 @@ def _make_folder(out: str | None, name: str) -> Path:
             raise ArgumentError(f"--out {folder}: exists and is not an empty folder; choose a new one")
         folder.mkdir(parents=True, exist_ok=True)
         return folder
+    from stack.run_folder import new_run_folder
     return new_run_folder(Path("logs"), name, _dt.datetime.now())
 
 
@@ -149,17 +154,26 @@ def _print_runs(metrics: dict) -> None:
 def run(args, interrupt: "_Interrupt") -> int:
     """Everything after argument parsing; returns the exit code."""
     started = time.perf_counter()
-    sc = load(args.scenario)
-    folder = _make_folder(args.out, sc.name)
-    print(f"run folder: {folder}")
     config = LiveConfig(view_port=args.view, serve_port=args.serve, foxglove_port=args.foxglove)
-    with LiveSession(config, notice=lambda line: print(line, file=sys.stderr, flush=True)) as live:
-        for line in live.addresses:
-            print(line, flush=True)
+    with contextlib.ExitStack() as scope:
+        # Live viewers' servers live in this process, and so must the sinks that feed them.
+        sink_process = None if config.enabled else scope.enter_context(SinkProcess(FOLDER_SINKS))
+        from stack.run_folder import run_into_folder
+        from stack.scenario import load
+        sc = load(args.scenario)
+        folder = _make_folder(args.out, sc.name)
+        print(f"run folder: {folder}")
+        live = None
+        if config.enabled:
+            from stack.sinks.live import LiveSession
+            live = scope.enter_context(LiveSession(config, notice=lambda line: print(line, file=sys.stderr,
+                                                                                      flush=True)))
+            for line in live.addresses:
+                print(line, flush=True)
         out = run_into_folder(folder, sc, args.seed, progress=lambda s: print(f"  {s} ...", flush=True),
-                              stop=interrupt, live=live)
+                              stop=interrupt, live=live, sink_process=sink_process)
         code = _report(out, args, interrupt, folder, started)
-        if live.serving and code != EXIT_INTERRUPTED:
+        if live is not None and live.serving and code != EXIT_INTERRUPTED:
             _linger(args.linger, interrupt)
     return code
 

@@ -19,6 +19,7 @@ import numpy as np
 import yaml
 
 from stack.core.config import ControllerConfig, DisturbanceConfig, Goal, PlannerConfig, SimConfig, StartPose
+from stack.core.errors import ScenarioError
 from stack.core.footprint import trailer_polygon
 from stack.core.geometry import box_polygon, is_convex
 from stack.core.grid import MAX_CELLS
@@ -38,23 +39,9 @@ MAX_FILE_BYTES = 1_000_000
 MAP_RESOLUTION = (0.01, 1.0)
 """Allowed occupancy-grid cell sizes [m]."""
 MAX_COORDINATE = 1e5
+"""|coordinate| limit in the map [m]: beyond it float rounding would eat centimetre geometry."""
 MAX_MOVING = 16
 """Moving obstacles per scenario (the tracker carries a constraint term for each of their discs)."""
-"""|coordinate| limit in the map [m]: beyond it float rounding would eat centimetre geometry."""
-
-
-class ScenarioError(ValueError):
-    """A scenario file that cannot be used; names the file, the key path and what was expected."""
-
-    def __init__(self, source: str, key: str, message: str):
-        self.source, self.key, self.message = source, key, message
-        shown = [_printable(part) for part in (source, key, message)]
-        super().__init__(f"{shown[0]}: {shown[1]}: {shown[2]}" if key else f"{shown[0]}: {shown[2]}")
-
-
-def _printable(text: str) -> str:
-    """``text`` with control characters escaped: a key from the file may hold a newline, a message may not."""
-    return text if text.isprintable() else text.encode("unicode_escape").decode("ascii")
 
 
 @dataclass(frozen=True, slots=True)

@@ -39,19 +39,21 @@ def _wait_for_closed_loop(proc: subprocess.Popen, out: Path, rows: int = 20, tim
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_interrupted_run_leaves_valid_files(tmp_path, sig):
     # The closed loop runs for about a second after its 20th row; on a loaded machine this process can be
-    # descheduled that long, the run then ends before the signal lands, and the attempt is made again.
+    # descheduled that long, and the sink process writes the rows a little after the ticks. The run may then end
+    # before the signal lands (its files are complete, metrics.json says nothing of an interrupt), and the
+    # attempt is made again.
     for attempt in range(3):
         out = tmp_path / f"run{attempt}"
         proc = _start(out)
         _wait_for_closed_loop(proc, out)
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=120)
-        if proc.returncode != 0:
+        metrics = json.loads((out / "metrics.json").read_text())
+        if proc.returncode != 0 and metrics.get("interrupted"):
             break
     assert proc.returncode == 130, err
     assert "interrupted" in err and "Traceback" not in err
 
-    metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["interrupted"] is True and metrics["plan"]["found"] is True
     assert metrics["runs"]["open_loop"]["ticks"] > 0
 

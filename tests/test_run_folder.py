@@ -1,4 +1,5 @@
-"""The run folder: what a failed plan leaves behind, that no run overwrites another, and that runs repeat exactly."""
+"""The run folder: what a failed plan leaves behind, that no run overwrites another, and that runs repeat exactly,
+whether the sinks run in a sink process or in the run's."""
 
 from __future__ import annotations
 
@@ -9,10 +10,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import matplotlib.image as mpimg
+import numpy as np
 import pytest
 from mcap.reader import make_reader
 
-from stack.run_folder import new_run_folder
+from stack.run_folder import new_run_folder, run_into_folder
 from stack.scenario import dump, load
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -64,11 +67,27 @@ def test_runs_started_in_the_same_second_get_their_own_folders(tmp_path):
 
 @pytest.fixture(scope="module")
 def two_runs(tmp_path_factory):
+    """The same run twice: by stack-run, whose sinks are in a sink process, and with the sinks in this process."""
     base = tmp_path_factory.mktemp("determinism")
-    for name in ("a", "b"):
-        proc = stack_run(ROOT / "scenarios" / "parallel.yaml", "--seed", 7, "--out", base / name)
-        assert proc.returncode == 0, proc.stderr
+    proc = stack_run(ROOT / "scenarios" / "parallel.yaml", "--seed", 7, "--out", base / "a")
+    assert proc.returncode == 0, proc.stderr
+    (base / "b").mkdir()
+    out = run_into_folder(base / "b", load(ROOT / "scenarios" / "parallel.yaml"), 7)
+    assert out is not None and not out.interrupted
     return base / "a", base / "b"
+
+
+def test_the_sinks_write_the_same_files_in_a_sink_process_as_in_the_run(two_runs):
+    a, b = two_runs
+    assert sorted(f.name for f in a.iterdir()) == sorted(f.name for f in b.iterdir())
+    # The figure is drawn from the same data in both: pixel for pixel the same.
+    assert np.array_equal(mpimg.imread(a / "summary.png"), mpimg.imread(b / "summary.png"))
+
+    def counts(run):
+        with open(run / "recording.mcap", "rb") as f:
+            summary = make_reader(f, validate_crcs=True).get_summary()
+        return {c.topic: summary.statistics.channel_message_counts[i] for i, c in summary.channels.items()}
+    assert counts(a) == counts(b) and counts(a)["/closed_loop/state"] > 10
 
 
 def test_the_same_scenario_and_seed_give_identical_metrics(two_runs):

@@ -1,8 +1,10 @@
-"""summary.png: the map, the explored tree (paper Fig. 11), the path with both bodies (Fig. 12), the inputs."""
+"""summary.png: the map, the explored tree (paper Fig. 11), the path with both bodies (Fig. 12), the inputs, the
+tracking errors; drawn by a sink of its own."""
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +18,7 @@ from stack.core.footprint import car_polygon, trailer_polygon
 from stack.core.grid import OccupancyGrid
 from stack.core.kinematics import trailer_axle
 from stack.core.plan import ExploredTree, Plan, cusp_samples
+from stack.core.records import RunContext, RunResult, StepRecord
 from stack.core.vehicle import VehicleParams
 from stack.core.world import World
 
@@ -83,7 +86,7 @@ def _draw_moving(ax, world: World, run: dict, label: str, rig: VehicleParams) ->
             ax.plot(closed[:, 0], closed[:, 1], color="tab:blue", lw=0.8, ls="--", alpha=alpha, zorder=6)
 
 
-def _draw_inputs(ax_steer, ax_hitch, plan: Plan, p: VehicleParams, runs) -> None:
+def _draw_plan_inputs(ax_steer, ax_hitch, plan: Plan, p: VehicleParams) -> None:
     lim = math.degrees(p.max_steer)
     if plan.search is not None:
         ax_steer.step(plan.search.t, np.degrees(plan.search.u[:, 1]), where="post", color="0.6", lw=1.0,
@@ -92,13 +95,10 @@ def _draw_inputs(ax_steer, ax_hitch, plan: Plan, p: VehicleParams, runs) -> None
         ax_steer.plot(plan.t, np.degrees(plan.steer), color="k", lw=1.2, label="steer (plan, ramped)")
     else:
         ax_steer.step(plan.t, np.degrees(plan.u[:, 1]), where="post", color="k", lw=1.2, label="delta_f (plan)")
-    for label, run in (runs or {}).items():
-        ax_steer.plot(run["t"], np.degrees(run["u"][:, 1]), lw=0.9, label=f"delta_f, {label}")
     for s in (-1, 1):
         ax_steer.axhline(s * lim, color="tab:red", ls="--", lw=0.8)
     ax_steer.set_ylabel("front steer [deg]")
     ax_steer.set_title(f"steering input against its limits (+/-{lim:.1f} deg)")
-    ax_steer.legend(loc="upper right", fontsize=8)
     hitch = np.degrees(plan.x[:, 2] - plan.x[:, 3])
     ax_hitch.plot(plan.t, hitch, color="k", lw=1.2, label="hitch (plan)")
     ax_hitch.plot(plan.t, plan.u[:, 0], color="tab:blue", lw=0.8, label="v_r [m/s]")
@@ -112,6 +112,12 @@ def _draw_inputs(ax_steer, ax_hitch, plan: Plan, p: VehicleParams, runs) -> None
         ax.grid(alpha=0.3)
 
 
+def _draw_run_inputs(ax_steer, runs: dict) -> None:
+    for label, run in runs.items():
+        ax_steer.plot(run["t"], np.degrees(run["u"][:, 1]), lw=0.9, label=f"delta_f, {label}")
+    ax_steer.legend(loc="upper right", fontsize=8)
+
+
 def _draw_errors(ax, runs) -> None:
     for label, run in runs.items():
         ax.plot(run["t"], run["e_ct"], lw=1.0, label=label)
@@ -122,66 +128,145 @@ def _draw_errors(ax, runs) -> None:
     ax.legend(fontsize=8)
 
 
-def write_summary_png(path: Path, title: str, world: World, grid: OccupancyGrid, inflated: OccupancyGrid,
-                      p: VehicleParams, plan: Plan | None, tree: ExploredTree, goal_xy_yaw, runs=None,
-                      rig: VehicleParams | None = None) -> None:
-    """Draw the summary figure; ``plan`` None draws the failed search's tree only.
+@dataclass(frozen=True, slots=True)
+class SummaryScene:
+    """What summary.png shows besides the runs: the map, the search and the plan."""
 
-    ``runs`` optionally maps a label to a dict of driven ``t``, ``u[N, 2]``, ``trailer_xy[N, 2]`` and ``e_ct``, and
-    for the moving obstacles' snapshots ``x[N, 4]`` and ``moving_clearance[N]``; ``rig`` is the simulated rig the
-    runs are of (default ``p``).
+    title: str
+    """The figure's title."""
+    world: World
+    """The map's obstacles and bounds."""
+    grid: OccupancyGrid
+    """The binary map."""
+    inflated: OccupancyGrid
+    """The inflated map."""
+    vehicle: VehicleParams
+    """The rig the plan is drawn with."""
+    plan: Plan | None
+    """The plan, None to draw the failed search's tree only."""
+    tree: ExploredTree
+    """The explored primitives."""
+    goal_xy_yaw: tuple
+    """The goal pose of the trailer axle (x, y, yaw)."""
+    with_runs: bool
+    """Whether runs will be added (the figure then has a row for the tracking errors)."""
+
+
+class SummaryFigure:
+    """summary.png in two steps: the scene when the plan is known, the runs once they are driven.
+
+    The scene is most of the drawing, so a caller that has it early (the summary sink, at the run's beginning)
+    draws it while the runs are still being driven; only the runs and the rendering are left for the end.
     """
-    x0, y0, x1, y1 = world.bounds
-    wide = (x1 - x0) > 1.6 * (y1 - y0)
-    # Wide maps (a kerbside lane) read better with the two map panels stacked at full width.
-    map_h = 15.0 * (y1 - y0) / (x1 - x0) if wide else 6.5
-    heights = ([map_h, map_h] if wide else [map_h]) + [3.6] * (2 if runs else 1)
-    total = sum(heights) + 1.0
-    fig = Figure(figsize=(15, total))
-    FigureCanvasAgg(fig)
-    # Fixed margins instead of constrained layout, which measured 0.6 s of the figure's 1.5 s.
-    gs = fig.add_gridspec(len(heights), 2, height_ratios=heights, left=0.05, right=0.99, bottom=0.5 / total,
-                          top=1.0 - 1.0 / total, hspace=0.9 / (sum(heights) / len(heights)), wspace=0.12)
-    ax_tree = fig.add_subplot(gs[0, :] if wide else gs[0, 0])
-    ax_path = fig.add_subplot(gs[1, :] if wide else gs[0, 1])
-    row = 2 if wide else 1
-    gx, gy, gyaw = goal_xy_yaw
-    for ax in (ax_tree, ax_path):
-        _draw_map(ax, world, grid, inflated)
-        ax.annotate("", xy=(gx + 1.2 * math.cos(gyaw), gy + 1.2 * math.sin(gyaw)), xytext=(gx, gy),
-                    arrowprops=dict(arrowstyle="->", color="magenta", lw=1.5))
-        ax.plot([gx], [gy], "o", color="magenta", ms=5, label="goal (trailer axle)")
-    _draw_tree(ax_tree, tree)
-    ax_tree.set_title(f"explored trailer primitives: {len(tree.collided)} ({int(tree.collided.sum())} rejected, red)")
-    if plan is not None:
-        tr = trailer_axle(plan.x, p)
-        ax_tree.plot(tr[:, 0], tr[:, 1], color="k", lw=1.6, label="chosen path")
-        _draw_bodies(ax_path, plan, p)
-        if plan.search is not None:
-            st = trailer_axle(plan.search.x, p)
-            ax_path.plot(st[:, 0], st[:, 1], color="0.5", lw=1.0, ls=":", label="trailer axle (search path)")
-        ax_path.plot(tr[:, 0], tr[:, 1], color="tab:green", lw=1.4, label="trailer axle (plan)")
-        cusps = cusp_samples(plan.gear)
-        if len(cusps):
-            ax_path.plot(tr[cusps, 0], tr[cusps, 1], "D", color="tab:red", ms=6, zorder=6,
-                         label="change of gear (trailer axle)")
-        ax_path.plot(plan.x[:, 0], plan.x[:, 1], color="tab:orange", lw=1.4, label="car rear axle (plan)")
-        for (label, run), color in zip((runs or {}).items(), ("tab:blue", "tab:purple")):
-            ax_path.plot(run["trailer_xy"][:, 0], run["trailer_xy"][:, 1], lw=1.8, ls="--", color=color,
-                         zorder=5, label=f"trailer driven, {label}")
-        ax_path.set_title("planned path with car (orange) and trailer (green) outlines; driven trailer paths dashed")
-        closed = (runs or {}).get("closed_loop")
-        if world.moving and closed is not None and "x" in closed:
-            _draw_moving(ax_path, world, closed, "closed-loop", rig or p)
-            ax_path.set_title("planned path; moving obstacles (red) and the closed-loop rig (blue, dashed) at the "
-                              "times shown")
-        _draw_inputs(fig.add_subplot(gs[row, 0]), fig.add_subplot(gs[row, 1]), plan, p, runs)
-        if runs:
-            _draw_errors(fig.add_subplot(gs[row + 1, :]), runs)
-    else:
-        ax_path.set_title("no plan found")
-    for ax in (ax_tree, ax_path):
-        ax.legend(loc="upper left", fontsize=8, ncols=3 if wide else 1)
-    fig.suptitle(title, y=1.0 - 0.25 / total, va="top")
-    # zlib's fastest level: 0.12 s less of every run for a file 14 % larger (203 -> 231 KB on parallel, measured).
-    fig.savefig(path, dpi=100, pil_kwargs={"compress_level": 1})
+
+    def __init__(self, scene: SummaryScene):
+        self._scene = scene
+        world = scene.world
+        x0, y0, x1, y1 = world.bounds
+        self._wide = wide = (x1 - x0) > 1.6 * (y1 - y0)
+        # Wide maps (a kerbside lane) read better with the two map panels stacked at full width.
+        map_h = 15.0 * (y1 - y0) / (x1 - x0) if wide else 6.5
+        heights = ([map_h, map_h] if wide else [map_h]) + [3.6] * (2 if scene.with_runs else 1)
+        total = sum(heights) + 1.0
+        self._fig = fig = Figure(figsize=(15, total))
+        FigureCanvasAgg(fig)
+        # Fixed margins instead of constrained layout, which measured 0.6 s of the figure's 1.5 s.
+        gs = fig.add_gridspec(len(heights), 2, height_ratios=heights, left=0.05, right=0.99, bottom=0.5 / total,
+                              top=1.0 - 1.0 / total, hspace=0.9 / (sum(heights) / len(heights)), wspace=0.12)
+        self._tree = fig.add_subplot(gs[0, :] if wide else gs[0, 0])
+        self._path = fig.add_subplot(gs[1, :] if wide else gs[0, 1])
+        row = 2 if wide else 1
+        gx, gy, gyaw = scene.goal_xy_yaw
+        for ax in (self._tree, self._path):
+            _draw_map(ax, world, scene.grid, scene.inflated)
+            ax.annotate("", xy=(gx + 1.2 * math.cos(gyaw), gy + 1.2 * math.sin(gyaw)), xytext=(gx, gy),
+                        arrowprops=dict(arrowstyle="->", color="magenta", lw=1.5))
+            ax.plot([gx], [gy], "o", color="magenta", ms=5, label="goal (trailer axle)")
+        tree, plan, p = scene.tree, scene.plan, scene.vehicle
+        _draw_tree(self._tree, tree)
+        self._tree.set_title(f"explored trailer primitives: {len(tree.collided)} ({int(tree.collided.sum())} "
+                             "rejected, red)")
+        self._inputs = self._errors = None
+        if plan is None:
+            self._path.set_title("no plan found")
+        else:
+            tr = trailer_axle(plan.x, p)
+            self._tree.plot(tr[:, 0], tr[:, 1], color="k", lw=1.6, label="chosen path")
+            _draw_bodies(self._path, plan, p)
+            if plan.search is not None:
+                st = trailer_axle(plan.search.x, p)
+                self._path.plot(st[:, 0], st[:, 1], color="0.5", lw=1.0, ls=":", label="trailer axle (search path)")
+            self._path.plot(tr[:, 0], tr[:, 1], color="tab:green", lw=1.4, label="trailer axle (plan)")
+            cusps = cusp_samples(plan.gear)
+            if len(cusps):
+                self._path.plot(tr[cusps, 0], tr[cusps, 1], "D", color="tab:red", ms=6, zorder=6,
+                                label="change of gear (trailer axle)")
+            self._path.plot(plan.x[:, 0], plan.x[:, 1], color="tab:orange", lw=1.4, label="car rear axle (plan)")
+            self._path.set_title("planned path with car (orange) and trailer (green) outlines; driven trailer paths "
+                                 "dashed")
+            self._inputs = (fig.add_subplot(gs[row, 0]), fig.add_subplot(gs[row, 1]))
+            _draw_plan_inputs(*self._inputs, plan, p)
+            if scene.with_runs:
+                self._errors = fig.add_subplot(gs[row + 1, :])
+        fig.suptitle(scene.title, y=1.0 - 0.25 / total, va="top")
+
+    def save(self, path: Path, runs: dict | None = None, rig: VehicleParams | None = None) -> None:
+        """Add ``runs`` and write the PNG; call once.
+
+        ``runs`` maps a label to a dict of driven ``t``, ``u[N, 2]``, ``trailer_xy[N, 2]`` and ``e_ct``, and for
+        the moving obstacles' snapshots ``x[N, 4]`` and ``moving_clearance[N]``; ``rig`` is the simulated rig the
+        runs are of (default the scene's vehicle).
+        """
+        scene, runs = self._scene, runs or {}
+        if scene.plan is not None:
+            for (label, run), color in zip(runs.items(), ("tab:blue", "tab:purple")):
+                self._path.plot(run["trailer_xy"][:, 0], run["trailer_xy"][:, 1], lw=1.8, ls="--", color=color,
+                                zorder=5, label=f"trailer driven, {label}")
+            closed = runs.get("closed_loop")
+            if scene.world.moving and closed is not None and "x" in closed:
+                _draw_moving(self._path, scene.world, closed, "closed-loop", rig or scene.vehicle)
+                self._path.set_title("planned path; moving obstacles (red) and the closed-loop rig (blue, dashed) "
+                                     "at the times shown")
+            _draw_run_inputs(self._inputs[0], runs)
+            if self._errors is not None and runs:
+                _draw_errors(self._errors, runs)
+        for ax in (self._tree, self._path):
+            ax.legend(loc="upper left", fontsize=8, ncols=3 if self._wide else 1)
+        # zlib's fastest level: 0.12 s less of every run for a file 14 % larger (203 -> 231 KB on parallel, measured).
+        self._fig.savefig(path, dpi=100, pil_kwargs={"compress_level": 1})
+
+
+def run_traces(result: RunResult, rig: VehicleParams) -> dict:
+    """What :meth:`SummaryFigure.save` draws of one driven run."""
+    return {"t": result.t, "x": result.x, "u": result.u_applied, "trailer_xy": trailer_axle(result.x, rig),
+            "e_ct": result.e_ct, "moving_clearance": result.moving_clearance}
+
+
+class SummarySink:
+    """summary.png as a sink: the scene is drawn when the run begins, each run is kept when it ends, and the
+    figure is finished when the sinks close; not at all after an interrupted run (``metrics['interrupted']``)."""
+
+    def __init__(self, path: Path, title: str):
+        self._path, self._title = path, title
+        self._figure: SummaryFigure | None = None
+        self._rig: VehicleParams | None = None
+        self._runs: dict[str, dict] = {}
+
+    def begin(self, context: RunContext) -> None:
+        goal = context.goal
+        self._rig = context.rig
+        self._figure = SummaryFigure(SummaryScene(self._title, context.world, context.grid, context.inflated,
+                                                  context.vehicle, context.plan, context.explored,
+                                                  (goal.x, goal.y, goal.yaw), bool(context.runs)))
+
+    def step(self, record: StepRecord) -> None:
+        pass
+
+    def end_run(self, result: RunResult, metrics: dict) -> None:
+        if len(result.t):
+            self._runs[result.run] = run_traces(result, self._rig)
+
+    def close(self, metrics: dict) -> None:
+        if self._figure is not None and not metrics.get("interrupted"):
+            self._figure.save(self._path, self._runs, self._rig)
+        self._figure = None
