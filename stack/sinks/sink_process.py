@@ -21,6 +21,8 @@ closed and its files are complete. The arguments must pickle; every record of th
 
 Messages are pickled tuples over a socket pair. In the sink process a thread reads them from the start, so the
 run is never held up by a process still importing; they are unpickled and dispatched in order by its main thread.
+When none is waiting, a sink with an ``idle()`` method is given spare time: one short step of deferred work per
+call, returning whether more remains (the summary renders ahead this way).
 """
 
 from __future__ import annotations
@@ -200,8 +202,17 @@ def serve(conn: Connection, module: str) -> None:
     factories = importlib.import_module(module)
     sinks: list = []
     failed = False
+    spare = False  # whether a sink may have work for spare time
     while True:
-        raw = inbox.get()
+        try:
+            raw = inbox.get_nowait() if spare else inbox.get()
+        except queue.Empty:
+            try:
+                spare = any([s.idle() for s in sinks if hasattr(s, "idle")])  # each sink one step
+            except Exception:
+                failed, spare = True, False
+                _report_failure(conn)
+            continue
         if raw is None:  # the run is gone without closing
             _close_all(sinks, {"interrupted": True})
             return
@@ -219,10 +230,16 @@ def serve(conn: Connection, module: str) -> None:
             else:
                 for s in sinks:
                     getattr(s, kind)(*args)
+            spare = True
         except Exception:
             failed = True
-            with contextlib.suppress(OSError):
-                conn.send(("failed", f"a sink failed in the sink process:\n{traceback.format_exc()}"))
+            _report_failure(conn)
+
+
+def _report_failure(conn: Connection) -> None:
+    """Send the exception being handled to the run (which raises it at its next call)."""
+    with contextlib.suppress(OSError):
+        conn.send(("failed", f"a sink failed in the sink process:\n{traceback.format_exc()}"))
 
 
 def main(argv: list[str]) -> None:

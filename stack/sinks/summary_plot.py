@@ -4,12 +4,15 @@ tracking errors; drawn by a sink of its own."""
 from __future__ import annotations
 
 import math
+import collections
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 # The figure is drawn on an Agg canvas of its own, not through pyplot: no global figure manager, no GUI backend,
 # and pyplot's import (0.12 s, measured) stays out of every run.
+from matplotlib import image as mpimg
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
@@ -59,6 +62,10 @@ def _draw_bodies(ax, plan: Plan, p: VehicleParams, every_s: float = 1.5) -> None
             ax.plot(closed[:, 0], closed[:, 1], color=color, lw=0.9, alpha=alpha)
 
 
+DPI = 100
+"""Pixels per inch of summary.png."""
+PNG_OPTIONS = {"compress_level": 1}
+"""zlib's fastest level: 0.12 s less of every run for a file 14 % larger (203 -> 231 KB on parallel, measured)."""
 MOVING_SNAPSHOTS = 5
 """How many instants of a run the moving obstacles are drawn at (their closest approach among them)."""
 
@@ -155,8 +162,11 @@ class SummaryScene:
 class SummaryFigure:
     """summary.png in two steps: the scene when the plan is known, the runs once they are driven.
 
-    The scene is most of the drawing, so a caller that has it early (the summary sink, at the run's beginning)
-    draws it while the runs are still being driven; only the runs and the rendering are left for the end.
+    A caller that has the scene early (the summary sink, at the run's beginning) builds it while the runs are
+    still being driven, and may render ahead in spare time (:meth:`prerender_step`): the panels no run is drawn
+    into (the explored tree, the hitch) are rendered into the final image, and the others once as they stand,
+    which fills matplotlib's text and glyph caches. Only the panels with runs are rendered at the end, and
+    faster. The PNG is the same pixel for pixel as when the whole figure is rendered at the end (tested).
     """
 
     def __init__(self, scene: SummaryScene):
@@ -168,7 +178,7 @@ class SummaryFigure:
         map_h = 15.0 * (y1 - y0) / (x1 - x0) if wide else 6.5
         heights = ([map_h, map_h] if wide else [map_h]) + [3.6] * (2 if scene.with_runs else 1)
         total = sum(heights) + 1.0
-        self._fig = fig = Figure(figsize=(15, total))
+        self._fig = fig = Figure(figsize=(15, total), dpi=DPI)
         FigureCanvasAgg(fig)
         # Fixed margins instead of constrained layout, which measured 0.6 s of the figure's 1.5 s.
         gs = fig.add_gridspec(len(heights), 2, height_ratios=heights, left=0.05, right=0.99, bottom=0.5 / total,
@@ -208,7 +218,28 @@ class SummaryFigure:
             _draw_plan_inputs(*self._inputs, plan, p)
             if scene.with_runs:
                 self._errors = fig.add_subplot(gs[row + 1, :])
-        fig.suptitle(scene.title, y=1.0 - 0.25 / total, va="top")
+        self._title = fig.suptitle(scene.title, y=1.0 - 0.25 / total, va="top")
+        self._tree.legend(loc="upper left", fontsize=8, ncols=3 if wide else 1)
+        if plan is None:
+            self._path.legend(loc="upper left", fontsize=8, ncols=3 if wide else 1)
+            static, self._dynamic = [self._tree, self._path], []
+        else:
+            static, self._dynamic = [self._tree, self._inputs[1]], [a for a in (self._path, self._inputs[0],
+                                                                               self._errors) if a is not None]
+        # Rendering ahead, one panel a step: first the run panels as they stand (for the caches), then a clean
+        # canvas with the static panels, which stay in it.
+        self._ahead = collections.deque([*(functools.partial(fig.draw_artist, ax) for ax in self._dynamic),
+                                         self._clear, *(functools.partial(fig.draw_artist, ax) for ax in static)])
+
+    def prerender_step(self) -> bool:
+        """Render one more panel ahead of :meth:`save`; False once there is nothing left to do ahead."""
+        if self._ahead:
+            self._ahead.popleft()()
+        return bool(self._ahead)
+
+    def _clear(self) -> None:
+        self._fig.canvas.get_renderer().clear()
+        self._fig.draw_artist(self._fig.patch)
 
     def save(self, path: Path, runs: dict | None = None, rig: VehicleParams | None = None) -> None:
         """Add ``runs`` and write the PNG; call once.
@@ -230,10 +261,16 @@ class SummaryFigure:
             _draw_run_inputs(self._inputs[0], runs)
             if self._errors is not None and runs:
                 _draw_errors(self._errors, runs)
-        for ax in (self._tree, self._path):
-            ax.legend(loc="upper left", fontsize=8, ncols=3 if self._wide else 1)
-        # zlib's fastest level: 0.12 s less of every run for a file 14 % larger (203 -> 231 KB on parallel, measured).
-        self._fig.savefig(path, dpi=100, pil_kwargs={"compress_level": 1})
+            self._path.legend(loc="upper left", fontsize=8, ncols=3 if self._wide else 1)
+        fig = self._fig
+        if self._ahead:  # not rendered ahead (or not all of it): the whole figure now
+            fig.savefig(path, dpi=DPI, pil_kwargs=PNG_OPTIONS)
+            return
+        for artist in (*self._dynamic, self._title):
+            fig.draw_artist(artist)
+        # What savefig does with the canvas once drawn (FigureCanvasAgg.print_png), so the file is the same.
+        mpimg.imsave(path, np.asarray(fig.canvas.buffer_rgba()), format="png", origin="upper", dpi=DPI,
+                     pil_kwargs=PNG_OPTIONS)
 
 
 def run_traces(result: RunResult, rig: VehicleParams) -> dict:
@@ -261,6 +298,10 @@ class SummarySink:
 
     def step(self, record: StepRecord) -> None:
         pass
+
+    def idle(self) -> bool:
+        """Spare time (a sink process between messages): render ahead; whether there is more to do."""
+        return self._figure is not None and self._figure.prerender_step()
 
     def end_run(self, result: RunResult, metrics: dict) -> None:
         if len(result.t):
