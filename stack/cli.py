@@ -236,5 +236,18 @@ def main(argv: list[str] | None = None) -> int:
     return run_command(argv, lambda: run(_parser().parse_args(argv), interrupt), (ScenarioError,))
 
 
+def console_main() -> None:
+    """The ``stack-run`` command: :func:`main`, then the process ends without the interpreter's teardown.
+
+    By the time ``main`` returns every file is closed and the sink process has ended; what is left is freeing
+    numba's, CasADi's and OMPL's objects one by one, 0.25-0.3 s of every run (measured), which nobody waits for
+    on purpose. An exception still takes the ordinary way out, with its traceback.
+    """
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    console_main()

@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 from stack.core.cells import cell_lookup
 from stack.core.geometry import points_in_convex
@@ -71,6 +70,7 @@ def inflate(grid: OccupancyGrid, radius: float) -> OccupancyGrid:
     yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
     disc = xx**2 + yy**2 <= r_cells**2 + 1e-9
     padded = np.pad(grid.occupied, r, constant_values=True)
+    from scipy import ndimage  # here: the sinks unpickle grids and never need it (0.2 s of imports, measured)
     grown = ndimage.binary_dilation(padded, structure=disc)[r:-r or None, r:-r or None] if r > 0 else grid.occupied
     grown = np.asarray(grown)
     grown.setflags(write=False)
@@ -100,6 +100,7 @@ class DistanceField:
         gy = (points[..., 1] - self.origin[1]) / self.resolution - 0.5
         ny, nx = self.distance.shape
         inside = (gx >= -0.5) & (gx <= nx - 0.5) & (gy >= -0.5) & (gy <= ny - 0.5)
+        from scipy import ndimage  # see inflate
         vals = ndimage.map_coordinates(self.distance, [np.ravel(gy), np.ravel(gx)], order=1, mode="nearest")
         return np.where(inside, vals.reshape(np.shape(gx)), 0.0)
 
@@ -111,6 +112,7 @@ def distance_field(grid: OccupancyGrid) -> DistanceField:
     into an obstacle needs a gradient that points out of it, and a flat 0 has none.
     """
     padded = np.pad(grid.occupied, 1, constant_values=True)
+    from scipy import ndimage  # see inflate
     outside = ndimage.distance_transform_edt(~padded)[1:-1, 1:-1]
     inside = ndimage.distance_transform_edt(padded)[1:-1, 1:-1]
     d = np.where(grid.occupied, 0.5 - inside, outside - 0.5) * grid.resolution

@@ -53,7 +53,7 @@ import numpy as np
 from mcap.writer import CompressionType, Writer
 
 from stack.core.angles import wrap_angle
-from stack.core.footprint import body_polygons
+from stack.core.footprint import car_polygon, trailer_polygon
 from stack.core.kinematics import hitch_point, trailer_axle
 from stack.core.records import RunContext, RunResult, StepRecord
 from stack.sinks.files import json_ready
@@ -417,7 +417,9 @@ class McapSink:
         light = tuple(c + (1.0 - c) * 0.4 for c in rgb)
         prev = self._last_trailer.get(run, tr)
         self._last_trailer[run] = tr
-        car, trailer = body_polygons(x, p)
+        # numpy, not the compiled body_polygons: its first call in a sink process costs 0.2-0.5 s (numba's
+        # typing, measured), 424 ticks of numpy a few milliseconds.
+        car, trailer = car_polygon(x, p), trailer_polygon(x, p)
         hx, hy = hitch_point(x, p).tolist()
         entities = [
             _entity(t, f"{run}/car", lines=[_line(LINE_LOOP, _points(car), rgb, 0.06)]),
