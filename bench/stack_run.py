@@ -29,11 +29,11 @@ SOLVE = re.compile(r"NMPC solve \[ms\] med/p95/max\s+([\d.]+)/([\d.]+)/([\d.]+)"
 
 
 def one_run(checkout: Path, scenario: Path, folder: Path) -> dict:
-    """One ``stack-run`` of ``checkout`` (its code first on the path), timed from launch to exit."""
+    """One ``stack-run`` of ``checkout`` (``python -m stack.cli``, its code first on the path), timed from launch
+    to exit."""
     env = {**os.environ, "PYTHONPATH": str(checkout)}
     started = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-c", "from stack.cli import console_main; console_main()",
-                           str(scenario), "--out", str(folder)], cwd=checkout, env=env, capture_output=True,
+    proc = subprocess.run([sys.executable, "-m", "stack.cli", str(scenario), "--out", str(folder)], cwd=checkout, env=env, capture_output=True,
                           text=True, timeout=600)
     wall = time.perf_counter() - started
     if proc.returncode != 0:
