@@ -33,13 +33,19 @@ def one_run(checkout: Path, scenario: Path, folder: Path) -> dict:
     to exit."""
     env = {**os.environ, "PYTHONPATH": str(checkout)}
     started = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "stack.cli", str(scenario), "--out", str(folder)], cwd=checkout, env=env, capture_output=True,
-                          text=True, timeout=600)
+    proc = subprocess.run([sys.executable, "-m", "stack.cli", str(scenario), "--out", str(folder)], cwd=checkout,
+                          env=env, capture_output=True, text=True, timeout=600)
     wall = time.perf_counter() - started
     if proc.returncode != 0:
         raise SystemExit(f"stack-run of {checkout} failed ({proc.returncode}):\n{proc.stderr}")
     solve = SOLVE.search(proc.stdout)
     return {"wall_s": wall, "nmpc_median_ms": float(solve.group(1)) if solve else None}
+
+
+def commit_of(checkout: Path) -> str:
+    """The commit a checkout is at, as the table names it."""
+    proc = subprocess.run(["git", "-C", str(checkout), "rev-parse", "--short", "HEAD"], capture_output=True, text=True)
+    return proc.stdout.strip() or "unknown"
 
 
 def summary(runs: list[dict]) -> dict:
@@ -66,7 +72,7 @@ def main() -> None:
                       flush=True)
     result = {"command": provenance.command(), "commit": provenance.git_commit(),
               "load_average": provenance.load_average(), "scenario": str(args.scenario),
-              "checkouts": {k: str(v) for k, v in checkouts.items()},
+              "checkouts": {k: {"path": str(v), "commit": commit_of(v)} for k, v in checkouts.items()},
               "summary": {k: summary(v) for k, v in runs.items()}, "runs": runs}
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "stack_run.json").write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
@@ -75,7 +81,8 @@ def main() -> None:
              "Fresh processes, imports and every file included; checkouts run alternately.", "",
              "| checkout | runs | median [s] | min [s] | max [s] | NMPC median of the runs [ms] |", "|---|---|---|---|---|---|"]
     for label, s in result["summary"].items():
-        lines.append(f"| {label} ({checkouts[label]}) | {s['runs']} | {s['median_s']:.2f} | {s['min_s']:.2f} | "
+        where = result["checkouts"][label]
+        lines.append(f"| {label}: {where['commit']} ({where['path']}) | {s['runs']} | {s['median_s']:.2f} | {s['min_s']:.2f} | "
                      f"{s['max_s']:.2f} | {s['nmpc_median_ms']:.1f} |")
     (args.out / "stack_run.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
     print("\n".join(lines))
