@@ -79,11 +79,12 @@ def main() -> None:
     lines = [f"# stack-run wall time: `{args.scenario}`", "",
              f"`{result['command']}` at {result['commit']}, load average {result['load_average']} at the end.",
              "Fresh processes, imports and every file included; checkouts run alternately.", "",
-             "| checkout | runs | median [s] | min [s] | max [s] | NMPC median of the runs [ms] |", "|---|---|---|---|---|---|"]
+             "| checkout | runs | median [s] | min [s] | max [s] | NMPC median of the runs [ms] |",
+             "|---|---|---|---|---|---|"]
     for label, s in result["summary"].items():
         where = result["checkouts"][label]
-        lines.append(f"| {label}: {where['commit']} ({where['path']}) | {s['runs']} | {s['median_s']:.2f} | {s['min_s']:.2f} | "
-                     f"{s['max_s']:.2f} | {s['nmpc_median_ms']:.1f} |")
+        lines.append(f"| {label}: {where['commit']} ({where['path']}) | {s['runs']} | {s['median_s']:.2f} | "
+                     f"{s['min_s']:.2f} | {s['max_s']:.2f} | {s['nmpc_median_ms']:.1f} |")
     (args.out / "stack_run.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
     print("\n".join(lines))
 

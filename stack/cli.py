@@ -157,7 +157,7 @@ def run(args, interrupt: "_Interrupt") -> int:
     config = LiveConfig(view_port=args.view, serve_port=args.serve, foxglove_port=args.foxglove)
     with contextlib.ExitStack() as scope:
         # Live viewers' servers live in this process, and so must the sinks that feed them.
-        sink_process = None if config.enabled else scope.enter_context(SinkProcess(FOLDER_SINKS))
+        sink_process = None if config.enabled else _start_sink_process(scope)
         from stack.run_folder import run_into_folder
         from stack.scenario import load
         sc = load(args.scenario)
@@ -176,6 +176,15 @@ def run(args, interrupt: "_Interrupt") -> int:
         if live is not None and live.serving and code != EXIT_INTERRUPTED:
             _linger(args.linger, interrupt)
     return code
+
+
+def _start_sink_process(scope: contextlib.ExitStack) -> SinkProcess | None:
+    """The sink process, or None (one line on stderr) when none can be started: the sinks then run here."""
+    try:
+        return scope.enter_context(SinkProcess(FOLDER_SINKS))
+    except OSError as e:
+        print(f"note: no sink process ({e}); writing the files from the run itself", file=sys.stderr, flush=True)
+        return None
 
 
 def _report(out, args, interrupt: "_Interrupt", folder: Path, started: float) -> int:

@@ -23,9 +23,6 @@ from stack.sinks.sink_process import SinkProcess
 if TYPE_CHECKING:
     from stack.sinks.live import LiveSession
 
-SINK_FACTORY = "stack.sinks.folder_sinks:folder_sinks"
-"""What builds a run folder's sinks, for a :class:`SinkProcess` to import before the run needs it."""
-
 
 def new_run_folder(base: Path, name: str, now: _dt.datetime) -> Path:
     """``base/name/<timestamp>``, with a suffix when that folder exists, so no run overwrites another."""
@@ -61,10 +58,13 @@ def run_into_folder(folder: Path, sc: Scenario, seed: int, *, progress: Callable
     """Run ``sc`` with every sink writing into the existing, empty ``folder``; None when interrupted in planning.
 
     A KeyboardInterrupt before the tick loop polls ``stop`` (planning, set-up) ends the run with None; the
-    files written so far are closed and ``metrics.json`` says it was interrupted. With ``live`` the Rerun and
-    MCAP sinks also stream to its viewers (the files are the same); the caller closes it. ``preparer`` gives the
-    map and plan (:data:`stack.pipeline.Preparer`). With ``sink_process`` (started with
-    :data:`stack.sinks.sink_process.FOLDER_SINKS`, not yet opened) the sinks live there; not with ``live``, whose servers are in this process.
+    files written so far are closed and ``metrics.json`` says it was interrupted. Any other exception is raised
+    after the same closing, ``metrics.json`` naming it (``error``); so is a sink that failed to close after a
+    run that went through. With ``live`` the Rerun and MCAP sinks also stream to its viewers (the files are the
+    same); the caller closes it. ``preparer`` gives the map and plan (:data:`stack.pipeline.Preparer`). With
+    ``sink_process`` (started with :data:`stack.sinks.sink_process.FOLDER_SINKS`, not yet opened) the sinks
+    live there, except with ``live``, whose servers are in this process: it is then left unopened, for its
+    owner to end.
     """
     write_text(folder / "scenario.resolved.yaml", dump(sc))
     sink_args = dict(folder=folder, scenario_name=sc.name, seed=seed, started=_dt.datetime.now(),
@@ -79,22 +79,38 @@ def run_into_folder(folder: Path, sc: Scenario, seed: int, *, progress: Callable
             sink_args.update(live_urls=live.rerun_urls, notice=live.notice, mirror=live.foxglove)
         sinks = folder_sinks(**sink_args)
     out = None
+    failure: Exception | None = None
     close_errors: list[Exception] = []
+    interrupted_again = False
     try:
         out = run_scenario(sc, seed, sinks, progress=progress, stop=stop, make_tracker=make_tracker,
                            planner_cache=planner_cache, preparer=preparer)
     except KeyboardInterrupt:
         out = None
+    except Exception as e:
+        failure = e
+        raise
     finally:
-        metrics = out.metrics if out is not None else {"scenario": sc.name, "seed": seed, "interrupted": True}
-        if out is not None and out.interrupted:
-            metrics["interrupted"] = True
-        for s in sinks:
-            try:
-                s.close(metrics)
-            except Exception as e:  # one broken sink must not keep the others from closing
-                close_errors.append(e)
-        write_json(folder / "metrics.json", metrics)
+        if out is not None:
+            metrics = out.metrics
+            if out.interrupted:
+                metrics["interrupted"] = True
+        elif failure is not None:
+            metrics = {"scenario": sc.name, "seed": seed, "error": f"{type(failure).__name__}: {failure}"}
+        else:
+            metrics = {"scenario": sc.name, "seed": seed, "interrupted": True}
+        try:
+            for s in sinks:
+                try:
+                    s.close(metrics)
+                except KeyboardInterrupt:  # a second Ctrl-C while closing: the other sinks still close
+                    interrupted_again = True
+                except Exception as e:  # one broken sink must not keep the others from closing
+                    close_errors.append(e)
+        finally:
+            write_json(folder / "metrics.json", metrics)
+    if interrupted_again:
+        raise KeyboardInterrupt
     if close_errors:  # the run went through, a file did not: say so (the run's own error comes first)
         raise close_errors[0]
     if out is not None and not out.interrupted:

@@ -136,7 +136,12 @@ class RunResult:
 
 
 class Sink(Protocol):
-    """Receives everything a run produces, as it happens; the only code that writes run files."""
+    """Receives everything a run produces, as it happens; the only code that writes run files.
+
+    A sink may also have ``idle() -> bool``: deferred work, one short step per call, returning whether more is
+    left. A sink process (:mod:`stack.sinks.sink_process`) calls it when no message is waiting; the loop never
+    does, so a sink must not depend on it.
+    """
 
     def begin(self, context: "RunContext") -> None:
         """Called once before the first run with the static scene."""

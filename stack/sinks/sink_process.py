@@ -10,14 +10,15 @@ there (a factory, ``module:function``, whose module the process imports as soon 
 and ``end_run`` send their arguments and return; ``close`` sends the metrics and returns once every sink there is
 closed and its files are complete. The arguments must pickle; every record of the loop does.
 
-- **Signals**: the sink process runs in a session of its own, so Ctrl-C at the terminal reaches the run alone. The
-  run ends at a whole tick and closes its sinks as always, and the process writes valid files.
+- **Signals**: the sink process runs in a session of its own, so Ctrl-C at the terminal reaches the run alone, and
+  it ignores SIGINT, SIGTERM and SIGHUP sent to it (a whole process group stopped at once). The run ends at a whole
+  tick and closes its sinks as always, and the process writes valid files.
 - **The run dies** without closing (SIGKILL): the process sees its connection end, closes its sinks as
   interrupted and exits.
-- **A sink raises** there: the process stops calling its sinks, and the run's next call raises
-  :class:`SinkProcessError` with the sink's traceback, as that sink would have raised in the run itself.
-  ``close`` still closes every sink.
-- **The process dies**: the next call raises :class:`SinkProcessError` with its exit code.
+- **A sink raises** there (or the factory's import, or a message does not unpickle): the process stops calling its
+  sinks and reports it; a later call of the run (the first after the report arrives, ``close`` at the latest)
+  raises :class:`SinkProcessError` with the traceback. ``close`` still closes every sink.
+- **The process dies** (killed): the next call raises :class:`SinkProcessError` with its exit code.
 
 Messages are pickled tuples over a socket pair. In the sink process a thread reads them from the start, so the
 run is never held up by a process still importing; they are unpickled and dispatched in order by its main thread.
@@ -32,6 +33,7 @@ import importlib
 import os
 import pickle
 import queue
+import signal
 import subprocess
 import sys
 import threading
@@ -56,7 +58,10 @@ class SinkProcess:
     """
 
     def __init__(self, factory: str):
-        """Start the process; it imports the module of ``factory`` (``module:function``) at once."""
+        """Start the process; it imports the module of ``factory`` (``module:function``) at once.
+
+        Raises OSError when no process can be started (the caller may then keep its sinks in the run).
+        """
         module, _, function = factory.partition(":")
         if not module or not function:
             raise ValueError(f"sink factory {factory!r}: expected 'module:function'")
@@ -66,10 +71,15 @@ class SinkProcess:
         # The process must unpickle the run's objects, so it sees the modules the run sees (a checkout on
         # PYTHONPATH, a test's folder) before its own defaults.
         env["PYTHONPATH"] = os.pathsep.join(p for p in sys.path if p)
-        self._proc = subprocess.Popen([sys.executable, "-m", __name__, str(theirs.fileno()), module],
-                                      pass_fds=(theirs.fileno(),), env=env, start_new_session=True,
-                                      stdin=subprocess.DEVNULL)
-        theirs.close()
+        try:
+            self._proc = subprocess.Popen([sys.executable, "-m", __name__, str(theirs.fileno()), module],
+                                          pass_fds=(theirs.fileno(),), env=env, start_new_session=True,
+                                          stdin=subprocess.DEVNULL, preexec_fn=_ignore_stops)
+        except BaseException:
+            ours.close()
+            raise
+        finally:
+            theirs.close()
         self._conn: Connection | None = ours
         self._opened = False
         self._failure: str | None = None
@@ -105,11 +115,13 @@ class SinkProcess:
             while not self._conn.poll(CLOSE_POLL_S):
                 if self._proc.poll() is not None and not self._conn.poll():
                     raise SinkProcessError(self._ended())
-            kind, *rest = self._conn.recv()
-            if kind == "failed":
-                self._failure = rest[0]
+            while True:  # a failure reported since the last call comes first
                 kind, *rest = self._conn.recv()
-            errors = rest[0] if kind == "closed" else []
+                if kind == "closed":
+                    errors = rest[0]
+                    break
+                if self._failure is None:
+                    self._failure = rest[0]
         except (EOFError, OSError) as e:
             raise SinkProcessError(self._ended()) from e
         finally:
@@ -174,6 +186,17 @@ class SinkProcess:
 
 # -- the sink process --------------------------------------------------------------------------------------
 
+STOPS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+"""The signals the sink process ignores: the run decides when it ends."""
+
+
+def _ignore_stops() -> None:
+    """Between fork and exec: ignored signals stay ignored through exec, so no stop can land while the new
+    interpreter starts, before :func:`main` could ignore them itself. (Only a system call: safe there.)"""
+    for sig in STOPS:
+        signal.signal(sig, signal.SIG_IGN)
+
+
 
 def _read(conn: Connection, inbox: queue.SimpleQueue) -> None:
     """Move every message into ``inbox`` as it arrives; None once the run's end of the connection is gone."""
@@ -195,33 +218,47 @@ def _close_all(sinks: list, metrics: dict) -> list[str]:
     return errors
 
 
-def serve(conn: Connection, module: str) -> None:
-    """The sink process: import ``module``, then build and call its sinks as the messages say, until closed."""
+def serve(conn: Connection, module: str) -> bool:
+    """The sink process: import ``module``, then build and call its sinks as the messages say, until closed.
+
+    Whatever fails here (the import, a message that does not unpickle, a sink) is sent to the run, which raises
+    it at its next call; the sinks are closed all the same, as the close message says or, without one, as
+    interrupted. Returns whether everything went through.
+    """
     inbox: queue.SimpleQueue = queue.SimpleQueue()
     threading.Thread(target=_read, args=(conn, inbox), daemon=True).start()
-    factories = importlib.import_module(module)
     sinks: list = []
     failed = False
+    try:
+        factories = importlib.import_module(module)
+    except Exception:
+        failed = True
+        _report_failure(conn, f"the sink process could not import {module}")
     spare = False  # whether a sink may have work for spare time
     while True:
-        try:
-            raw = inbox.get_nowait() if spare else inbox.get()
-        except queue.Empty:
+        if spare and not failed and inbox.empty():
             try:
                 spare = any([s.idle() for s in sinks if hasattr(s, "idle")])  # each sink one step
             except Exception:
                 failed, spare = True, False
-                _report_failure(conn)
+                _report_failure(conn, "a sink failed in the sink process")
             continue
+        raw = inbox.get()
         if raw is None:  # the run is gone without closing
             _close_all(sinks, {"interrupted": True})
-            return
-        kind, *args = pickle.loads(raw)
+            return not failed
+        try:
+            kind, *args = pickle.loads(raw)
+        except Exception:
+            if not failed:
+                _report_failure(conn, "the sink process could not read a message")
+            failed = True
+            continue
         if kind == "close":
             errors = _close_all(sinks, args[0])
             with contextlib.suppress(OSError):
                 conn.send(("closed", errors))
-            return
+            return not failed and not errors
         if failed:
             continue
         try:
@@ -233,29 +270,36 @@ def serve(conn: Connection, module: str) -> None:
             spare = True
         except Exception:
             failed = True
-            _report_failure(conn)
+            _report_failure(conn, "a sink failed in the sink process")
 
 
-def _report_failure(conn: Connection) -> None:
+def _report_failure(conn: Connection, what: str) -> None:
     """Send the exception being handled to the run (which raises it at its next call)."""
     with contextlib.suppress(OSError):
-        conn.send(("failed", f"a sink failed in the sink process:\n{traceback.format_exc()}"))
+        conn.send(("failed", f"{what}:\n{traceback.format_exc()}"))
 
 
 def main(argv: list[str]) -> None:
     """``python -m stack.sinks.sink_process FD MODULE``: serve the run connected on file descriptor FD.
 
-    Ends the process once served: every file is closed then, and the interpreter's teardown (the libraries'
-    threads and modules, 0.5 s measured) would only keep the run waiting.
+    Signals are the run's business: a stop sent to the whole process group (``docker stop``, systemd, a batch
+    scheduler) must not take the files down with it, so they are ignored here, and the process ends when the
+    run closes it or goes away. Ends without the interpreter's teardown once served: every file is closed
+    then, and the libraries' threads and modules (0.5 s measured) would only keep the run waiting. Exit code 1
+    when something failed (the run has the details; they are on stderr too).
     """
+    _ignore_stops()
     conn = Connection(int(argv[0]))
+    ok = False
     try:
-        serve(conn, argv[1])
+        ok = serve(conn, argv[1])
+    except BaseException:
+        traceback.print_exc()
     finally:
         conn.close()
         sys.stdout.flush()
         sys.stderr.flush()
-        os._exit(0)
+        os._exit(0 if ok else 1)
 
 
 if __name__ == "__main__":

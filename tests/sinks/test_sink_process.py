@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import pickle
+import signal
 import textwrap
 import time
 
@@ -22,9 +23,14 @@ FACTORIES = textwrap.dedent('''
     class Recorder:
         """Keeps every call, and at close writes them (pickled) to ``path``."""
 
-        def __init__(self, path, fail_at=None, fail_close=False):
-            self.path, self.fail_at, self.fail_close = Path(path), fail_at, fail_close
+        def __init__(self, path, fail_at=None, fail_close=False, fail_idle=False):
+            self.path, self.fail_at, self.fail_close, self.fail_idle = Path(path), fail_at, fail_close, fail_idle
             self.calls = []
+
+        def idle(self):
+            if self.fail_idle:
+                raise RuntimeError("spare time went wrong")
+            return False
 
         def begin(self, context):
             self.calls.append(("begin", context))
@@ -44,9 +50,9 @@ FACTORIES = textwrap.dedent('''
                 raise OSError("the disk went away")
 
 
-    def recorders(folder, fail_at=None, fail_close=False):
+    def recorders(folder, fail_at=None, fail_close=False, fail_idle=False):
         folder = Path(folder)
-        return [Recorder(folder / "first.pkl", fail_at, fail_close), Recorder(folder / "second.pkl")]
+        return [Recorder(folder / "first.pkl", fail_at, fail_close, fail_idle), Recorder(folder / "second.pkl")]
 ''')
 
 
@@ -132,11 +138,60 @@ def test_a_run_that_disappears_leaves_its_sinks_closed_as_interrupted(tmp_path, 
 
 
 def test_leaving_it_unopened_ends_the_process_at_once(factory):
-    started = time.monotonic()
     with SinkProcess(factory) as process:
         pass
-    assert process._proc.returncode is not None
-    assert time.monotonic() - started < 5.0  # killed, not waited for (no timing target: a hang would be minutes)
+    assert process._proc.returncode == -signal.SIGKILL  # killed, not waited for: it had nothing to keep
+
+
+def test_a_factory_that_does_not_import_is_reported_with_its_cause(tmp_path, factory, session, drive):
+    broken = tmp_path / "lib" / "broken_factories.py"
+    broken.write_text("import no_such_module_here\n", encoding="utf-8")
+    with SinkProcess("broken_factories:recorders") as process:
+        process.open(folder=tmp_path)
+        with pytest.raises(SinkProcessError, match=r"could not import broken_factories(.|\n)*no_such_module_here"):
+            drive([process], session)
+    assert process._proc.returncode == 1
+
+
+def test_a_message_that_does_not_unpickle_there_is_reported_and_the_sinks_close(tmp_path, factory, session,
+                                                                                 monkeypatch):
+    process = SinkProcess(factory)  # its path is fixed now: a module added later is one it cannot import
+    late = tmp_path / "late"
+    late.mkdir()
+    (late / "late_module_here.py").write_text("class Late:\n    pass\n", encoding="utf-8")
+    monkeypatch.syspath_prepend(str(late))
+    import late_module_here
+    with process:
+        process.open(folder=tmp_path)
+        process.begin(late_module_here.Late())
+        with pytest.raises(SinkProcessError, match="could not read a message(.|\n)*late_module_here"):
+            for record in session.records["open_loop"]:
+                process.step(record)
+            process.close(session.metrics)
+    assert _calls(tmp_path / "second.pkl") == [("close", session.metrics)]
+
+
+def test_a_failure_in_spare_time_is_reported_once_and_every_sink_closes(tmp_path, factory, session, drive):
+    with SinkProcess(factory) as process:
+        process.open(folder=tmp_path, fail_idle=True)
+        pauses = iter([0.5])  # one pause after begin: the process then has nothing to do, and spare time
+        with pytest.raises(SinkProcessError, match="spare time went wrong") as failed:
+            drive([process], session, between=lambda: time.sleep(next(pauses, 0.0)))
+    assert "queue.Empty" not in str(failed.value)
+    assert _calls(tmp_path / "first.pkl")[-1][0] == _calls(tmp_path / "second.pkl")[-1][0] == "close"
+
+
+def test_a_stop_sent_to_it_does_not_cut_its_files_short(tmp_path, factory, session, drive):
+    with SinkProcess(factory) as process:
+        process.open(folder=tmp_path)
+        process.begin(session.context)
+        for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):  # what a stop of the whole group sends
+            os.kill(process._proc.pid, sig)
+        time.sleep(0.5)  # long enough for a signal that would end it to have done so
+        assert process._proc.poll() is None
+        process.close(session.metrics)
+    assert _calls(tmp_path / "first.pkl")[-1] == ("close", session.metrics)
+    assert process._proc.returncode == 0
 
 
 def test_leaving_it_open_closes_its_sinks_as_interrupted(tmp_path, factory, session):

@@ -36,6 +36,8 @@ def _draw(path, session, drive, spare_steps: int | None):
     return mpimg.imread(path)
 
 
+# "partly_ahead": close comes before the rendering ahead is done, so the whole figure is rendered at the end
+# after a few panels were rendered for the caches; that must not change a pixel either.
 @pytest.mark.parametrize("spare_steps", [None, 2], ids=["rendered_ahead", "partly_ahead"])
 def test_rendering_ahead_gives_the_same_png(tmp_path, session, drive, spare_steps):
     at_once = _draw(tmp_path / "at_once.png", session, drive, spare_steps=0)
@@ -43,6 +45,18 @@ def test_rendering_ahead_gives_the_same_png(tmp_path, session, drive, spare_step
     assert at_once.shape == ahead.shape and at_once.shape[0] > 500
     assert np.array_equal(at_once, ahead)
     assert (at_once < 0.5).any()  # something was drawn
+
+
+def test_rendering_ahead_with_moving_obstacles_gives_the_same_png(tmp_path, make_session, drive):
+    from stack.core.geometry import box_polygon
+    from stack.core.moving import MovingObstacle
+
+    walker = MovingObstacle.build("walker", box_polygon(0.0, 0.0, 0.5, 0.5, 0.0),
+                                  [(0.0, -8.0, 5.0, 0.0), (3.0, 4.0, 5.0, 0.0)])
+    session = make_session(moving=(walker,))
+    at_once = _draw(tmp_path / "at_once.png", session, drive, spare_steps=0)
+    ahead = _draw(tmp_path / "ahead.png", session, drive, spare_steps=None)
+    assert np.array_equal(at_once, ahead)
 
 
 def test_rendering_ahead_without_a_plan_gives_the_same_png(tmp_path, session, drive):
