@@ -197,7 +197,6 @@ def _ignore_stops() -> None:
         signal.signal(sig, signal.SIG_IGN)
 
 
-
 def _read(conn: Connection, inbox: queue.SimpleQueue) -> None:
     """Move every message into ``inbox`` as it arrives; None once the run's end of the connection is gone."""
     try:
@@ -286,7 +285,7 @@ def main(argv: list[str]) -> None:
     scheduler) must not take the files down with it, so they are ignored here, and the process ends when the
     run closes it or goes away. Ends without the interpreter's teardown once served: every file is closed
     then, and the libraries' threads and modules (0.5 s measured) would only keep the run waiting. Exit code 1
-    when something failed (the run has the details; they are on stderr too).
+    when something failed: the run has the traceback (on stderr only what ``serve`` itself did not catch).
     """
     _ignore_stops()
     conn = Connection(int(argv[0]))
