@@ -48,6 +48,8 @@ class Backend(Protocol):
 
 
 IPOPT_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+NLPSOL_INPUTS = ("x0", "p", "lbx", "ubx", "lbg", "ubg", "lam_x0", "lam_g0")
+"""The inputs of a CasADi nlpsol in their order, as the buffered call passes them."""
 
 
 def gauss_newton_hessian(ocp: TrackingOcp):
@@ -106,23 +108,24 @@ class IpoptBackend:
             self._solver = code.nlpsol("tracker", "ipopt", ocp.nlp(), opts)
         else:
             self._solver = ca.nlpsol("tracker", "ipopt", ocp.nlp(), opts)
-        # Converted once: handed over as numpy arrays, the four constant bound vectors were copied into CasADi
-        # matrices on every solve, 0.27 ms of a 5.8 ms one (measured).
-        self._bounds = {k: ca.DM(v) for k, v in (("lbx", ocp.lbw), ("ubx", ocp.ubw), ("lbg", ocp.lbg),
-                                                   ("ubg", ocp.ubg))}
+        # Called through its zero-copy buffer: a plain call converted its eight argument vectors to CasADi
+        # matrices and three results back on every solve, 17 % of a solve on parallel's closed loop (median
+        # 3.35 -> 2.77 ms, interleaved, the same iterates to the last bit; measured).
+        if tuple(self._solver.name_in()) != NLPSOL_INPUTS:
+            raise RuntimeError(f"nlpsol inputs {self._solver.name_in()}: expected {NLPSOL_INPUTS}")
+        self._call = BufferedFunction(self._solver)
+        self._bounds = tuple(np.asarray(v, dtype=float).ravel() for v in (ocp.lbw, ocp.ubw, ocp.lbg, ocp.ubg))
 
     def solve(self, w0, lam_x0, lam_g0, p) -> SolveResult:
         """One IPOPT solve."""
         try:
-            sol = self._solver(x0=w0, lam_x0=lam_x0, lam_g0=lam_g0, p=p, **self._bounds)
+            x, _, _, lam_x, lam_g, _ = self._call(w0, p, *self._bounds, lam_x0, lam_g0)
         except RuntimeError as exc:  # evaluation errors surface as exceptions in some CasADi paths
             return SolveResult(np.asarray(w0, dtype=float), np.asarray(lam_x0, dtype=float),
                                np.asarray(lam_g0, dtype=float), 0, f"exception: {exc}", False)
-        stats = self._solver.stats()
+        stats = self._call.stats()
         status = str(stats.get("return_status", "unknown"))
-        return SolveResult(np.asarray(sol["x"]).ravel(), np.asarray(sol["lam_x"]).ravel(),
-                           np.asarray(sol["lam_g"]).ravel(), int(stats.get("iter_count", 0)), status,
-                           status in IPOPT_SUCCESS)
+        return SolveResult(x, lam_x, lam_g, int(stats.get("iter_count", 0)), status, status in IPOPT_SUCCESS)
 
 
 class GaussNewtonSqpBackend:
