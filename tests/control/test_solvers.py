@@ -1,5 +1,5 @@
-"""The Gauss-Newton backends (stack.control.solvers), called through buffers, take the steps of a plain CasADi
-formulation of the same QP."""
+"""The backends (stack.control.solvers), called through buffers: the Gauss-Newton ones take the steps of a plain
+CasADi formulation of the same QP, IPOPT gives what a plain call of its solver gives."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from stack.control.ocp import build_tracking_ocp
-from stack.control.solvers import GaussNewtonSqpBackend
+from stack.control.solvers import GaussNewtonSqpBackend, IpoptBackend
 from stack.core.config import ControllerConfig
 from stack.core.footprint import disc_cover
 from stack.core.vehicle import VehicleParams
@@ -88,3 +88,26 @@ def test_a_non_finite_guess_and_ill_posed_bounds_are_failures_not_exceptions():
     beyond = w.copy()
     beyond[ocp.layout.u[0, 0]] = 1e3  # outside its bounds: lbx - w > ubx - w cannot happen, so the QP just solves
     assert backend.solve(beyond, lam_x, lam_g, p).iterations == 1
+
+
+def test_ipopt_through_its_buffer_gives_the_plain_calls_solutions_solve_after_solve():
+    """One buffer, many solves, each warm-started from the last (as the tracker does): every iterate, multiplier,
+    status and iteration count as a plain call of the same solver gives them (a buffer reused across calls was
+    seen to go wrong with another of CasADi's solvers)."""
+    cfg = ControllerConfig(horizon=8)
+    ocp = build_tracking_ocp(P, cfg, disc_cover(P, cfg.car_discs, cfg.trailer_discs))
+    backend = IpoptBackend(ocp, 30)
+    rng = np.random.default_rng(4)
+    w, p, lam_x, lam_g = _guess(ocp, rng)
+    lam_g = np.zeros_like(lam_g)
+    for k in range(6):
+        got = backend.solve(w, lam_x, lam_g, p)
+        plain = backend._solver(x0=w, p=p, lam_x0=lam_x, lam_g0=lam_g, lbx=ocp.lbw, ubx=ocp.ubw, lbg=ocp.lbg,
+                                ubg=ocp.ubg)
+        stats = backend._solver.stats()
+        assert got.success and got.status == stats["return_status"] and got.iterations == stats["iter_count"]
+        for mine, theirs in ((got.w, plain["x"]), (got.lam_x, plain["lam_x"]), (got.lam_g, plain["lam_g"])):
+            np.testing.assert_array_equal(mine, np.asarray(theirs).ravel())
+        # The next solve starts from this one, its reference moved on a little, as a tracker's does.
+        w, lam_x, lam_g = got.w, got.lam_x, got.lam_g
+        p = p + rng.normal(0, 1e-3, p.shape) * (np.abs(p) > 0)
