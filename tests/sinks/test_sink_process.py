@@ -174,9 +174,16 @@ def test_a_message_that_does_not_unpickle_there_is_reported_and_the_sinks_close(
 def test_a_failure_in_spare_time_is_reported_once_and_every_sink_closes(tmp_path, factory, session, drive):
     with SinkProcess(factory) as process:
         process.open(folder=tmp_path, fail_idle=True)
-        pauses = iter([0.5])  # one pause after begin: the process then has nothing to do, and spare time
+        first = iter([True])
+
+        def until_reported():
+            """After begin, nothing until the report is in: the process has nothing else to do then (and
+            however slowly it starts, it comes to its spare time)."""
+            if next(first, False):
+                assert process._conn.poll(120), "no report of the failure in spare time"
+
         with pytest.raises(SinkProcessError, match="spare time went wrong") as failed:
-            drive([process], session, between=lambda: time.sleep(next(pauses, 0.0)))
+            drive([process], session, between=until_reported)
     assert "queue.Empty" not in str(failed.value)
     assert _calls(tmp_path / "first.pkl")[-1][0] == _calls(tmp_path / "second.pkl")[-1][0] == "close"
 
