@@ -3,9 +3,9 @@ tracking errors; drawn by a sink of its own."""
 
 from __future__ import annotations
 
-import math
 import collections
 import functools
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -219,9 +219,9 @@ class SummaryFigure:
             if scene.with_runs:
                 self._errors = fig.add_subplot(gs[row + 1, :])
         self._title = fig.suptitle(scene.title, y=1.0 - 0.25 / total, va="top")
-        self._tree.legend(loc="upper left", fontsize=8, ncols=3 if wide else 1)
+        self._map_legend(self._tree)
         if plan is None:
-            self._path.legend(loc="upper left", fontsize=8, ncols=3 if wide else 1)
+            self._map_legend(self._path)
             static, self._dynamic = [self._tree, self._path], []
         else:
             static, self._dynamic = [self._tree, self._inputs[1]], [a for a in (self._path, self._inputs[0],
@@ -236,6 +236,9 @@ class SummaryFigure:
         if self._ahead:
             self._ahead.popleft()()
         return bool(self._ahead)
+
+    def _map_legend(self, ax) -> None:
+        ax.legend(loc="upper left", fontsize=8, ncols=3 if self._wide else 1)
 
     def _clear(self) -> None:
         self._fig.canvas.get_renderer().clear()
@@ -261,7 +264,7 @@ class SummaryFigure:
             _draw_run_inputs(self._inputs[0], runs)
             if self._errors is not None and runs:
                 _draw_errors(self._errors, runs)
-            self._path.legend(loc="upper left", fontsize=8, ncols=3 if self._wide else 1)
+            self._map_legend(self._path)
         fig = self._fig
         if self._ahead:  # not rendered ahead (or not all of it): the whole figure now
             fig.savefig(path, dpi=DPI, pil_kwargs=PNG_OPTIONS)
