@@ -62,8 +62,8 @@ def refine_metrics(plan: Plan) -> dict:
     """Whether the plan is the refined trajectory, why not, and what the refinement cost."""
     r = plan.refine
     if r is None:
-        return {"refined": False, "refine_reason": "not asked for"}
-    out = {"refined": r.refined, "refine_reason": r.reason, "refine_time_s": r.time_s, "refine_iterations": r.iterations,
+        return {"refined": False, "status": plan.refinement_status, "refine_reason": "not asked for"}
+    out = {"refined": r.refined, "status": plan.refinement_status, "refine_reason": r.reason, "refine_time_s": r.time_s, "refine_iterations": r.iterations,
            "refine_build_s": r.build_s}
     if plan.search is not None:
         out["search_duration_s"] = float(plan.search.t[-1])

@@ -41,7 +41,7 @@ TrackerFactory = Callable[[Reference, VehicleParams, ControllerConfig, MapContex
 def default_tracker(reference: Reference, vehicle: VehicleParams, cfg: ControllerConfig,
                     world: MapContext, code: CodeCache | None = None) -> Controller:
     """An :class:`NmpcTracker` that builds its own problem (a compiled one from ``code`` when configured)."""
-    return NmpcTracker(reference, vehicle, cfg, world.field, code=code, moving=world.world.moving)
+    return NmpcTracker(reference, vehicle, cfg, world.obstacles, code=code, moving=world.world.moving)
 
 
 def build_map(sc: Scenario) -> MapContext:

@@ -28,21 +28,24 @@ from stack.control.moving_kernel import nearest_joined_into
 from stack.control.prediction import FAR, MovingPrediction, gaps_to_moving, slots_for
 from stack.control.solvers import Backend, make_backend
 from stack.core.config import ControllerConfig
-from stack.core.footprint import DiscCover, disc_cover
-from stack.core.grid import DistanceField
 from stack.core.kinematics import trailer_axle
 from stack.core.moving import MovingObstacle
+from stack.core.obstacle_index import ObstacleIndex
 from stack.core.records import ControlOutput, Diagnostics
 from stack.core.reference import Reference
 from stack.core.vehicle import VehicleParams
-from stack.optim.blocks import soft_min_np, stage_model
+from stack.optim.blocks import stage_model
 from stack.optim.buffered import BufferedFunction
-from stack.optim.clearance import DiscLinearisation, field_table
 from stack.optim.compiled import CodeCache
+from stack.optim.exact_clearance import ExactTerms, StageTerms, TermCounts
 
 TWO_PI = 2.0 * np.pi
 LOOKAHEAD_STEP_S = 0.5
 """[s] How finely the moving-obstacle check samples its look-ahead beyond the horizon."""
+TRACKER_FEATURES = 1
+"""Obstacles per body corner in the tracker's clearance rows: one (the refinement's two made its generated code
+half as large again; the tracker finds its terms anew every period, where a corner's nearest obstacle changes
+by centimetres)."""
 WAIT_LATER_S = 1.0
 """[s] A tracker that sees a moving obstacle coming drives on while the reference this much later would still be a
 clear place to wait (a margin for the rig's lag behind its reference)."""
@@ -62,78 +65,65 @@ class TrackerProblem:
     Building it (CasADi code generation for the problem, its derivatives and the solver) costs far more than
     a run's first solve, so a caller running many scenarios with the same rig and config (a sweep worker)
     builds it once with :func:`build_tracker_problem` and hands it to every :class:`NmpcTracker`. The map
-    enters each solve as parameters, except with the 'interpolant' clearance model (built into the problem).
-    Its backend and linearisation evaluate through buffers of their own, so trackers sharing a problem must
-    step one at a time (one problem per thread, as the sweep's per-thread cache keeps them).
+    enters each solve as parameters. Its backend evaluates through buffers of its own, so trackers sharing a
+    problem must step one at a time (one problem per thread, as the sweep's per-thread cache keeps them).
     """
 
     vehicle: VehicleParams
     """The rig the tracker believes in."""
     cfg: ControllerConfig
     """Every tunable of the tracker."""
-    cover: DiscCover | None
-    """Disc cover of the clearance rows; None when the problem has none."""
+    counts: TermCounts | None
+    """The exact clearance terms per body of the clearance rows; None when the problem has none."""
     ocp: TrackingOcp
     """The discretised problem."""
     backend: Backend
     """Its solver."""
     step_model: ca.Function
     """One control period of the rig model, ``(x, steer, v, steer_cmd, bias, gain) -> x+``."""
-    linearisation: DiscLinearisation | None
-    """The per-step affine clearance models of the discs (None without clearance rows)."""
     moving_slots: int = 0
     """How many predicted moving-obstacle discs the clearance rows keep clear of."""
 
 
 def build_tracker_problem(vehicle: VehicleParams, cfg: ControllerConfig, *, clearance: bool | None = None,
-                          interpolated_field: DistanceField | None = None,
                           code: CodeCache | None = None, moving_slots: int = 0) -> TrackerProblem:
     """Discretise the tracking problem and build its solver.
 
-    ``clearance`` (default ``cfg.clearance``) False drops the clearance rows; ``interpolated_field`` puts that
-    distance field inside the problem as an interpolant instead of the per-step affine models. ``code`` is
+    ``clearance`` (default ``cfg.clearance``) False drops the clearance rows. ``code`` is
     where the compiled solver is kept with ``cfg.compiled`` (default the user's cache). ``moving_slots`` is the
     number of moving-obstacle discs per body (:func:`stack.control.prediction.slots_for`) each row avoids.
     """
     use_clearance = cfg.clearance if clearance is None else clearance
-    cover = disc_cover(vehicle, cfg.car_discs, cfg.trailer_discs) if use_clearance else None
-    ocp = build_tracking_ocp(vehicle, cfg, cover, interpolated_field=interpolated_field,
-                             moving_slots=moving_slots if use_clearance else 0)
+    counts = TermCounts(TRACKER_FEATURES, cfg.clearance_points) if use_clearance else None
+    ocp = build_tracking_ocp(vehicle, cfg, counts, moving_slots=moving_slots if use_clearance else 0)
     code = (code or CodeCache.default()) if cfg.compiled else None
-    linearisation = None if cover is None else DiscLinearisation(
-        vehicle, cover, cfg.horizon, cfg.clearance_margin, cfg.clearance_sharpness, code)
-    return TrackerProblem(vehicle, cfg, cover, ocp, make_backend(cfg, ocp, code),
-                          stage_model(vehicle, cfg.dt, cfg.substeps), linearisation,
-                          moving_slots if use_clearance else 0)
+    return TrackerProblem(vehicle, cfg, counts, ocp, make_backend(cfg, ocp, code),
+                          stage_model(vehicle, cfg.dt, cfg.substeps), moving_slots if use_clearance else 0)
 
 
 class NmpcTracker:
     """Multiple-shooting NMPC on the rig model, IPOPT by default; see the module docstring for the steer state."""
 
     def __init__(self, reference: Reference, vehicle: VehicleParams, cfg: ControllerConfig = ControllerConfig(),
-                 distance_field: DistanceField | None = None, *, problem: TrackerProblem | None = None,
+                 obstacles: ObstacleIndex | None = None, *, problem: TrackerProblem | None = None,
                  initial_steer: float | None = None, clock: Callable[[], float] = time.perf_counter,
                  code: CodeCache | None = None, moving: tuple[MovingObstacle, ...] = ()) -> None:
         """Build the problem and the solver (compiled through ``code`` with ``cfg.compiled``), or take ``problem``
         built for this vehicle and config (``code`` then plays no part).
 
-        Clearance rows are on when ``cfg.clearance`` is and a ``distance_field`` is given; with
-        ``cfg.clearance_model`` 'interpolant' the field is built into the problem (slower; never shared).
+        Clearance rows are on when ``cfg.clearance`` is and the map's ``obstacles`` are given.
         ``moving``: obstacles the rows keep ``cfg.moving_clearance`` from, predicted as ``cfg.moving_prediction``
         says; while the reference ahead would come closer than that to them, the reference waits (see
         :meth:`step`). They need the clearance rows.
         """
-        use_clearance = cfg.clearance and distance_field is not None
+        use_clearance = cfg.clearance and obstacles is not None
         if moving and not use_clearance:
-            raise ValueError("moving obstacles need the clearance rows (controller.clearance and a distance field)")
+            raise ValueError("moving obstacles need the clearance rows (controller.clearance and the map's obstacles)")
         prediction = MovingPrediction(moving, cfg.moving_prediction, cfg.moving_clearance, cfg.dt) if moving else None
         slots = slots_for(moving)
         if problem is None:
-            problem = build_tracker_problem(
-                vehicle, cfg, clearance=use_clearance,
-                interpolated_field=distance_field if cfg.clearance_model == "interpolant" else None, code=code,
-                moving_slots=slots)
-        elif problem.vehicle != vehicle or problem.cfg != cfg or (problem.cover is not None) != use_clearance \
+            problem = build_tracker_problem(vehicle, cfg, clearance=use_clearance, code=code, moving_slots=slots)
+        elif problem.vehicle != vehicle or problem.cfg != cfg or (problem.counts is not None) != use_clearance \
                 or problem.moving_slots != slots:
             raise ValueError("the tracker problem was built for another vehicle, config, clearance setting or "
                              "number of moving-obstacle discs")
@@ -142,17 +132,15 @@ class NmpcTracker:
         self._gate = CuspGate(reference, cfg.cusp)
         self._vehicle = vehicle
         self._cfg = cfg
-        self._field = distance_field
         self._clock = clock
-        self._cover = problem.cover
         self._problem_slots = problem.moving_slots
         self._ocp = problem.ocp
         self._backend = problem.backend
         # The tracker's own buffer (the problem may be shared): a plain call's DM conversions cost more than
         # the model (measured 140 us per call in a profile, a few us through the buffer).
         self._step_model = BufferedFunction(problem.step_model)
-        self._linearisation = problem.linearisation
-        self._table = field_table(distance_field) if problem.cover is not None else None
+        self._terms = ExactTerms(obstacles, vehicle, problem.counts, cfg.clearance_sharpness) \
+            if problem.counts is not None else None
         self._observer = ModelErrorObserver(vehicle, cfg.observer, cfg.substeps) if cfg.estimate_bias else None
         if initial_steer is None:
             initial_steer = reference.initial_steer
@@ -168,7 +156,6 @@ class NmpcTracker:
         self._failures_in_row = 0
         self._shift_maps: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._p_slices = {b.name: b.slice for b in self._ocp.params.blocks}
-        self._affine_params = self._ocp.params["clearance"].size > 0
 
     @property
     def failures(self) -> int:
@@ -314,17 +301,17 @@ class NmpcTracker:
         p[sl["gain"]] = self.speed_gain_estimate
         p[sl["x_ref"]] = np.ravel(x_ref)
         p[sl["u_ref"]] = np.ravel(u_ref)
-        if self._cover is not None:
-            affine, shift, relax, rows = self._clearance_models(w0, x_ref)
-            if self._affine_params:  # none with the interpolant model
-                p[sl["clearance"]] = affine.ravel()
-            p[sl["shift"]] = shift.ravel()
+        if self._terms is not None:
+            terms, relax, rows = self._clearance_terms(w0, x_ref)
+            p[sl["corners"]] = terms.corners.ravel()
+            p[sl["points"]] = terms.points.ravel()
+            p[sl["shift"]] = terms.least.ravel()
             p[sl["relax"]] = relax.ravel()
             if moving is not None:
                 rows = self._join_moving(p, moving, w0, rows)
             # Slacks where the rows at the guess need them: an interior-point start with slacks at their bound
             # where the rows are violated is the worst case for IPOPT; where the rows hold they cost nothing.
-            # The rows are the affine models' values at the guess, exact there: no evaluation of g is needed (the
+            # The rows are the terms' values at the guess, exact there: no evaluation of g is needed (the
             # last stage's rows are on the model's next state, which equals the guess's last state: every warm
             # start rolls its tail out through the model).
             w0[self._ocp.layout.s] = np.maximum(-rows, 0.0)
@@ -377,24 +364,20 @@ class NmpcTracker:
             w[lay.z[k + 1]] = np.concatenate((x, [steer[k + 1]]))
         return w
 
-    def _clearance_models(self, w: np.ndarray,
-                          x_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Per stage 1..N: affine disc models ``[N, D, 3]`` at the guess ``w``, soft-min shifts, relaxations and
-        the clearance rows' values at ``w`` without slack ``[N, 2]`` (the models are exact at ``w``).
+    def _clearance_terms(self, w: np.ndarray, x_ref: np.ndarray) -> tuple[StageTerms, np.ndarray, np.ndarray]:
+        """Per stage 1..N: the exact clearance terms at the guess ``w``, the relaxations and the clearance rows'
+        values at ``w`` without slack ``[N, 2]`` (the terms are exact at ``w``).
 
-        The relaxation is how far the plan's own soft-min gap (at the reference window) falls short of
-        ``cfg.clearance_tolerance``: planners pass obstacles closer than a disc cover plus margin allows, and
-        without it the tracker would leave the plan in every tight spot to buy clearance the plan never had.
-        With it the bodies keep the margin where the plan keeps the margin plus the tolerance and, elsewhere,
-        come at most ``clearance_tolerance`` closer than the plan.
-
-        Over every stage and disc at once (:class:`stack.optim.clearance.DiscLinearisation`: on generated code with
-        ``cfg.compiled``, else on the numpy blocks).
+        The relaxation is how far the plan's own clearance beyond the margin (at the reference window) falls short
+        of ``cfg.clearance_tolerance``: the tracker keeps the margin where the plan keeps the margin plus the
+        tolerance and, elsewhere, comes at most ``clearance_tolerance`` closer than the plan (without it the
+        tracker would leave the plan in every tight spot to buy clearance the plan never had).
         """
-        models, soft, shift, plan = self._linearisation(self._field, self._table, w[self._ocp.layout.z[1:, :4]],
-                                                        x_ref[1:])
-        relax = np.maximum(self._cfg.clearance_tolerance - plan, 0.0)
-        return models, shift, relax, soft + relax
+        cfg = self._cfg
+        here = self._terms.at(w[self._ocp.layout.z[1:, :4]])
+        plan = self._terms.at(x_ref[1:]).rows - cfg.clearance_margin
+        relax = np.maximum(cfg.clearance_tolerance - plan, 0.0)
+        return here, relax, here.rows - cfg.clearance_margin + relax
 
     def _shift_map(self, k: int) -> tuple[np.ndarray, np.ndarray]:
         """Index maps moving every stage block ``k`` stages earlier (the tail repeats the last stage)."""

@@ -20,12 +20,12 @@ import casadi as ca
 import numpy as np
 
 from stack.core.config import ControllerConfig
-from stack.core.footprint import DiscCover, body_point_gaps, hitch_limit
-from stack.core.grid import DistanceField
+from stack.core.footprint import body_point_gaps, hitch_limit
 from stack.core.kinematics import casadi_math, trailer_axle_xy
 from stack.core.vehicle import VehicleParams
-from stack.optim.blocks import body_soft_min, disc_gaps, distance_interpolant, soft_min, stage_model
+from stack.optim.blocks import soft_min, stage_model
 from stack.optim.builder import Nlp, NlpBuilder
+from stack.optim.exact_clearance import TermCounts, rows_function
 from stack.optim.layout import BlockLayout
 
 NZ = 5
@@ -86,9 +86,10 @@ def structured_controls(lay: OcpLayout) -> list[int]:
     return [nu] + [nu + ns] * (n - 2) + [nu + 2 * ns] + [0] if n > 1 else [nu + ns, 0]
 
 
-def parameter_layout(horizon: int, n_affine: int, n_bodies: int, n_moving: int = 0) -> BlockLayout:
-    """The parameter vector: what changes from one solve to the next."""
+def parameter_layout(horizon: int, counts: TermCounts | None, n_moving: int = 0) -> BlockLayout:
+    """The parameter vector: what changes from one solve to the next (no clearance blocks without ``counts``)."""
     n = horizon
+    corners, points = (counts.corner_slots, counts.point_slots) if counts is not None else (0, 0)
     return BlockLayout.of(
         ("x0", (4,)),  # measured state
         ("steer0", ()),  # actuator angle now: the last command sent
@@ -96,9 +97,10 @@ def parameter_layout(horizon: int, n_affine: int, n_bodies: int, n_moving: int =
         ("gain", ()),  # estimated delivered-per-commanded speed
         ("x_ref", (n + 1, 4)),  # reference states of stages 0..N
         ("u_ref", (n, 2)),  # reference inputs of stages 0..N-1
-        ("clearance", (n, n_affine, 3)),  # affine disc models (g_x, g_y, a): clearance ~ g . c + a, stages 1..N
-        ("shift", (n, n_bodies)),  # soft-min offsets keeping the exponentials in range (any value near the min)
-        ("relax", (n, n_bodies)),  # how much each body's clearance row is relaxed (where the plan is closer)
+        ("corners", (n, corners, 3)),  # the bodies' corner models (g_x, g_y, a) of stages 1..N
+        ("points", (n, points, 2)),  # the bodies' nearest obstacle vertices of stages 1..N
+        ("shift", (n, 2 if counts is not None else 0)),  # soft-min shifts: each body's smallest term at the guess
+        ("relax", (n, 2 if counts is not None else 0)),  # how much each body's row is relaxed (where the plan is closer)
         # predicted moving-obstacle discs (x, y, radius + clearance) of stages 1..N, n_moving per body
         ("moving", (n, 2 * n_moving, 3)),
     )
@@ -130,8 +132,8 @@ class TrackingOcp:
     """Variable and row indices."""
     params: BlockLayout
     """Parameter blocks (:func:`parameter_layout`)."""
-    cover: DiscCover | None
-    """Discs used for clearance (None without a distance field)."""
+    counts: TermCounts | None
+    """The exact clearance terms per body (None without clearance rows)."""
     dt: float
     """Stage length [s]."""
 
@@ -154,14 +156,13 @@ class _Stage:
     params: BlockLayout
     p: Any
     model: ca.Function
-    cover: DiscCover | None
-    interpolant: ca.Function | None
+    counts: TermCounts | None
     hitch_limit: float
     moving_slots: int
     tracking: ca.Function | None = None
     """:func:`_tracking_function`, once built."""
     clearance: ca.Function | None = None
-    """:func:`_clearance_function`, once built (with a cover)."""
+    """:func:`_clearance_function`, once built (with clearance rows)."""
     moving: ca.Function | None = None
     """:func:`_moving_function`, once built (with moving slots)."""
 
@@ -214,21 +215,19 @@ def _clearance_slacks(b: NlpBuilder, st: _Stage):
 
 
 def _clearance_rows(b: NlpBuilder, st: _Stage, x, s, k: int) -> None:
-    """One soft row per body at the rig pose ``x`` of stage ``k + 1``: ``soft_min_j(gap_j) + relax + s >= 0`` with
-    an L1-priced slack per body.
+    """One soft row per body at the rig pose ``x`` of stage ``k + 1``: its exact clearance beyond the margin, plus
+    ``relax``, plus an L1-priced slack per body, at least 0.
 
-    One row per body rather than per disc: alongside a straight wall all discs of a body touch at once, more
-    active rows than the body has degrees of freedom, and that degeneracy cost IPOPT tens of iterations and
-    the QP solver its factorisation (measured). A slack per body, not shared: a shared one left the RTI's QP
-    degenerate when both rows were active. A small quadratic on the slacks beside the L1 price keeps the
+    One row per body rather than per term: alongside a straight wall several terms of a body touch at once, more
+    active rows than the body has degrees of freedom, and that degeneracy cost IPOPT tens of iterations and the
+    QP solver its factorisation (measured with disc covers). A slack per body, not shared: a shared one left the
+    RTI's QP degenerate when both rows were active. A small quadratic on the slacks beside the L1 price keeps the
     Gauss-Newton Hessian positive definite in every direction, which the active-set QP needs.
     """
-    cover = st.cover
-    shift, relax = st.view("shift")[:, k], st.view("relax")[:, k]
-    if st.interpolant is not None:
-        rows = st.clearance(x, shift, relax)
-    else:
-        rows = st.clearance(x, st.view("clearance")[:, k * cover.count:(k + 1) * cover.count], shift, relax)
+    counts = st.counts
+    corners = st.view("corners")[:, k * counts.corner_slots:(k + 1) * counts.corner_slots]
+    points = st.view("points")[:, k * counts.point_slots:(k + 1) * counts.point_slots]
+    rows = st.clearance(x, corners, points, st.view("shift")[:, k], st.view("relax")[:, k])
     if st.moving_slots:
         count = st.moving_slots
         rows = st.moving(x, st.view("moving")[:, 2 * k * count:2 * (k + 1) * count], rows)
@@ -236,24 +235,17 @@ def _clearance_rows(b: NlpBuilder, st: _Stage, x, s, k: int) -> None:
 
 
 def _clearance_function(st: _Stage) -> ca.Function:
-    """Both bodies' static row terms at one stage: ``(x[4], affine[3, D], shift[2], relax[2]) -> [2]`` with the
-    affine disc models, ``(x[4], shift[2], relax[2]) -> [2]`` with the interpolated field."""
-    cfg, cover = st.cfg, st.cover
+    """Both bodies' static row terms at one stage: ``(x[4], corners[3, 8 F], points[2, 2 K], shift[2], relax[2]) ->
+    [2]``, each body's exact clearance (:func:`stack.optim.exact_clearance.rows_function`, shifted) less the margin
+    plus ``relax``."""
+    counts = st.counts
     x, shift, relax = ca.SX.sym("x", 4), ca.SX.sym("shift", 2), ca.SX.sym("relax", 2)
-    if st.interpolant is not None:
-        models = []
-
-        def measure(j, px, py):
-            return st.interpolant(ca.vertcat(px, py))
-    else:
-        affine = ca.SX.sym("affine", 3, cover.count)
-        models = [affine]
-
-        def measure(j, px, py):
-            return affine[0, j] * px + affine[1, j] * py + affine[2, j]
-    gaps = disc_gaps(x, cover, st.vehicle, cfg.clearance_margin, measure)
-    rows = body_soft_min(gaps, cover, shift, cfg.clearance_sharpness) + relax
-    return ca.Function("stage_clearance", [x, *models, shift, relax], [rows])
+    corners, points = ca.SX.sym("corners", 3, counts.corner_slots), ca.SX.sym("points", 2, counts.point_slots)
+    body = rows_function(st.vehicle, counts, st.cfg.clearance_sharpness, shifted=True)(x, corners, points, shift)
+    # Not inlined: the generated code calls it (and its derivatives) at every stage instead of repeating its
+    # expressions stage by stage, which made compiling the tracker three times as slow (measured 107 s).
+    return ca.Function("stage_clearance", [x, corners, points, shift, relax],
+                       [body - st.cfg.clearance_margin + relax], {"never_inline": True})
 
 
 def _moving_function(st: _Stage) -> ca.Function:
@@ -309,43 +301,40 @@ def _declare_stage(b: NlpBuilder, st: _Stage, z_prev, k: int):
     steer_cmd = z_prev[4] + st.cfg.dt * u[1]
     x_next = st.model(z_prev[:4], z_prev[4], u[0], steer_cmd, st.view("bias"), st.view("gain"))
     last = k == n - 1
-    s = _clearance_slacks(b, st) if st.cover is not None and last else None
+    s = _clearance_slacks(b, st) if st.counts is not None and last else None
     z = b.variable("z", NZ, [-INF] * 4 + [-veh.max_steer], [INF] * 4 + [veh.max_steer])
-    if st.cover is not None and not last:
+    if st.counts is not None and not last:
         s = _clearance_slacks(b, st)
     b.rows("dyn", z - ca.vertcat(x_next, steer_cmd), 0.0, 0.0)
     b.residuals(*_input_residuals(st, z, u, k))
     b.residuals(*_tracking_residuals(st, z, k + 1, float(np.sqrt(st.cfg.w_terminal)) if last else 1.0))
     b.rows("hitch", z[2] - z[3], -st.hitch_limit, st.hitch_limit)
-    if st.cover is not None:
+    if st.counts is not None:
         _clearance_rows(b, st, x_next if last else z[:4], s, k)
     return z
 
 
-def build_tracking_ocp(vehicle: VehicleParams, cfg: ControllerConfig, cover: DiscCover | None = None, *,
-                       interpolated_field: DistanceField | None = None, moving_slots: int = 0) -> TrackingOcp:
+def build_tracking_ocp(vehicle: VehicleParams, cfg: ControllerConfig, counts: TermCounts | None = None, *,
+                       moving_slots: int = 0) -> TrackingOcp:
     """Discretise the tracking problem once; every per-step quantity is a parameter.
 
-    Without ``cover`` there are no clearance rows. With it each disc's clearance is by default an affine
-    model passed in as parameters (the tracker linearises the distance field at the warm start each step);
-    with ``interpolated_field`` it is a CasADi interpolant of that field inside the problem, exact but measured
-    about twice as slow per IPOPT solve, while the warm start moves the discs by centimetres, where the affine
-    model of a distance field is accurate. ``relax`` (a parameter, >= 0) lets the tracker ask no more clearance
-    than the plan itself has at that time (see :class:`stack.control.nmpc.NmpcTracker`). The soft-min
-    under-estimates the closest disc by at most ln(n)/sharpness, which acts as extra margin.
+    Without ``counts`` there are no clearance rows. With them each body's row is its exact clearance from the map
+    (:mod:`stack.optim.exact_clearance`), whose terms the tracker finds at its warm start each step and passes in
+    as parameters. ``relax`` (a parameter, >= 0) lets the tracker ask no more clearance than the plan itself has
+    at that time (see :class:`stack.control.nmpc.NmpcTracker`). The soft-min reads low by ln(2)/sharpness where
+    two terms tie, which acts as extra margin.
 
-    ``moving_slots`` (with ``cover``) is how many predicted moving-obstacle discs each body's clearance row keeps
-    clear of at each stage (:mod:`stack.control.prediction`); their positions are parameters, so the rows vary in time.
+    ``moving_slots`` (with ``counts``) is how many predicted moving-obstacle discs each body's clearance row keeps
+    clear of at each stage (:mod:`stack.control.prediction`); their positions are parameters, so the rows vary in
+    time.
     """
-    use_clearance = cover is not None
+    use_clearance = counts is not None
     if moving_slots and not use_clearance:
-        raise ValueError("moving obstacles need the clearance rows (a disc cover)")
-    interp = distance_interpolant(interpolated_field) if use_clearance and interpolated_field is not None else None
-    params = parameter_layout(cfg.horizon, cover.count if use_clearance and interp is None else 0,
-                              2 if use_clearance else 0, moving_slots)
+        raise ValueError("moving obstacles need the clearance rows")
+    params = parameter_layout(cfg.horizon, counts, moving_slots)
     p = ca.SX.sym("p", params.size)
-    st = _Stage(vehicle, cfg, params, p, stage_model(vehicle, cfg.dt, cfg.substeps), cover, interp,
-                hitch_limit(vehicle), moving_slots)
+    st = _Stage(vehicle, cfg, params, p, stage_model(vehicle, cfg.dt, cfg.substeps), counts, hitch_limit(vehicle),
+                moving_slots)
     st = dataclasses.replace(st, tracking=_tracking_function(st),
                              clearance=_clearance_function(st) if use_clearance else None,
                              moving=_moving_function(st) if moving_slots else None)
@@ -356,4 +345,4 @@ def build_tracking_ocp(vehicle: VehicleParams, cfg: ControllerConfig, cover: Dis
         z = _declare_stage(b, st, z, k)
     nlp = b.build()
     return TrackingOcp(nlp.w, p, nlp.residuals, nlp.linear_cost, nlp.g, nlp.lbw, nlp.ubw, nlp.lbg, nlp.ubg,
-                       OcpLayout.of(nlp, cfg.horizon), params, cover, cfg.dt)
+                       OcpLayout.of(nlp, cfg.horizon), params, counts, cfg.dt)

@@ -60,7 +60,8 @@ class RefineConfig:
     clearance_floor: float = param(0.03, "hard minimum clearance of both bodies' exact footprints [m]", lo=0.0,
                                    hi=1.0)
     w_clearance: float = param(200.0, "price per metre of clearance below the margin, per stage", lo=0.0, hi=1e6)
-    clearance_sharpness: float = param(40.0, "soft-min sharpness over a body's discs [1/m]", lo=1.0, hi=1e4)
+    clearance_sharpness: float = param(250.0, "soft-min sharpness over a body's exact clearance terms [1/m] (reads "
+                                              "low by ln(2)/this where two terms tie)", lo=1.0, hi=1e4)
     w_steer_rate: float = param(1.0, "weight on steering rate [s^2/rad^2]", lo=0.0, hi=1e6)
     w_accel: float = param(1.0, "weight on acceleration [s^4/m^2]", lo=0.0, hi=1e6)
     w_speed: float = param(0.5, "weight on speed away from the search's (progress) [s^2/m^2]", lo=0.0, hi=1e6)
@@ -76,14 +77,14 @@ class RefineConfig:
     check_substeps: int = param(10, "RK4 steps per period of the replay that checks the result", lo=1, hi=1000)
     replay_tolerance: float = param(0.02, "the replay of the refined inputs (whose states become the plan) may leave "
                                           "the solution's states by this much [m, rad]", lo=0.0, hi=1.0)
-    car_discs: int = param(8, "discs covering the car body in the clearance rows", lo=1, hi=50)
-    trailer_discs: int = param(6, "discs covering the trailer body in the clearance rows", lo=1, hi=50)
+    clearance_points: int = param(6, "obstacle vertices per body in the exact clearance rows (beside each corner's "
+                                     "two nearest obstacles)", lo=1, hi=50)
     margin_gain: float = param(0.1, "where the search path has less than the margin, ask this much more than it "
                                     "has [m]", lo=0.0, hi=2.0)
-    linearisations: int = param(4, "solves at most, the distance field's affine models remade at each solution",
+    linearisations: int = param(4, "solves at most, the clearance terms remade at each solution",
                                 lo=1, hi=100)
-    linearisation_tolerance: float = param(0.01, "solve again when a body's clearance by the field falls short of "
-                                                 "the affine models' by more than this [m]", lo=0.0, hi=1.0)
+    linearisation_tolerance: float = param(0.01, "solve again when a body's exact clearance falls short of what "
+                                                 "the clearance terms promised by more than this [m]", lo=0.0, hi=1.0)
     max_iter: int = param(150, "IPOPT iteration cap per solve", lo=1, hi=100000)
     time_budget: float = param(30.0, "IPOPT wall-time cap per solve [s], a safety net (it makes results depend on the machine; "
                                      "max_iter is the deterministic cap); past it the search path is kept", lo=0.1,
@@ -242,21 +243,18 @@ class ControllerConfig:
     w_steer: float = param(0.5, "weight on steer deviation from the planned steer [1/rad^2]", lo=0.0, hi=1e6)
     w_steer_rate: float = param(0.5, "weight on steering rate [s^2/rad^2]", lo=0.0, hi=1e6)
     w_terminal: float = param(10.0, "terminal cost as a multiple of the stage state weights", lo=0.0, hi=1e6)
-    clearance_margin: float = param(0.05, "soft minimum body clearance from the distance field [m]",
+    clearance_margin: float = param(0.05, "soft minimum clearance of both bodies' exact footprints [m]",
                                     lo=0.0, hi=2.0)
     w_clearance: float = param(1000.0, "penalty on clearance-slack violation [1/m]", lo=0.0, hi=1e9)
     estimate_bias: bool = param(False, "estimate a constant steering bias for offset-free tracking")
     substeps: int = param(2, "RK4 steps per period of the prediction model", lo=1, hi=100)
-    clearance: bool = param(True, "soft clearance rows from the map's distance field")
-    clearance_model: str = param("linearised", "'linearised' (affine model of the distance field at the warm start, "
-                                               "refreshed each step) or 'interpolant' (the field inside the problem; "
-                                               "slower)", choices=("linearised", "interpolant"))
-    clearance_sharpness: float = param(40.0, "soft-min sharpness over a body's discs [1/m] (under-estimates the "
-                                             "closest disc by at most ln(discs)/this)", lo=1.0, hi=1e4)
+    clearance: bool = param(True, "soft clearance rows of both bodies' exact footprints")
+    clearance_sharpness: float = param(200.0, "soft-min sharpness over a body's exact clearance terms [1/m] (reads "
+                                              "low by ln(2)/this where two terms tie)", lo=1.0, hi=1e4)
     clearance_tolerance: float = param(0.1, "where the plan has less than margin plus this, the tracker may come up "
                                             "to this much closer than the plan [m]", lo=0.0, hi=2.0)
-    car_discs: int = param(8, "discs covering the car body in the clearance rows", lo=1, hi=50)
-    trailer_discs: int = param(6, "discs covering the trailer body in the clearance rows", lo=1, hi=50)
+    clearance_points: int = param(4, "obstacle vertices per body in the exact clearance rows (beside each corner's "
+                                     "nearest obstacle)", lo=1, hi=50)
     compiled: bool = param(True, "run the solvers on generated C, compiled once per distinct problem into the "
                                  "user's cache and loaded by every later run and sweep worker (IPOPT about 40 % "
                                  "faster per step; the first compile takes about 35 s at the default horizon; "

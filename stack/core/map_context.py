@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 from stack.core.footprint import hitch_limit
 from stack.core.grid import DistanceField, OccupancyGrid, distance_field, inflate, rasterise
+from stack.core.obstacle_index import ObstacleIndex
 from stack.core.vehicle import VehicleParams
 from stack.core.world import ExactClearanceGrid, FootprintChecker, World, exact_clearance_grid
 
@@ -27,6 +28,8 @@ class MapContext:
     """Exact distance at every cell centre, capped at ``clearance.cap``."""
     checker: FootprintChecker
     """Exact footprint checks of the believed rig (:meth:`checker_for` gives another rig's)."""
+    obstacles: ObstacleIndex
+    """The obstacles bucketed for the optimisers' exact clearance rows."""
     hitch_bound: float
     """The believed rig's hitch bound (:func:`stack.core.footprint.hitch_limit`), found once here: it scans the
     bodies' geometry, which took 11 ms, more than an easy search (measured)."""
@@ -37,7 +40,7 @@ class MapContext:
         grid = rasterise(world)
         return MapContext(world, grid, inflate(grid, vehicle.inflation_radius), distance_field(grid),
                           exact_clearance_grid(world, clearance_cap), FootprintChecker.build(world, vehicle),
-                          hitch_limit(vehicle))
+                          ObstacleIndex.build(world), hitch_limit(vehicle))
 
     def checker_for(self, vehicle: VehicleParams) -> FootprintChecker:
         """The footprint checker of another rig on the same map (the obstacle set-up is shared, not rebuilt)."""

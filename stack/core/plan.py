@@ -113,6 +113,16 @@ class Plan:
         """Sampling period [s]."""
         return float(self.t[1] - self.t[0]) if len(self.t) > 1 else 0.0
 
+    @property
+    def refinement_status(self) -> str:
+        """One line every output shows of the plan: ``refined``, or that it is the search path and why, so that
+        no one mistakes an unrefined plan (with its steering jumps) for a refined one."""
+        if self.refine is None:
+            return "search path (refinement not asked for)"
+        if self.refine.refined:
+            return "refined"
+        return f"search path, NOT REFINED ({self.refine.reason})"
+
 
 class PlanningFailed(Exception):
     """No plan: the reason (see :class:`PlanStats`), the statistics and what was explored."""

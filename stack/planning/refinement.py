@@ -8,16 +8,17 @@ rate limits, exactly as the plant applies it, so replaying the refined inputs re
 
 - Constraints: steer angle and rate, speed (its sign per stage as the search drove it, so gear changes stay
   where the search put them and the speed passes through zero there), the planner's hitch bound, each body's
-  clearance from the distance field (a soft margin priced per metre, and a hard floor), the trailer's goal pose
+  exact clearance (a soft margin priced per metre, and a hard floor), the trailer's goal pose
   within the refinement's tolerance at the end, and rest at the end.
 - Objective: steering rate and acceleration (smoothness), the speed held near the search's (progress, so the
   duration stays the search's rather than growing to buy smoothness), a weak pull towards the search path (it
   keeps the solution in the search's homotopy class), and the clearance margin.
 
-The distance field enters as affine models at the discs (:mod:`stack.planning.refinement_problem`, where every
-plan-specific quantity is a parameter, so the solver is built, and compiled, once per shape). IPOPT starts
-from the search path; the models are remade at its solution and the problem solved again while they promised
-more clearance than the field gives. Whatever IPOPT returns is accepted only when a re-simulation of its
+The map enters as each body's exact clearance terms (:mod:`stack.optim.exact_clearance`: its corners on affine
+models of their nearest obstacles, and its distance to its nearest obstacle vertices), parameters of a problem
+built, and compiled, once per shape (:mod:`stack.planning.refinement_problem`). IPOPT starts from the search
+path; the terms are found again at its solution and the problem solved again while they promised more clearance
+than the footprints have there. Whatever IPOPT returns is accepted only when a re-simulation of its
 inputs through the plant's integration stays within ``replay_tolerance`` of its states (the replayed states
 are the plan), keeps the exact footprints clear of the map, respects the hitch bound and ends in the goal;
 otherwise the search path is kept and the reason is returned.
@@ -33,32 +34,28 @@ from typing import Callable
 import numpy as np
 
 from stack.core.config import Goal, RefineConfig
-from stack.core.footprint import DiscCover
+from stack.core.footprint import body_polygons
 from stack.core.goal import goal_errors
 from stack.core.map_context import MapContext
 from stack.core.plan import Plan, RefineStats, gears_of
 from stack.core.rig import steer_after
 from stack.core.vehicle import VehicleParams
-from stack.optim.blocks import affine_clearance, body_soft_min_np, linearise_clearance
+from stack.optim.exact_clearance import ExactTerms, StageTerms
 from stack.planning.refinement_problem import Built, Problem, RefinementSolvers, Shape, bucketed, row_bounds
 
 INF = np.inf
 _SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
-def stage_margins(x_ref: np.ndarray, world: MapContext, cover: DiscCover, vehicle: VehicleParams,
-                  cfg: RefineConfig) -> np.ndarray:
+def stage_margins(x_ref: np.ndarray, world: MapContext, vehicle: VehicleParams, cfg: RefineConfig) -> np.ndarray:
     """``[N, 2]`` per stage and body: the clearance margin asked for, pursued where there is room, relaxed where
     there is none.
 
-    ``cfg.clearance_margin`` where the search path already has that much; elsewhere what the search path has
-    there plus ``cfg.margin_gain`` (never below the hard floor). Asking a narrow bay for more room than it has on
-    both sides at once made IPOPT zigzag between the walls to its iteration cap (measured on a 2.6 m bay).
+    ``cfg.clearance_margin`` where the search path's exact footprints already have that much; elsewhere what they
+    have there plus ``cfg.margin_gain`` (never below the hard floor). Asking a narrow bay for more room than it
+    has on both sides at once made IPOPT zigzag between the walls to its iteration cap (measured on a 2.6 m bay).
     """
-    centres = cover.centres(x_ref[1:], vehicle)
-    n_car = len(cover.car_offsets)
-    gap = world.field.at(centres) - cover.radii + cover.side_offsets(vehicle)
-    have = np.stack((gap[:, :n_car].min(axis=1), gap[:, n_car:].min(axis=1)), axis=1)
+    have = world.checker.polygon_clearance(body_polygons(x_ref[1:], vehicle))
     return np.clip(have + cfg.margin_gain, cfg.clearance_floor, cfg.clearance_margin)
 
 
@@ -100,32 +97,19 @@ def _warm_start(problem: Problem, x_ref: np.ndarray, v_ref: np.ndarray, search: 
 
 @dataclass(frozen=True, slots=True)
 class _Clearance:
-    """The distance field as the problem sees it: affine models at the discs of a linearisation point."""
+    """The map as the problem sees it: each body's exact clearance terms, found at a linearisation point."""
 
-    world: MapContext
-    cover: DiscCover
-    vehicle: VehicleParams
-    sharpness: float
+    terms: ExactTerms
 
-    def models(self, x: np.ndarray) -> np.ndarray:
-        """``[N, D, 3]`` affine models at the discs of states ``x[N, 4]``."""
-        return linearise_clearance(self.world.field, self.cover.centres(x, self.vehicle))
+    def at(self, x: np.ndarray) -> StageTerms:
+        """The terms at states ``x[N, 4]``."""
+        return self.terms.at(x)
 
-    def shortfall(self, x: np.ndarray, models: np.ndarray, margin: np.ndarray) -> float:
-        """How far the field's clearance rows at ``x`` fall short of what ``models`` promised there, up to
-        ``margin`` (beyond the margin a wrong model changes nothing) [m]."""
-        promised = np.minimum(self.bodies(x, models), margin)
-        return float(np.max(promised - self.bodies(x)))
-
-    def bodies(self, x: np.ndarray, models: np.ndarray | None = None) -> np.ndarray:
-        """``[N, 2]`` each body's clearance row at states ``x``: from the field itself, or from affine ``models``."""
-        centres = self.cover.centres(x, self.vehicle)
-        if models is None:
-            dist = self.world.field.at(centres)
-        else:
-            dist = affine_clearance(models, centres)
-        body = body_soft_min_np(dist - self.cover.radii, len(self.cover.car_offsets), self.sharpness)
-        return body + self.cover.body_excess(self.vehicle)
+    def shortfall(self, x: np.ndarray, found: StageTerms, margin: np.ndarray) -> float:
+        """How far the clearance rows at ``x`` fall short of what the terms ``found`` elsewhere promised there, up
+        to ``margin`` (beyond the margin a wrong promise changes nothing) [m]."""
+        promised = np.minimum(self.terms.rows(x, found), margin)
+        return float(np.max(promised - self.terms.at(x).rows))
 
 
 MIN_LEG = 0.05
@@ -200,6 +184,16 @@ def replayed(plan: Plan, built: Built) -> tuple[Plan, float]:
     return dataclasses.replace(plan, x=x, steer=steer), drift
 
 
+BODIES = ("car", "trailer")
+
+
+def closest(x: np.ndarray, world: MapContext, vehicle: VehicleParams, dt: float) -> str:
+    """Where states ``x[N, 4]`` (stage k at ``k dt``) come closest to the map: the stage, its time and the body."""
+    clear = world.checker.polygon_clearance(body_polygons(x, vehicle))  # [N, 2]
+    k, body = np.unravel_index(int(np.argmin(clear)), clear.shape)
+    return f"the {BODIES[body]} at stage {k} (t = {k * dt:.1f} s), {clear[k, body]:.3f} m from the map"
+
+
 def check_drivable(plan: Plan, world: MapContext, goal: Goal, vehicle: VehicleParams, built: Built,
                    drift: float = 0.0) -> str | None:
     """Why ``plan`` (:func:`replayed`, ``drift`` from the solution) is not drivable as it stands (None when it is):
@@ -214,7 +208,7 @@ def check_drivable(plan: Plan, world: MapContext, goal: Goal, vehicle: VehiclePa
     floor = cfg.clearance_floor
     clear = float(world.checker.clearance(plan.x).min())
     if clear < floor:
-        return f"footprint clearance {clear:.3f} m below the floor {floor:.3f} m"
+        return f"footprint clearance below the floor {floor:.3f} m: {closest(plan.x, world, vehicle, plan.dt)}"
     pos, yaw = goal_errors(plan.x[-1], goal, vehicle)
     if pos > goal.tolerance.position or yaw > goal.tolerance.yaw:
         return f"ends {pos:.3f} m / {math.degrees(yaw):.2f} deg from the goal"
@@ -225,9 +219,9 @@ def refine(search: Plan, world: MapContext, vehicle: VehicleParams, goal: Goal, 
            clock: Callable[[], float], solvers: RefinementSolvers | None = None) -> Plan:
     """The drivable plan refined from ``search``, or ``search`` itself with the reason refinement failed.
 
-    The distance field enters the problem as affine models at the discs. They are made at the search path,
-    and remade at the solution and solved again from it while the solution's clearance by the field itself
-    falls short of what the models promised by more than ``cfg.linearisation_tolerance``, at most
+    The map enters the problem as each body's exact clearance terms. They are found at the search path, and
+    found again at the solution and solved again from it while the solution's exact clearance falls short of
+    what the terms promised by more than ``cfg.linearisation_tolerance``, at most
     ``cfg.linearisations`` times. ``solvers`` keeps the built solvers for the next plan.
     """
     t0 = clock()
@@ -241,17 +235,16 @@ def refine(search: Plan, world: MapContext, vehicle: VehicleParams, goal: Goal, 
     built = solvers.get(Shape(vehicle, cfg, dt, n))
     build = clock() - t_build
     problem, solver = built.problem, built.solver
-    cover = problem.shape.cover
-    clearance = _Clearance(world, cover, vehicle, cfg.clearance_sharpness)
-    margin = stage_margins(x_ref, world, cover, vehicle, cfg)
+    clearance = _Clearance(ExactTerms(world.obstacles, vehicle, problem.shape.counts, cfg.clearance_sharpness))
+    margin = stage_margins(x_ref, world, vehicle, cfg)
     lbw, ubw = _bounds(vehicle, x_ref[0], gear)
     lbg, ubg = row_bounds(n, built.hitch_bound, *_goal_tolerance(cfg, goal))
     w = _warm_start(problem, x_ref, v_ref, search)
     iterations, status, solved = 0, "not solved", None
     for _ in range(cfg.linearisations):
-        models = clearance.models(problem.unpack(w)[0][1:, :4])
-        p = problem.params.pack(x_ref=x_ref[1:], v_ref=v_ref, margin=margin, clearance=models,
-                                goal=[goal.x, goal.y, goal.yaw])
+        terms = clearance.at(problem.unpack(w)[0][1:, :4])
+        p = problem.params.pack(x_ref=x_ref[1:], v_ref=v_ref, margin=margin, corners=terms.corners,
+                                points=terms.points, goal=[goal.x, goal.y, goal.yaw])
         sol = solver(x0=w, p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
         w = np.asarray(sol["x"]).ravel()
         stats = solver.stats()
@@ -260,11 +253,14 @@ def refine(search: Plan, world: MapContext, vehicle: VehicleParams, goal: Goal, 
         if status not in _SOLVED or not np.all(np.isfinite(w)):
             break  # a later solve that fails leaves the last solution that did not (checked below like any)
         solved = w
-        if clearance.shortfall(problem.unpack(w)[0][1:, :4], models, margin) <= cfg.linearisation_tolerance:
+        if clearance.shortfall(problem.unpack(w)[0][1:, :4], terms, margin) <= cfg.linearisation_tolerance:
             break
     plan = _as_plan(solved, problem, search, dt, moving + extra) if solved is not None else None
     if plan is None:
+        where = problem.unpack(w)[0][:, :4]
         reason = f"IPOPT: {status}" if status not in _SOLVED else "non-finite iterate"
+        if np.isfinite(where).all():
+            reason += f"; its last iterate closest: {closest(where, world, vehicle, dt)}"
     else:
         # How far the plant's integration parts from the solution's, then the plan as the rig will drive it: its
         # vanishing legs dropped, its states replayed (the checks below are on those).

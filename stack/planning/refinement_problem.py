@@ -1,7 +1,7 @@
 """The refinement's optimal control problem, declared once per shape and solved for any plan of that shape.
 
 Everything that belongs to one plan is a parameter: the search path as reference, its speeds, the clearance
-margins, the affine models of the distance field at the discs, and the goal. The start, the gears and the
+margins, the exact clearance terms of both bodies (:mod:`stack.optim.exact_clearance`), and the goal. The start, the gears and the
 goal tolerance are bounds. So the problem depends only on the rig, the tunables, the period and the number of
 stages, and its solver is built once for a shape and reused (:class:`RefinementSolvers`); plan lengths are
 rounded up to a multiple of :data:`STAGE_BUCKET` stages with rest stages, so a few shapes cover every plan.
@@ -22,11 +22,12 @@ import numpy as np
 
 from stack.core.bounded_cache import BoundedCache
 from stack.core.config import RefineConfig
-from stack.core.footprint import DiscCover, disc_cover, hitch_limit
+from stack.core.footprint import hitch_limit
 from stack.core.kinematics import casadi_math, trailer_axle_xy
 from stack.core.vehicle import VehicleParams
-from stack.optim.blocks import body_soft_min, disc_gaps, replay_function, stage_model
+from stack.optim.blocks import replay_function, stage_model
 from stack.optim.compiled import CodeCache
+from stack.optim.exact_clearance import TermCounts, rows_function
 from stack.optim.layout import BlockLayout
 
 STAGE_BUCKET = 20
@@ -47,43 +48,39 @@ class Shape:
     """Number of stages N."""
 
     @property
-    def cover(self) -> DiscCover:
-        """Discs covering both bodies for the clearance rows."""
-        return disc_cover(self.vehicle, self.cfg.car_discs, self.cfg.trailer_discs)
+    def counts(self) -> TermCounts:
+        """The exact clearance terms per body of the clearance rows."""
+        return TermCounts(points=self.cfg.clearance_points)
 
 
-def parameter_layout(stages: int, discs: int) -> BlockLayout:
+def parameter_layout(stages: int, counts: TermCounts) -> BlockLayout:
     """The parameter vector of one plan (stage-major, stage k = row k, for stages 1..N)."""
     return BlockLayout.of(
         ("x_ref", (stages, 4)),  # the search path's states, the pull's reference
         ("v_ref", (stages,)),  # the search path's speeds (0 on the rest stages)
         ("margin", (stages, 2)),  # the soft clearance margin of each body [m]
-        ("clearance", (stages, discs, 3)),  # affine models (g_x, g_y, a) of the distance field per disc
+        ("corners", (stages, counts.corner_slots, 3)),  # the bodies' corner models (g_x, g_y, a)
+        ("points", (stages, counts.point_slots, 2)),  # the bodies' nearest obstacle vertices
         ("goal", (3,)),  # the trailer axle's goal (x, y, yaw)
     )
 
 
 def _stage_function(shape: Shape) -> ca.Function:
-    """One stage, mapped over all stages: ``(z, u, z+, s, v_prev, x_ref+, v_ref, margin, clearance) -> (gap,
+    """One stage, mapped over all stages: ``(z, u, z+, s, v_prev, x_ref+, v_ref, margin, corners, points) -> (gap,
     rows, r)``: the rig model's continuity, the hitch and per body the soft margin (with its slack ``s``) and the
     hard floor, and the least-squares residuals."""
     veh, cfg, dt = shape.vehicle, shape.cfg, shape.dt
-    cover = shape.cover
+    counts = shape.counts
     model = stage_model(veh, dt, cfg.substeps)
     z, u, zn, s = ca.SX.sym("z", 5), ca.SX.sym("u", 2), ca.SX.sym("zn", 5), ca.SX.sym("s", 2)
     v_prev, x_ref, v_ref = ca.SX.sym("v_prev"), ca.SX.sym("x_ref", 4), ca.SX.sym("v_ref")
-    margin, affine = ca.SX.sym("margin", 2), ca.SX.sym("clearance", 3 * cover.count)
+    margin = ca.SX.sym("margin", 2)
+    corners = ca.SX.sym("corners", 3 * counts.corner_slots)
+    points = ca.SX.sym("points", 2 * counts.point_slots)
     cmd = z[4] + dt * u[1]
     gap = zn - ca.vertcat(model(z[:4], z[4], u[0], cmd, 0.0, 1.0), cmd)
-    gaps = disc_gaps(zn, cover, veh, 0.0,
-                     lambda j, x, y: affine[3 * j] * x + affine[3 * j + 1] * y + affine[3 * j + 2])
-    # Shifted by each body's own smallest gap, so the exponentials stay in range wherever IPOPT's iterates go (with
-    # no shift, an iterate the affine models put 20 m inside an obstacle overflowed them into NaN: measured on a
-    # rig with a 0.9 m hitch); the soft-min does not depend on the shift, nor do its derivatives.
-    n_car = len(cover.car_offsets)
-    shift = ca.vertcat(ca.mmin(ca.vertcat(*gaps[:n_car])), ca.mmin(ca.vertcat(*gaps[n_car:])))
-    # The discs stand out beyond the body's sides by this much; a disc gap down to minus it keeps the sides clear.
-    body = body_soft_min(gaps, cover, shift, cfg.clearance_sharpness) + ca.DM(cover.body_excess(veh))
+    body = rows_function(veh, counts, cfg.clearance_sharpness)(
+        zn[:4], ca.reshape(corners, 3, counts.corner_slots), ca.reshape(points, 2, counts.point_slots))
     rows = ca.vertcat(zn[2] - zn[3], body - margin + s, body - cfg.clearance_floor)
     cm = casadi_math()
     tx, ty = trailer_axle_xy(zn[0], zn[1], zn[2], zn[3], veh, cm)
@@ -92,7 +89,7 @@ def _stage_function(shape: Shape) -> ca.Function:
                      math.sqrt(cfg.w_speed) * (u[0] - v_ref), math.sqrt(cfg.w_path) * (tx - rx),
                      math.sqrt(cfg.w_path) * (ty - ry), math.sqrt(cfg.w_hitch) * (zn[2] - zn[3]),
                      math.sqrt(0.1 * cfg.w_clearance) * s)
-    return ca.Function("stage", [z, u, zn, s, v_prev, x_ref, v_ref, margin, affine], [gap, rows, res])
+    return ca.Function("stage", [z, u, zn, s, v_prev, x_ref, v_ref, margin, corners, points], [gap, rows, res])
 
 
 @dataclass(frozen=True, slots=True)
@@ -126,8 +123,8 @@ ROWS_PER_STAGE = 5
 
 def declare(shape: Shape) -> Problem:
     """The whole-manoeuvre problem of ``shape`` (its rows' bounds are :func:`row_bounds`)."""
-    n, cfg, cover = shape.stages, shape.cfg, shape.cover
-    params = parameter_layout(n, cover.count)
+    n, cfg, counts = shape.stages, shape.cfg, shape.counts
+    params = parameter_layout(n, counts)
     p = ca.MX.sym("p", params.size)
     w = ca.MX.sym("w", 5 * (n + 1) + 4 * n)
     z = ca.reshape(w[:5 * (n + 1)], 5, n + 1)  # column k = stage k, as Problem.pack lays it out
@@ -140,7 +137,8 @@ def declare(shape: Shape) -> Problem:
 
     gap, rows, res = _stage_function(shape).map(n, "serial")(
         z[:, :-1], u, z[:, 1:], s, v_prev, stage_block("x_ref", 4), stage_block("v_ref", 1),
-        stage_block("margin", 2), stage_block("clearance", 3 * cover.count))
+        stage_block("margin", 2), stage_block("corners", 3 * counts.corner_slots),
+        stage_block("points", 2 * counts.point_slots))
     zn, goal = z[:, -1], p[params["goal"].slice]
     tx, ty = trailer_axle_xy(zn[0], zn[1], zn[2], zn[3], shape.vehicle, casadi_math())
     # The heading error through its sine (a gradient at zero error, where IPOPT ends) and its cosine (which tells a

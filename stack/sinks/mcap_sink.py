@@ -81,9 +81,10 @@ CUSTOM_SCHEMAS = (
      _TICK + (("solve_ms", "num"), ("iterations", "int"), ("status", "str"), ("failed", "bool"),
               ("bias_estimate", "num"), ("predicted", "rows"), ("reference", "rows"), ("yielding", "bool"))),
     ("Plan", "The planned path: times [s], states [N][4], inputs [N][2], gear (-1 reverse, +1 forward, 0 rest), "
-             "the steering actuator's angle [N] [rad] (empty when the plan has none: a search path). A replan's "
-             "times are on the run's clock, starting at the tick that adopted it.",
-     (("t", "nums"), ("x", "rows"), ("u", "rows"), ("gear", "ints"), ("steer", "nums"))),
+             "the steering actuator's angle [N] [rad] (empty when the plan has none: a search path), and status: "
+             "'refined', or that it is the search path and why. A replan's times are on the run's clock, starting "
+             "at the tick that adopted it.",
+     (("t", "nums"), ("x", "rows"), ("u", "rows"), ("gear", "ints"), ("steer", "nums"), ("status", "str"))),
 )
 PER_TICK_CUSTOM = ("state", "input", "reference", "errors", "solver")
 """Custom topics written once per tick of each run, ``/<run>/<name>`` with schema ``trailer_stack.<Name>``."""
@@ -228,7 +229,7 @@ def _grid(t: float, grid, values: np.ndarray, z: float) -> dict:
 def plan_message(t, plan) -> dict:
     """The ``trailer_stack.Plan`` message of a plan whose times are ``t`` (its own, or shifted to the run's clock)."""
     return {"t": _rows(t), "x": _rows(plan.x), "u": _rows(plan.u), "gear": [int(g) for g in np.asarray(plan.gear)],
-            "steer": [] if plan.steer is None else _rows(plan.steer)}
+            "steer": [] if plan.steer is None else _rows(plan.steer), "status": plan.refinement_status}
 
 
 def _tree_lines(tree_xy: np.ndarray, rgb, a: float) -> dict:

@@ -329,6 +329,7 @@ class RerunSink:
                                                    draw_order=5.0), static=True)
         rec.log("/world/plan/trailer", rr.LineStrips2D([trailer_axle(plan.x, p)], radii=0.035,
                                                        colors=[TRAILER_PATH_COLOUR], draw_order=5.0), static=True)
+        rec.log("/world/plan/status", rr.TextDocument(f"plan: {plan.refinement_status}"), static=True)
         if plan.search is not None:  # the Hybrid A* path the plan was refined from, thin and grey
             rec.log("/world/plan/search_trailer", rr.LineStrips2D([trailer_axle(plan.search.x, p)], radii=0.015,
                                                                   colors=[(150, 150, 150)], draw_order=4.0),

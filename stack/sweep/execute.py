@@ -75,7 +75,7 @@ def reusing_tracker(reference, vehicle, cfg, world) -> NmpcTracker:
     moving = world.world.moving
     slots = slots_for(moving)
     problem = cached((vehicle, cfg, slots), lambda: build_tracker_problem(vehicle, cfg, moving_slots=slots))
-    return NmpcTracker(reference, vehicle, cfg, world.field, problem=problem, moving=moving)
+    return NmpcTracker(reference, vehicle, cfg, world.obstacles, problem=problem, moving=moving)
 
 
 PLANNING_KEYS = ("map", "vehicle", "planner", "start", "goal")

@@ -11,7 +11,7 @@ from stack.control import NmpcTracker
 from stack.control.demo import reverse_s_curve, straight_reverse
 from stack.core.config import ControllerConfig
 from stack.core.geometry import box_polygon
-from stack.core.grid import distance_field, rasterise
+from stack.core.obstacle_index import ObstacleIndex
 from stack.core.vehicle import VehicleParams
 from stack.core.world import FootprintChecker, World
 
@@ -97,21 +97,18 @@ def test_clearance_constraints_halve_how_far_an_unmodelled_slip_pushes_the_trail
     # constant 0.03 rad/s trailer yaw-rate disturbance (lateral slip) that the model does not know drifts the
     # trailer towards it.
     world = World.build((-20, -6, 8, 6), [box_polygon(-11.5, -2.15, 7.0, 2.0, 0.0)], 0.1)
-    field = distance_field(rasterise(world))
     checker = FootprintChecker.build(world, P)
     assert checker.clearance(straight.x).min() == pytest.approx(0.15, abs=1e-9)
     clearance = {}
-    for name, kw in (("none", {}), ("linearised", {"distance_field": field}), ("interpolant", {"distance_field": field})):
-        ctrl = NmpcTracker(straight, P, ControllerConfig(solver="ipopt", clearance_model=name if kw else "linearised"),
-                           **kw)
+    for name, obstacles in (("none", None), ("exact", ObstacleIndex.build(world))):
+        ctrl = NmpcTracker(straight, P, ControllerConfig(solver="ipopt"), obstacles)
         run = run_loop(ctrl, straight, P, Disturbance(trailer_yaw_rate=0.03), duration=10.0)
         assert not run.failed.any()
         clearance[name] = float(checker.clearance(run.x).min())
-    # Measured: -0.261 m without the clearance rows, -0.133 m (linearised) and -0.138 m (interpolant) with
-    # them. They halve the penetration but cannot prevent it: each solve believes the drift has stopped.
+    # Measured: -0.261 m without the clearance rows (-0.133 m with the disc covers' rows of before). The rows cut
+    # the penetration but cannot prevent it: each solve believes the drift has stopped.
     assert clearance["none"] < -0.2, clearance
-    assert clearance["linearised"] > clearance["none"] + 0.08, clearance
-    assert clearance["interpolant"] > clearance["none"] + 0.08, clearance
+    assert clearance["exact"] > clearance["none"] + 0.08, clearance
 
 
 def test_after_max_consecutive_failures_the_tracker_stops_the_rig_and_says_it_gave_up(straight):
@@ -165,43 +162,20 @@ def test_the_compiled_tracker_gives_the_interpreted_commands(s_curve, solver, tm
 
 @pytest.fixture(scope="module")
 def walled():
-    """A straight reverse between two walls, the trailer's side 0.15 m from one, and a tracker with its field."""
+    """A straight reverse between two walls, the trailer's side 0.15 m from one: the map's obstacles."""
     walls = [box_polygon(-11.5, -2.15, 7.0, 2.0, 0.0), box_polygon(-4.0, 2.6, 6.0, 1.0, 0.2)]
-    world = World.build((-20, -6, 8, 6), walls, 0.1)
-    return distance_field(rasterise(world))
+    return ObstacleIndex.build(World.build((-20, -6, 8, 6), walls, 0.1))
 
 
-def _old_clearance_models(ctrl, w, x_ref):
-    """The tracker's clearance models as they were computed before they were vectorised (one piece at a time)."""
-    from stack.optim.blocks import affine_clearance, body_soft_min_np, linearise_clearance
-
-    cover, cfg, field = ctrl._cover, ctrl._cfg, ctrl._field
-    n_car, k = len(cover.car_offsets), cfg.clearance_sharpness
-    centres = cover.centres(w[ctrl._ocp.layout.z[1:, :4]], P)
-    models = linearise_clearance(field, centres)
-    gap = affine_clearance(models, centres) - cover.radii - cfg.clearance_margin
-    shift = np.stack((gap[:, :n_car].min(axis=1), gap[:, n_car:].min(axis=1)), axis=1)
-    plan_gap = field.at(cover.centres(x_ref[1:], P)) - cover.radii - cfg.clearance_margin
-    relax = np.maximum(cfg.clearance_tolerance - body_soft_min_np(plan_gap, n_car, k), 0.0)
-    return models, shift, relax, body_soft_min_np(gap, n_car, k) + relax
-
-
-@pytest.mark.parametrize("generated", [False, True], ids=["numpy", "generated"])
-def test_the_parameters_clearance_models_and_slacks_are_those_of_the_per_piece_formulation_and_of_g(
-        straight, walled, generated, tmp_path, recorder):
+def test_the_parameters_clearance_terms_and_slacks_are_those_of_the_exact_terms_and_of_g(straight, walled,
+                                                                                          recorder):
     import casadi as ca
 
-    from stack.optim.clearance import DiscLinearisation
-    from stack.optim.compiled import CodeCache
+    from stack.optim.exact_clearance import ExactTerms, TermCounts
 
-    if generated and shutil.which("cc") is None:
-        pytest.skip("no C compiler on this machine")
     cfg = ControllerConfig(solver="rti", horizon=12, compiled=False, estimate_bias=True)
     ctrl = NmpcTracker(straight, P, cfg, walled)
-    if generated:  # the linearisation a compiled tracker uses (its QP backend plays no part here)
-        ctrl._linearisation = DiscLinearisation(P, ctrl._cover, cfg.horizon, cfg.clearance_margin,
-                                                cfg.clearance_sharpness, CodeCache(tmp_path))
-        assert ctrl._linearisation.compiled
+    terms = ExactTerms(walled, P, TermCounts(1, cfg.clearance_points), cfg.clearance_sharpness)
     ocp, lay = ctrl._ocp, ctrl._ocp.layout
     rows_of = ca.Function("g", [ocp.w, ocp.p], [ocp.g])
     ctrl._backend = recorder
@@ -213,15 +187,15 @@ def test_the_parameters_clearance_models_and_slacks_are_those_of_the_per_piece_f
         w0, p = recorder.calls[-1]
         x_ref = p[ocp.params["x_ref"].slice].reshape(-1, 4)
         u_ref = p[ocp.params["u_ref"].slice].reshape(-1, 2)
-        models, shift, relax, rows = _old_clearance_models(ctrl, w0, x_ref)
-        for got, want in zip(ctrl._clearance_models(w0, x_ref), (models, shift, relax, rows)):
-            np.testing.assert_allclose(got, want, rtol=0, atol=1e-11)
+        here = terms.at(w0[lay.z[1:, :4]])
+        relax = np.maximum(cfg.clearance_tolerance - (terms.at(x_ref[1:]).rows - cfg.clearance_margin), 0.0)
+        rows = here.rows - cfg.clearance_margin + relax
         want_p = ocp.params.pack(x0=y, steer0=p[ocp.params["steer0"].slice][0], bias=ctrl.bias_estimate,
-                                 gain=ctrl.speed_gain_estimate, x_ref=x_ref, u_ref=u_ref, clearance=models,
-                                 shift=shift, relax=relax)
+                                 gain=ctrl.speed_gain_estimate, x_ref=x_ref, u_ref=u_ref, corners=here.corners,
+                                 points=here.points, shift=here.least, relax=relax)
         np.testing.assert_allclose(p, want_p, rtol=0, atol=1e-11)
         np.testing.assert_allclose(w0[lay.z[0, :4]], y, rtol=0, atol=1e-12)
-        # The slacks lifted from the affine models are those a full evaluation of the rows asks for.
+        # The slacks lifted from the terms are those a full evaluation of the rows asks for.
         without = w0.copy()
         without[lay.s] = 0.0
         g = np.asarray(rows_of(without, p)).ravel()

@@ -11,7 +11,7 @@ from stack.control import NmpcTracker
 from stack.control.demo import straight_reverse
 from stack.core.config import ControllerConfig
 from stack.core.geometry import box_polygon
-from stack.core.grid import distance_field, rasterise
+from stack.core.obstacle_index import ObstacleIndex
 from stack.core.kinematics import trailer_axle
 from stack.core.moving import MovingObstacle, moving_clearances
 from stack.core.vehicle import VehicleParams
@@ -29,7 +29,7 @@ DURATION = 16.0
 @pytest.fixture(scope="module")
 def runs(run_loop, Disturbance):
     ref = straight_reverse(P, duration=12.0)
-    field = distance_field(rasterise(World.build((-30, -8, 8, 8), [], 0.1)))
+    field = ObstacleIndex.build(World.build((-30, -8, 8, 8), [], 0.1))
     out = {}
     for name, moving in (("seeing", (PEDESTRIAN,)), ("blind", ())):
         ctrl = NmpcTracker(ref, P, CFG, field, moving=moving)
@@ -68,7 +68,7 @@ def test_a_problem_built_for_other_moving_obstacles_is_refused(runs):
     from stack.control.nmpc import build_tracker_problem
 
     problem = build_tracker_problem(P, CFG, clearance=True, moving_slots=0)
-    field = distance_field(rasterise(World.build((-30, -8, 8, 8), [], 0.1)))
+    field = ObstacleIndex.build(World.build((-30, -8, 8, 8), [], 0.1))
     with pytest.raises(ValueError, match="moving-obstacle discs"):
         NmpcTracker(straight_reverse(P), P, CFG, field, problem=problem, moving=(PEDESTRIAN,))
 
@@ -90,7 +90,7 @@ def test_the_rows_at_the_guess_are_those_of_g_and_keep_each_bodys_nearest_discs(
                                [(0.0, -2.0, 2.4, 0.0), (20.0, -12.0, 2.4, 0.0)])
     assert len(car.discs()[1]) > 3
     ref = straight_reverse(P, duration=12.0)
-    field = distance_field(rasterise(World.build((-30, -8, 8, 8), [], 0.1)))
+    field = ObstacleIndex.build(World.build((-30, -8, 8, 8), [], 0.1))
     ctrl = NmpcTracker(ref, P, cfg, field, moving=(car,))
     ocp, lay = ctrl._ocp, ctrl._ocp.layout
     rows_of = ca.Function("g", [ocp.w, ocp.p], [ocp.g])

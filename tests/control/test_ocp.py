@@ -4,12 +4,11 @@ import pytest
 import casadi as ca
 
 from stack.core.footprint import disc_cover
-from stack.optim.blocks import linearise_clearance
+from stack.optim.exact_clearance import TermCounts
 from stack.control.ocp import build_tracking_ocp
 from stack.core.config import ControllerConfig
 from stack.core.footprint import car_polygon, trailer_polygon
 from stack.core.geometry import box_polygon
-from stack.core.grid import distance_field, rasterise
 from stack.core.kinematics import casadi_math
 from stack.core.rig import advance_np
 from stack.core.vehicle import VehicleParams
@@ -89,20 +88,9 @@ def test_discs_cover_both_body_rectangles(states, n_car, n_trailer):
     assert cover.car_radius == pytest.approx(np.hypot(p.car_length / n_car / 2, p.width / 2))
 
 
-def test_affine_clearance_is_exact_along_a_straight_wall():
-    world = World.build((-10, -10, 10, 10), [box_polygon(0.0, -5.0, 12.0, 2.0, 0.0)], 0.1)
-    field = distance_field(rasterise(world))
-    pts = np.array([[-2.0, -2.0], [1.0, -1.5], [3.0, -3.0]])
-    model = linearise_clearance(field, pts)
-    np.testing.assert_allclose(model[:, :2], [[0.0, 1.0]] * 3, atol=1e-6)
-    moved = pts + np.array([0.3, 0.2])
-    approx = np.sum(model[:, :2] * moved, axis=-1) + model[:, 2]
-    np.testing.assert_allclose(approx, field.at(moved), atol=1e-6)
-
-
 def test_layout_indices_are_a_partition():
     p = VehicleParams()
-    ocp = build_tracking_ocp(p, ControllerConfig(horizon=8), disc_cover(p))
+    ocp = build_tracking_ocp(p, ControllerConfig(horizon=8), TermCounts(1, 4))
     lay = ocp.layout
     w_idx = np.concatenate((lay.z.ravel(), lay.u.ravel(), lay.s.ravel()))
     g_idx = np.concatenate((lay.g_dyn.ravel(), lay.g_path.ravel()))

@@ -10,7 +10,7 @@ import pytest
 from stack.control.ocp import build_tracking_ocp
 from stack.control.solvers import GaussNewtonSqpBackend, IpoptBackend
 from stack.core.config import ControllerConfig
-from stack.core.footprint import disc_cover
+from stack.optim.exact_clearance import TermCounts
 from stack.core.vehicle import VehicleParams
 
 P = VehicleParams()
@@ -27,13 +27,15 @@ def _guess(ocp, rng):
     w[lay.z[:, 4]] = rng.normal(0, 0.05, n + 1)
     w[lay.u] = np.column_stack((np.full(n, -0.5), rng.normal(0, 0.05, n)))
     values = {"x0": x_ref[0] + [0.0, 0.1, 0.02, 0.0], "steer0": 0.0, "bias": 0.01, "gain": 1.0, "x_ref": x_ref,
-              "u_ref": np.column_stack((np.full(n, -0.5), np.zeros(n))), "clearance": 0.0, "shift": 0.0,
-              "relax": 0.0}
-    if ocp.cover is not None:
-        # A wall along y = -1.3 (gradient +y): the trailer's discs sit near it.
-        models = np.zeros((n, ocp.cover.count, 3))
-        models[..., 1], models[..., 2] = 1.0, 1.3
-        values.update(clearance=models, shift=0.1, relax=0.0)
+              "u_ref": np.column_stack((np.full(n, -0.5), np.zeros(n))), "corners": 0.0, "points": 0.0,
+              "shift": 0.0, "relax": 0.0}
+    if ocp.counts is not None:
+        # A wall along y = -1.3 (gradient +y): every corner's model; the vertices one off to either side.
+        corners = np.zeros((n, ocp.counts.corner_slots, 3))
+        corners[..., 1], corners[..., 2] = 1.0, 1.3
+        points = np.zeros((n, ocp.counts.point_slots, 2))
+        points[..., 0], points[..., 1] = -3.0, np.linspace(-1.6, 1.6, ocp.counts.point_slots)
+        values.update(corners=corners, points=points, shift=0.1, relax=0.0)
         w[lay.s] = 0.05
     return w, params.pack(**values), np.zeros(lay.n_w), rng.normal(0, 0.1, lay.n_g)
 
@@ -62,7 +64,7 @@ def test_a_real_time_iteration_takes_the_step_of_the_unstructured_qp(clearance, 
     """HPIPM on the stage-wise rows (the last stage's clearance rows and slacks moved to stage N - 1), and qrqp
     through its buffers, solve the QP of the problem as declared."""
     cfg = ControllerConfig(horizon=8)
-    ocp = build_tracking_ocp(P, cfg, disc_cover(P, cfg.car_discs, cfg.trailer_discs) if clearance else None)
+    ocp = build_tracking_ocp(P, cfg, TermCounts(1, cfg.clearance_points) if clearance else None)
     backend = GaussNewtonSqpBackend(ocp, 1, qpsol)
     rng = np.random.default_rng(2)
     for _ in range(3):
@@ -78,7 +80,7 @@ def test_a_real_time_iteration_takes_the_step_of_the_unstructured_qp(clearance, 
 
 def test_a_non_finite_guess_and_ill_posed_bounds_are_failures_not_exceptions():
     cfg = ControllerConfig(horizon=6)
-    ocp = build_tracking_ocp(P, cfg, disc_cover(P, cfg.car_discs, cfg.trailer_discs))
+    ocp = build_tracking_ocp(P, cfg, TermCounts(1, cfg.clearance_points))
     backend = GaussNewtonSqpBackend(ocp, 1)
     w, p, lam_x, lam_g = _guess(ocp, np.random.default_rng(0))
     bad = w.copy()
@@ -95,7 +97,7 @@ def test_ipopt_through_its_buffer_gives_the_plain_calls_solutions_solve_after_so
     status and iteration count as a plain call of the same solver gives them (a buffer reused across calls was
     seen to go wrong with another of CasADi's solvers)."""
     cfg = ControllerConfig(horizon=8)
-    ocp = build_tracking_ocp(P, cfg, disc_cover(P, cfg.car_discs, cfg.trailer_discs))
+    ocp = build_tracking_ocp(P, cfg, TermCounts(1, cfg.clearance_points))
     backend = IpoptBackend(ocp, 30)
     rng = np.random.default_rng(4)
     w, p, lam_x, lam_g = _guess(ocp, rng)

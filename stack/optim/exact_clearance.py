@@ -1,0 +1,179 @@
+"""The one clearance model of both optimisers: each body rectangle's exact clearance from the map.
+
+Two convex outlines that do not overlap are nearest at a vertex of one of them, so a body's clearance is the
+smallest of its terms (:mod:`stack.core.obstacle_kernels`):
+
+- ``4 F`` corner terms: each corner of the body on the affine models of its F nearest obstacles (polygons or map
+  edges), made where the terms were found. Exact there; the signed distance to a convex obstacle is convex, so
+  a model never promises more than that obstacle leaves, wherever the corner goes;
+- ``K`` vertex terms: the body rectangle's signed distance to each of its K nearest obstacle vertices, evaluated
+  by the optimiser itself at every iterate (exact everywhere).
+
+Per body, one row: a soft minimum of its terms, shifted by their smallest (so it stays finite wherever an
+iterate goes). It reads low by at most ``ln(4 F + K) / sharpness`` where all terms tie, by ``ln(2) / sharpness``
+where two do (a side along a wall), and by nothing where one term is nearest by more than a few
+``1 / sharpness``. The refinement (``planning``) and the tracker (``control``) both build their rows from
+:func:`rows_function` and fill its parameters from :class:`ExactTerms`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from stack.core.footprint import body_extents
+from stack.core.kinematics import NUMPY_MATH, casadi_math, trailer_axle_xy
+from stack.core.obstacle_index import SDF_TINY, ObstacleIndex
+from stack.core.vehicle import VehicleParams
+from stack.optim.blocks import soft_min, soft_min_np
+
+FEATURES = 2
+"""Obstacles per corner: two, so that a corner in a nook (the end wall of a bay and its side) sees both."""
+
+
+@dataclass(frozen=True, slots=True)
+class TermCounts:
+    """How many terms a body's row has: ``features`` per corner and ``points`` vertices."""
+
+    features: int = FEATURES
+    """Obstacle models per body corner."""
+    points: int = 6
+    """Obstacle vertices per body."""
+
+    @property
+    def corner_slots(self) -> int:
+        """Corner models over both bodies (each ``(g_x, g_y, a)``)."""
+        return 2 * 4 * self.features
+
+    @property
+    def point_slots(self) -> int:
+        """Vertices over both bodies (each ``(x, y)``)."""
+        return 2 * self.points
+
+
+def rectangle_sdf(ax, ay, c, s, ahead: float, behind: float, half_width: float, px, py, m: Any = NUMPY_MATH):
+    """Signed distance [m] from the point ``(px, py)`` to the rectangle reaching ``ahead`` and ``behind`` its axle
+    ``(ax, ay)`` along the heading ``(c, s)`` and ``half_width`` to each side; negative inside. Over any math
+    namespace (numpy arrays broadcast; CasADi symbols).
+
+    Exact (to :data:`stack.core.obstacle_index.SDF_TINY`, which keeps its gradient defined on the outline), and
+    once differentiable outside the rectangle, like every distance to a convex set.
+    """
+    dx, dy = px - ax, py - ay
+    along = c * dx + s * dy - 0.5 * (ahead - behind)
+    across = c * dy - s * dx
+    qx = m.fmax(along, -along) - 0.5 * (ahead + behind)
+    qy = m.fmax(across, -across) - half_width
+    ox, oy = m.fmax(qx, 0.0), m.fmax(qy, 0.0)
+    return m.sqrt(ox * ox + oy * oy + SDF_TINY * SDF_TINY) - SDF_TINY + m.fmin(m.fmax(qx, qy), 0.0)
+
+
+def _corners(ax, ay, c, s, ahead: float, behind: float, half_width: float) -> list:
+    """The rectangle's corners as in :func:`stack.core.footprint_kernels._rectangle_into` (front-right,
+    front-left, rear-left, rear-right)."""
+    out = []
+    for k in range(4):
+        lon = ahead if k < 2 else -behind
+        lat = half_width if k in (1, 2) else -half_width
+        out.append((ax + c * lon - s * lat, ay + s * lon + c * lat))
+    return out
+
+
+def body_terms(x_r, y_r, psi1, psi2, corners, points, p: VehicleParams, counts: TermCounts,
+               m: Any = NUMPY_MATH) -> tuple[list, list]:
+    """``(car, trailer)``: each body's terms at the state, ``corners[3, 8 F]`` the corner models (body, corner,
+    feature order: :class:`ExactTerms` lays them out so) and ``points[2, 2 K]`` the vertices (the car's K first)."""
+    tx, ty = trailer_axle_xy(x_r, y_r, psi1, psi2, p, m)
+    f, k = counts.features, counts.points
+    out = []
+    for body, ((ax, ay, yaw), ext) in enumerate(zip(((x_r, y_r, psi1), (tx, ty, psi2)), body_extents(p))):
+        c, s = m.cos(yaw), m.sin(yaw)
+        ahead, behind, half_width = (float(e) for e in ext)
+        terms = []
+        for j, (cx, cy) in enumerate(_corners(ax, ay, c, s, ahead, behind, half_width)):
+            for q in range(f):
+                col = (body * 4 + j) * f + q
+                terms.append(corners[0, col] * cx + corners[1, col] * cy + corners[2, col])
+        for q in range(body * k, (body + 1) * k):
+            terms.append(rectangle_sdf(ax, ay, c, s, ahead, behind, half_width, points[0, q], points[1, q], m))
+        out.append(terms)
+    return out[0], out[1]
+
+
+def _stable_soft_min(values: list, sharpness: float):
+    """``least - log(sum(exp(-k (v - least)))) / k`` with ``least`` the smallest value (by ``if_else``: inline code
+    rather than libm calls): finite for any finite values, and its value and derivatives do not depend on which
+    term is the least."""
+    least = values[0]
+    for v in values[1:]:
+        least = ca.if_else(v < least, v, least)
+    return soft_min(values, least, sharpness)
+
+
+def rows_function(p: VehicleParams, counts: TermCounts, sharpness: float, shifted: bool = False) -> ca.Function:
+    """``(x[4], corners[3, 8 F], points[2, 2 K]) -> [2]``: each body's soft-min clearance [m] at the rig state
+    ``x`` from its terms (see the module docstring).
+
+    ``shifted``: the soft-min's shift is a further input ``shift[2]`` (any value near each body's smallest term,
+    :attr:`StageTerms.least` at the guess) instead of the terms' own minimum. The tracker's problem is inlined
+    stage by stage into generated code, where the minimum's chain of comparisons and its derivatives grew the
+    code by half (measured); its iterates stay near its guess, where the shift keeps the exponentials in range.
+    """
+    x = ca.SX.sym("x", 4)
+    corners, points = ca.SX.sym("corners", 3, counts.corner_slots), ca.SX.sym("points", 2, counts.point_slots)
+    car, trailer = body_terms(x[0], x[1], x[2], x[3], corners, points, p, counts, casadi_math())
+    if shifted:
+        shift = ca.SX.sym("shift", 2)
+        rows = ca.vertcat(soft_min(car, shift[0], sharpness), soft_min(trailer, shift[1], sharpness))
+        return ca.Function("body_clearance", [x, corners, points, shift], [rows],
+                           ["x", "corners", "points", "shift"], ["clearance"])
+    rows = ca.vertcat(_stable_soft_min(car, sharpness), _stable_soft_min(trailer, sharpness))
+    return ca.Function("body_clearance", [x, corners, points], [rows], ["x", "corners", "points"], ["clearance"])
+
+
+@dataclass(frozen=True, slots=True)
+class StageTerms:
+    """The terms' parameters at ``N`` stages, in the layout of :func:`rows_function`, and the rows there."""
+
+    corners: np.ndarray
+    """``[N, 8 F, 3]`` the corner models (body, corner, feature order)."""
+    points: np.ndarray
+    """``[N, 2 K, 2]`` the vertices (the car's K first)."""
+    rows: np.ndarray
+    """``[N, 2]`` each body's soft-min clearance at the states the terms were found at [m]."""
+    least: np.ndarray
+    """``[N, 2]`` each body's smallest term there: its exact clearance within the reach of the terms [m]."""
+
+
+@dataclass(frozen=True, slots=True)
+class ExactTerms:
+    """Finds the terms of both bodies on one map (:class:`stack.core.obstacle_index.ObstacleIndex`)."""
+
+    index: ObstacleIndex
+    """The map's obstacles."""
+    vehicle: VehicleParams
+    """The rig the optimiser believes in."""
+    counts: TermCounts
+    """Terms per body."""
+    sharpness: float
+    """Soft-min sharpness [1/m]."""
+
+    def at(self, states: np.ndarray) -> StageTerms:
+        """The terms at ``states[N, 4]`` and the rows they give there."""
+        t = self.index.terms(states, self.vehicle, self.counts.features, self.counts.points)
+        n = len(t.corner_models)
+        terms = t.terms()
+        return StageTerms(t.corner_models.reshape(n, -1, 3), t.points.reshape(n, -1, 2),
+                          soft_min_np(terms, self.sharpness), terms.min(axis=-1))
+
+    def rows(self, states: np.ndarray, terms: StageTerms) -> np.ndarray:
+        """``[N, 2]`` the rows that ``terms`` (found elsewhere) give at ``states[N, 4]``: what the optimiser sees."""
+        x = np.asarray(states, dtype=float)
+        corners = np.transpose(terms.corners, (2, 1, 0))  # [3, 8 F, N]: indexed as the symbols are
+        points = np.transpose(terms.points, (2, 1, 0))  # [2, 2 K, N]
+        bodies = body_terms(x[:, 0], x[:, 1], x[:, 2], x[:, 3], corners, points, self.vehicle, self.counts)
+        return np.stack([soft_min_np(np.stack(np.broadcast_arrays(*body), axis=-1), self.sharpness)
+                         for body in bodies], axis=1)
