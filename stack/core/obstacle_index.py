@@ -18,9 +18,6 @@ BUCKET = 1.0
 """[m] Bucket size of the index."""
 FAR = 1.0e3
 """[m] How far ahead of a body an unused vertex slot is put (its term is then nothing)."""
-SDF_TINY = 1.0e-4
-"""[m] The rectangle distance is ``sqrt(o . o + tiny^2) - tiny`` outside, so that its gradient is defined at the
-outline itself; it reads at most this much low."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -112,5 +109,5 @@ class ObstacleIndex:
                            self.counts, self.boxes, self.grid, self.poly_start, self.poly_ids, self.reach, models, values)
         pts, pvals = np.empty((n, 2, points, 2)), np.empty((n, 2, points))
         nearest_vertices_into(x, p.hitch_offset, p.trailer_wheelbase, extents, self.vertices, self.grid,
-                              self.vert_start, self.reach, FAR, SDF_TINY, pts, pvals)
+                              self.vert_start, self.reach, FAR, pts, pvals)
         return CornerAndVertexTerms(models, values, pts, pvals)

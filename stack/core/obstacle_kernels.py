@@ -36,15 +36,15 @@ def body_frame(x, body, hitch_offset, trailer_wheelbase):  # pragma: no cover - 
 
 
 @njit(cache=True)
-def rectangle_sdf(ax, ay, c, s, ahead, behind, half_width, px, py, tiny):  # pragma: no cover - compiled
+def rectangle_sdf(ax, ay, c, s, ahead, behind, half_width, px, py):  # pragma: no cover - compiled
     """Signed distance from the point ``(px, py)`` to the rectangle ``ahead``/``behind`` of its axle ``(ax, ay)``
     along heading ``(c, s)`` and ``half_width`` across it, negative inside (the numeric twin of
-    :func:`stack.optim.exact_clearance.rectangle_sdf`, ``tiny`` as there)."""
+    :func:`stack.optim.exact_clearance.rectangle_sdf`)."""
     dx, dy = px - ax, py - ay
     qx = abs(c * dx + s * dy - 0.5 * (ahead - behind)) - 0.5 * (ahead + behind)
     qy = abs(c * dy - s * dx) - half_width
     ox, oy = max(qx, 0.0), max(qy, 0.0)
-    return math.sqrt(ox * ox + oy * oy + tiny * tiny) - tiny + min(max(qx, qy), 0.0)
+    return math.sqrt(ox * ox + oy * oy) + min(max(qx, qy), 0.0)
 
 
 @njit(cache=True)
@@ -184,7 +184,7 @@ def corner_models_into(states, hitch_offset, trailer_wheelbase, extents, bounds,
 
 @njit(cache=True)
 def nearest_vertices_into(states, hitch_offset, trailer_wheelbase, extents, vertices, grid, vert_start, reach,
-                          far, tiny, points, values):  # pragma: no cover - compiled
+                          far, points, values):  # pragma: no cover - compiled
     """Each body's ``K`` obstacle vertices nearest to its rectangle: ``points[N, 2, K, 2]`` and their signed
     distances ``values[N, 2, K]`` at states ``x[N, 4]`` (ascending).
 
@@ -218,10 +218,10 @@ def nearest_vertices_into(states, hitch_offset, trailer_wheelbase, extents, vert
                     b = by * nbx + bx
                     for q in range(vert_start[b], vert_start[b + 1]):
                         vx, vy = vertices[q, 0], vertices[q, 1]
-                        d = rectangle_sdf(ax, ay, c, s, ahead, behind, half_width, vx, vy, tiny)
+                        d = rectangle_sdf(ax, ay, c, s, ahead, behind, half_width, vx, vy)
                         _keep(kept, which, d, vx, vy, 0.0)
             for k in range(nk):
                 points[i, body, k, 0] = which[k, 0]
                 points[i, body, k, 1] = which[k, 1]
                 values[i, body, k] = rectangle_sdf(ax, ay, c, s, ahead, behind, half_width, which[k, 0],
-                                                   which[k, 1], tiny)
+                                                   which[k, 1])

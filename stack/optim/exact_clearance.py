@@ -26,7 +26,7 @@ import numpy as np
 
 from stack.core.footprint import body_extents
 from stack.core.kinematics import NUMPY_MATH, casadi_math, trailer_axle_xy
-from stack.core.obstacle_index import SDF_TINY, ObstacleIndex
+from stack.core.obstacle_index import ObstacleIndex
 from stack.core.vehicle import VehicleParams
 from stack.optim.blocks import soft_min, soft_min_np
 
@@ -54,13 +54,17 @@ class TermCounts:
         return 2 * self.points
 
 
-def rectangle_sdf(ax, ay, c, s, ahead: float, behind: float, half_width: float, px, py, m: Any = NUMPY_MATH):
+def rectangle_sdf(ax, ay, c, s, ahead: float, behind: float, half_width: float, px, py, m: Any = NUMPY_MATH,
+                  corner_region=None):
     """Signed distance [m] from the point ``(px, py)`` to the rectangle reaching ``ahead`` and ``behind`` its axle
     ``(ax, ay)`` along the heading ``(c, s)`` and ``half_width`` to each side; negative inside. Over any math
-    namespace (numpy arrays broadcast; CasADi symbols).
+    namespace (numpy arrays broadcast; CasADi symbols, then ``corner_region`` is ``casadi.if_else``).
 
-    Exact (to :data:`stack.core.obstacle_index.SDF_TINY`, which keeps its gradient defined on the outline), and
-    once differentiable outside the rectangle, like every distance to a convex set.
+    Exact, and once differentiable wherever the point is not inside: beside a side the distance is the offset
+    across that side, which has the side's unit normal as its gradient on both sides of the outline; only in a
+    corner's region is it the Euclidean norm of both offsets, which are positive there (a norm written out
+    everywhere has no gradient on the outline, and its rounded forms a band of vanishing gradient along it, in
+    which IPOPT was seen to cycle for its whole iteration cap).
     """
     dx, dy = px - ax, py - ay
     along = c * dx + s * dy - 0.5 * (ahead - behind)
@@ -68,7 +72,10 @@ def rectangle_sdf(ax, ay, c, s, ahead: float, behind: float, half_width: float, 
     qx = m.fmax(along, -along) - 0.5 * (ahead + behind)
     qy = m.fmax(across, -across) - half_width
     ox, oy = m.fmax(qx, 0.0), m.fmax(qy, 0.0)
-    return m.sqrt(ox * ox + oy * oy + SDF_TINY * SDF_TINY) - SDF_TINY + m.fmin(m.fmax(qx, qy), 0.0)
+    inside = m.fmin(m.fmax(qx, qy), 0.0)
+    if corner_region is None:  # numpy: both branches, then the one that holds
+        return np.where(np.minimum(ox, oy) > 0.0, np.sqrt(ox * ox + oy * oy), ox + oy) + inside
+    return corner_region(m.fmin(ox, oy) > 0.0, m.sqrt(ox * ox + oy * oy), ox + oy) + inside
 
 
 def _corners(ax, ay, c, s, ahead: float, behind: float, half_width: float) -> list:
@@ -98,7 +105,8 @@ def body_terms(x_r, y_r, psi1, psi2, corners, points, p: VehicleParams, counts: 
                 col = (body * 4 + j) * f + q
                 terms.append(corners[0, col] * cx + corners[1, col] * cy + corners[2, col])
         for q in range(body * k, (body + 1) * k):
-            terms.append(rectangle_sdf(ax, ay, c, s, ahead, behind, half_width, points[0, q], points[1, q], m))
+            terms.append(rectangle_sdf(ax, ay, c, s, ahead, behind, half_width, points[0, q], points[1, q], m,
+                                       None if m is NUMPY_MATH else ca.if_else))
         out.append(terms)
     return out[0], out[1]
 

@@ -30,11 +30,11 @@ def _guess(ocp, rng):
               "u_ref": np.column_stack((np.full(n, -0.5), np.zeros(n))), "corners": 0.0, "points": 0.0,
               "shift": 0.0, "relax": 0.0}
     if ocp.counts is not None:
-        # A wall along y = -1.3 (gradient +y): every corner's model; the vertices one off to either side.
+        # A wall along y = -1.3 (gradient +y): every corner's model; the vertices a row of posts along y = -1.6.
         corners = np.zeros((n, ocp.counts.corner_slots, 3))
         corners[..., 1], corners[..., 2] = 1.0, 1.3
         points = np.zeros((n, ocp.counts.point_slots, 2))
-        points[..., 0], points[..., 1] = -3.0, np.linspace(-1.6, 1.6, ocp.counts.point_slots)
+        points[..., 0], points[..., 1] = np.linspace(-5.0, 1.0, ocp.counts.point_slots), -1.6
         values.update(corners=corners, points=points, shift=0.1, relax=0.0)
         w[lay.s] = 0.05
     return w, params.pack(**values), np.zeros(lay.n_w), rng.normal(0, 0.1, lay.n_g)

@@ -64,8 +64,8 @@ def test_the_rows_are_within_1_cm_below_the_exact_clearance_of_each_body(name, w
     found = terms.at(x)
     near = (exact >= 0.0) & (exact < terms.index.reach)
     assert near.sum() > 2000, "the poses must reach near the obstacles"
-    # The smallest term is the exact clearance (to the rectangle distance's 0.1 mm rounding at the outline) ...
-    assert np.abs(found.least - exact)[near].max() < 2e-4
+    # The smallest term is the exact clearance ...
+    assert np.abs(found.least - exact)[near].max() < 1e-9
     # ... and the soft-min row reads at most 1 cm low, never high.
     error = found.rows - exact
     assert error[near].max() <= 1e-9
