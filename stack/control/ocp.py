@@ -23,9 +23,9 @@ from stack.core.config import ControllerConfig
 from stack.core.footprint import body_point_gaps, hitch_limit
 from stack.core.kinematics import casadi_math, trailer_axle_xy
 from stack.core.vehicle import VehicleParams
-from stack.optim.blocks import soft_min, stage_model
+from stack.optim.blocks import stage_model
 from stack.optim.builder import Nlp, NlpBuilder
-from stack.optim.exact_clearance import TermCounts, rows_function
+from stack.optim.exact_clearance import TermCounts, rows_function, stable_soft_min
 from stack.optim.layout import BlockLayout
 
 NZ = 5
@@ -275,16 +275,8 @@ def _moving_function(st: _Stage) -> ca.Function:
     for body in range(2):
         own = range(body * count, (body + 1) * count)
         gaps = [both[body][j] - discs[2, j] for j in own]
-        out.append(_stable_soft_min([static[body], _stable_soft_min(gaps, sharp)], sharp))
+        out.append(stable_soft_min([static[body], stable_soft_min(gaps, sharp)], sharp))
     return ca.Function("moving_join", [z, discs, static], [ca.vertcat(*out)])
-
-
-def _stable_soft_min(values: list, sharpness: float):
-    """:func:`stack.optim.blocks.soft_min` shifted by the smallest of ``values``: finite for any finite values."""
-    least = values[0]
-    for v in values[1:]:
-        least = ca.fmin(least, v)
-    return soft_min(values, least, sharpness)
 
 
 def _declare_stage(b: NlpBuilder, st: _Stage, z_prev, k: int):

@@ -36,6 +36,15 @@ def body_frame(x, body, hitch_offset, trailer_wheelbase):  # pragma: no cover - 
 
 
 @njit(cache=True)
+def corner_of(ax, ay, c, s, ahead, behind, half_width, k):  # pragma: no cover - compiled
+    """Corner ``k`` of the rectangle about its axle ``(ax, ay)`` along heading ``(c, s)``, in the order of
+    :func:`stack.core.footprint_kernels._rectangle_into` (front-right, front-left, rear-left, rear-right)."""
+    lon = ahead if k < 2 else -behind
+    lat = half_width if k == 1 or k == 2 else -half_width
+    return ax + c * lon - s * lat, ay + s * lon + c * lat
+
+
+@njit(cache=True)
 def rectangle_sdf(ax, ay, c, s, ahead, behind, half_width, px, py):  # pragma: no cover - compiled
     """Signed distance from the point ``(px, py)`` to the rectangle ``ahead``/``behind`` of its axle ``(ax, ay)``
     along heading ``(c, s)`` and ``half_width`` across it, negative inside (the numeric twin of
@@ -132,8 +141,7 @@ def corner_models_into(states, hitch_offset, trailer_wheelbase, extents, bounds,
     bounding boxes) the obstacles; ``grid`` = (x0, y0, size, nx, ny) the
     buckets, ``poly_ids[poly_start[b]:poly_start[b + 1]]`` the polygons within ``reach`` of bucket b. The map's four
     edges are features of their own. Fewer than F features within ``reach``: the rest are the constant ``reach``.
-    Corners in the order of :func:`stack.core.footprint_kernels._rectangle_into` (front-right, front-left,
-    rear-left, rear-right).
+    Corners as :func:`corner_of` numbers them.
     """
     nf = models.shape[3]
     kept = np.empty(nf)
@@ -144,9 +152,7 @@ def corner_models_into(states, hitch_offset, trailer_wheelbase, extents, bounds,
             ax, ay, c, s = body_frame(states[i], body, hitch_offset, trailer_wheelbase)
             ahead, behind, half_width = extents[body, 0], extents[body, 1], extents[body, 2]
             for k in range(4):
-                lon = ahead if k < 2 else -behind
-                lat = half_width if k == 1 or k == 2 else -half_width
-                px, py = ax + c * lon - s * lat, ay + s * lon + c * lat
+                px, py = corner_of(ax, ay, c, s, ahead, behind, half_width, k)
                 kept[:] = np.inf
                 # The map's edges: the outside of the bounds, one half-plane each.
                 for e in range(4):
@@ -204,9 +210,7 @@ def nearest_vertices_into(states, hitch_offset, trailer_wheelbase, extents, vert
             lo_x = lo_y = np.inf
             hi_x = hi_y = -np.inf
             for k in range(4):
-                lon = ahead if k < 2 else -behind
-                lat = half_width if k == 1 or k == 2 else -half_width
-                px, py = ax + c * lon - s * lat, ay + s * lon + c * lat
+                px, py = corner_of(ax, ay, c, s, ahead, behind, half_width, k)
                 lo_x, hi_x, lo_y, hi_y = min(lo_x, px), max(hi_x, px), min(lo_y, py), max(hi_y, py)
             bx0, bx1 = _bucket(lo_x - reach, x0, size, nbx), _bucket(hi_x + reach, x0, size, nbx)
             by0, by1 = _bucket(lo_y - reach, y0, size, nby), _bucket(hi_y + reach, y0, size, nby)

@@ -111,7 +111,7 @@ def body_terms(x_r, y_r, psi1, psi2, corners, points, p: VehicleParams, counts: 
     return out[0], out[1]
 
 
-def _stable_soft_min(values: list, sharpness: float):
+def stable_soft_min(values: list, sharpness: float):
     """``least - log(sum(exp(-k (v - least)))) / k`` with ``least`` the smallest value (by ``if_else``: inline code
     rather than libm calls): finite for any finite values, and its value and derivatives do not depend on which
     term is the least."""
@@ -138,7 +138,7 @@ def rows_function(p: VehicleParams, counts: TermCounts, sharpness: float, shifte
         rows = ca.vertcat(soft_min(car, shift[0], sharpness), soft_min(trailer, shift[1], sharpness))
         return ca.Function("body_clearance", [x, corners, points, shift], [rows],
                            ["x", "corners", "points", "shift"], ["clearance"])
-    rows = ca.vertcat(_stable_soft_min(car, sharpness), _stable_soft_min(trailer, sharpness))
+    rows = ca.vertcat(stable_soft_min(car, sharpness), stable_soft_min(trailer, sharpness))
     return ca.Function("body_clearance", [x, corners, points], [rows], ["x", "corners", "points"], ["clearance"])
 
 

@@ -38,6 +38,11 @@
 #                    0.063 m, settled 0.026 / 0.043 / 0.030 m (rti the worse by 1 mm), max 0.203 m, final <= 0.087 m /
 #                    1.24 deg, min clearance >= 1.074 m, closest to the car 0.557-0.606 m; replay jackknifes or hits
 #                    the car, ratio 9.2 / 7.4 / 7.7
+#   garage           (measured 2026-12-22, exact clearance rows: the trailer backed to 0.3 m from the garage's back
+#                    wall) closed loop RMS 0.070 / 0.072 / 0.074 m, settled 0.034 / 0.043 / 0.043 m, max 0.200 /
+#                    0.200 / 0.203 m, final <= 0.090 m / 1.04 deg (the model error's 8-9 cm: the tracker believes
+#                    its trailer axle where it is not), min clearance >= 0.191 m; rti the same to 1 mm; replay
+#                    jackknifes, ratio 7.4 / 6.5 / 6.3
 # Moving obstacles: the closest approach must be at least the tracker's moving_clearance minus the issue's 5 cm.
 # Margins: +20 % on the worst RMS and settled RMS, +0.03 m on the max (it is the 0.2 m initial offset itself,
 # which the tracker can only shrink), the scenario's goal tolerance for the final pose, 80 % of the smallest
@@ -72,6 +77,11 @@ scenarios:
     rms_cross_track_settled_max_m: 0.048
     max_cross_track_max_m: 0.233
     ratio_open_over_closed_min: 5.6
+  garage:
+    rms_cross_track_max_m: 0.089
+    rms_cross_track_settled_max_m: 0.052
+    max_cross_track_max_m: 0.233
+    ratio_open_over_closed_min: 5.0
   aisle_crossing:
     rms_cross_track_max_m: 0.075
     rms_cross_track_settled_max_m: 0.038
