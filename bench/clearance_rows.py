@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import time
@@ -40,11 +41,19 @@ def one(checkout: Path, scenario: Path, seed: int, solver: str) -> dict:
     """One closed loop in a fresh process of ``checkout``'s interpreter and code."""
     python = checkout / ".venv" / "bin" / "python"
     python = python if python.exists() else ROOT / ".venv" / "bin" / "python"
+    env = {**os.environ, "PYTHONPATH": str(checkout)}
     res = subprocess.run([str(python), "-c", CHILD, str(scenario), str(seed), solver], cwd=checkout,
-                         capture_output=True, text=True, check=False, env={"PYTHONPATH": str(checkout), "PATH": ""})
+                         capture_output=True, text=True, check=False, env=env)
     if res.returncode != 0:
         raise SystemExit(f"{checkout}: {scenario.name} seed {seed} {solver} failed:\n{res.stderr[-2000:]}")
     return json.loads(res.stdout.strip().splitlines()[-1])
+
+
+def _head(checkout: Path) -> str:
+    """The other checkout's commit."""
+    res = subprocess.run(["git", "-C", str(checkout), "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                         check=False)
+    return res.stdout.strip() or "unknown"
 
 
 def main() -> int:
@@ -56,6 +65,10 @@ def main() -> int:
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results")
     args = ap.parse_args()
     base = args.against.resolve()
+    for name in args.scenarios:  # compile (or load) every tracker first, so that no timed run compiles
+        for solver in args.solvers:
+            for checkout in (ROOT, base):
+                one(checkout, checkout / "scenarios" / f"{name}.yaml", args.seeds[0], solver)
     load_before = load_average()
     pooled: dict[tuple[str, str, str], list[float]] = {}
     notes: dict[tuple[str, str, str], list[dict]] = {}
@@ -70,7 +83,7 @@ def main() -> int:
                           f" {r['outcome']}, final {r['final_position_error_m']:.3f} m", file=sys.stderr)
     lines = ["# Clearance rows: exact bodies against the disc covers", "",
              f"{time.strftime('%Y-%m-%d %H:%M')}, commit {git_commit()} against `{base}` "
-             f"({git_commit(base)}), command `{command()}`, load average {load_before} before and {load_average()} "
+             f"({_head(base)}), command `{command()}`, load average {load_before} before and {load_average()} "
              "after. Fresh processes of each checkout alternately, every tick of every seed pooled.", "",
              "| scenario | solver | checkout | ticks | median ms | p95 ms | max ms | goal | max final error m |",
              "|---|---|---|---|---|---|---|---|---|"]

@@ -155,6 +155,7 @@ class NmpcTracker:
         self._failures = 0
         self._failures_in_row = 0
         self._shift_maps: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._plan_clearance: dict[bytes, np.ndarray] = {}
         self._p_slices = {b.name: b.slice for b in self._ocp.params.blocks}
 
     @property
@@ -261,6 +262,7 @@ class NmpcTracker:
         """
         self._reference = reference
         self._gate = CuspGate(reference, self._cfg.cusp)
+        self._plan_clearance.clear()
         self._w = None
         self._lam_x = np.zeros(self._ocp.layout.n_w)
         self._lam_g = np.zeros(self._ocp.layout.n_g)
@@ -375,9 +377,21 @@ class NmpcTracker:
         """
         cfg = self._cfg
         here = self._terms.at(w[self._ocp.layout.z[1:, :4]])
-        plan = self._terms.at(x_ref[1:]).rows - cfg.clearance_margin
+        plan = self._plan_rows(x_ref[1:]) - cfg.clearance_margin
         relax = np.maximum(cfg.clearance_tolerance - plan, 0.0)
         return here, relax, here.rows - cfg.clearance_margin + relax
+
+    def _plan_rows(self, states: np.ndarray) -> np.ndarray:
+        """``[N, 2]`` the clearance rows of the plan's own states ``states[N, 4]``, each found once per reference:
+        from one period to the next the window moves on by a stage, so all but its newest states were seen (and
+        finding the terms of every state again was a fifth of a real-time iteration, measured)."""
+        memo = self._plan_clearance
+        keys = [row.tobytes() for row in states]
+        new = [i for i, k in enumerate(keys) if k not in memo]
+        if new:
+            for i, rows in zip(new, self._terms.at(states[new]).rows):
+                memo[keys[i]] = rows
+        return np.array([memo[k] for k in keys])
 
     def _shift_map(self, k: int) -> tuple[np.ndarray, np.ndarray]:
         """Index maps moving every stage block ``k`` stages earlier (the tail repeats the last stage)."""

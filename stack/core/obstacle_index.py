@@ -15,7 +15,10 @@ REACH = 1.0
 """[m] How far the exact clearance terms look: an obstacle farther than this from a body is no term of its rows
 (the optimisers' margins are tenths of a metre, and the terms are made again as the rig moves)."""
 BUCKET = 1.0
-"""[m] Bucket size of the index."""
+"""[m] Bucket size of the index for the corners' obstacles (a corner looks in its own bucket)."""
+VERTEX_BUCKET = 2.5
+"""[m] Bucket size for the vertices (a body looks in every bucket its bounding box, grown by the reach, meets:
+visiting the empty ones of 1 m buckets was most of the lookup, measured)."""
 FAR = 1.0e3
 """[m] How far ahead of a body an unused vertex slot is put (its term is then nothing)."""
 
@@ -55,11 +58,13 @@ class ObstacleIndex:
     boxes: np.ndarray
     """``[M, 4]`` each obstacle's bounding box (x_min, y_min, x_max, y_max)."""
     grid: np.ndarray
-    """``[5]`` the buckets: (x0, y0, size, nx, ny)."""
+    """``[5]`` the polygons' buckets: (x0, y0, size, nx, ny)."""
     poly_start: np.ndarray
     """``[B + 1]`` where each bucket's polygons start in :attr:`poly_ids`."""
     poly_ids: np.ndarray
     """The polygons within reach of each bucket, bucket after bucket."""
+    vertex_grid: np.ndarray
+    """``[5]`` the vertices' buckets, as :attr:`grid`."""
     vertices: np.ndarray
     """``[P, 2]`` every obstacle vertex, sorted by the bucket it lies in."""
     vert_start: np.ndarray
@@ -68,7 +73,8 @@ class ObstacleIndex:
     """[m] What the terms look at (:data:`REACH`)."""
 
     @staticmethod
-    def build(world: World, reach: float = REACH, bucket: float = BUCKET) -> "ObstacleIndex":
+    def build(world: World, reach: float = REACH, bucket: float = BUCKET,
+              vertex_bucket: float = VERTEX_BUCKET) -> "ObstacleIndex":
         """Bucket ``world``'s obstacles once."""
         x0, y0, x1, y1 = world.bounds
         nx, ny = max(1, int(np.ceil((x1 - x0) / bucket))), max(1, int(np.ceil((y1 - y0) / bucket)))
@@ -87,13 +93,15 @@ class ObstacleIndex:
         poly_start = np.concatenate(([0], np.cumsum([len(b) for b in members]))).astype(np.int64)
         poly_ids = np.array([i for b in members for i in b], dtype=np.int64)
         verts = np.concatenate([o for o in world.obstacles]) if m else np.zeros((0, 2))
-        cells = (np.clip(np.floor((verts[:, 1] - y0) / bucket), 0, ny - 1) * nx
-                 + np.clip(np.floor((verts[:, 0] - x0) / bucket), 0, nx - 1)).astype(np.int64)
+        vx, vy = max(1, int(np.ceil((x1 - x0) / vertex_bucket))), max(1, int(np.ceil((y1 - y0) / vertex_bucket)))
+        cells = (np.clip(np.floor((verts[:, 1] - y0) / vertex_bucket), 0, vy - 1) * vx
+                 + np.clip(np.floor((verts[:, 0] - x0) / vertex_bucket), 0, vx - 1)).astype(np.int64)
         order = np.argsort(cells, kind="stable")
-        vert_start = np.searchsorted(cells[order], np.arange(nx * ny + 1)).astype(np.int64)
+        vert_start = np.searchsorted(cells[order], np.arange(vx * vy + 1)).astype(np.int64)
         arrays = (np.asarray(world.bounds, dtype=float), polygons, edge_table(polygons, counts), counts, boxes,
                   np.array([x0, y0, bucket, nx, ny], dtype=float), poly_start, poly_ids,
-                  np.ascontiguousarray(verts[order]), vert_start)
+                  np.array([x0, y0, vertex_bucket, vx, vy], dtype=float), np.ascontiguousarray(verts[order]),
+                  vert_start)
         for a in arrays:
             a.setflags(write=False)
         return ObstacleIndex(*arrays, float(reach))
@@ -108,6 +116,6 @@ class ObstacleIndex:
         corner_models_into(x, p.hitch_offset, p.trailer_wheelbase, extents, self.bounds, self.polygons, self.edges,
                            self.counts, self.boxes, self.grid, self.poly_start, self.poly_ids, self.reach, models, values)
         pts, pvals = np.empty((n, 2, points, 2)), np.empty((n, 2, points))
-        nearest_vertices_into(x, p.hitch_offset, p.trailer_wheelbase, extents, self.vertices, self.grid,
+        nearest_vertices_into(x, p.hitch_offset, p.trailer_wheelbase, extents, self.vertices, self.vertex_grid,
                               self.vert_start, self.reach, FAR, pts, pvals)
         return CornerAndVertexTerms(models, values, pts, pvals)

@@ -229,3 +229,27 @@ def nearest_vertices_into(states, hitch_offset, trailer_wheelbase, extents, vert
                 points[i, body, k, 1] = which[k, 1]
                 values[i, body, k] = rectangle_sdf(ax, ay, c, s, ahead, behind, half_width, which[k, 0],
                                                    which[k, 1])
+
+
+@njit(cache=True)
+def soft_rows_into(corner_values, point_values, sharpness, rows, least):  # pragma: no cover - compiled
+    """Each body's soft minimum of its terms ``rows[N, 2]`` (shifted by the smallest, ``least[N, 2]``), from the
+    corner terms ``corner_values[N, 2, 4, F]`` and the vertex terms ``point_values[N, 2, K]``: the numbers
+    :func:`stack.optim.blocks.soft_min_np` gives, without numpy's per-call cost on small arrays."""
+    nf, nk = corner_values.shape[3], point_values.shape[2]
+    for i in range(corner_values.shape[0]):
+        for body in range(2):
+            m = np.inf
+            for k in range(4):
+                for f in range(nf):
+                    m = min(m, corner_values[i, body, k, f])
+            for q in range(nk):
+                m = min(m, point_values[i, body, q])
+            total = 0.0
+            for k in range(4):
+                for f in range(nf):
+                    total += math.exp(-sharpness * (corner_values[i, body, k, f] - m))
+            for q in range(nk):
+                total += math.exp(-sharpness * (point_values[i, body, q] - m))
+            least[i, body] = m
+            rows[i, body] = m - math.log(total) / sharpness

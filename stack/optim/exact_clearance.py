@@ -27,6 +27,7 @@ import numpy as np
 from stack.core.footprint import body_extents
 from stack.core.kinematics import NUMPY_MATH, casadi_math, trailer_axle_xy
 from stack.core.obstacle_index import ObstacleIndex
+from stack.core.obstacle_kernels import soft_rows_into
 from stack.core.vehicle import VehicleParams
 from stack.optim.blocks import soft_min, soft_min_np
 
@@ -173,9 +174,9 @@ class ExactTerms:
         """The terms at ``states[N, 4]`` and the rows they give there."""
         t = self.index.terms(states, self.vehicle, self.counts.features, self.counts.points)
         n = len(t.corner_models)
-        terms = t.terms()
-        return StageTerms(t.corner_models.reshape(n, -1, 3), t.points.reshape(n, -1, 2),
-                          soft_min_np(terms, self.sharpness), terms.min(axis=-1))
+        rows, least = np.empty((n, 2)), np.empty((n, 2))
+        soft_rows_into(t.corner_values, t.point_values, self.sharpness, rows, least)
+        return StageTerms(t.corner_models.reshape(n, -1, 3), t.points.reshape(n, -1, 2), rows, least)
 
     def rows(self, states: np.ndarray, terms: StageTerms) -> np.ndarray:
         """``[N, 2]`` the rows that ``terms`` (found elsewhere) give at ``states[N, 4]``: what the optimiser sees."""

@@ -264,3 +264,9 @@ def test_moving_obstacles_are_drawn_in_every_tick_of_each_runs_scene(tmp_path, m
             np.testing.assert_allclose(xy, walker.polygon_at(rec.t), atol=1e-12)
     errors = messages(path, "/closed_loop/errors")
     assert all("moving_clearance" in m for m in errors)
+
+
+def test_the_plan_says_whether_it_was_refined(mcap_path, session):
+    (plan,) = messages(mcap_path, "/plan/states")
+    assert plan["status"] == session.context.plan.refinement_status
+    assert plan["status"].startswith("search path")

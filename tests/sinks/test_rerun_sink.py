@@ -95,6 +95,10 @@ def test_static_scene_is_logged(rrd, session):
     assert len(obstacles[0]) == len(ctx.world.obstacles)
     _, plan = column(rrd, "/world/plan/trailer", "LineStrips2D:strips", is_static=True)
     np.testing.assert_allclose(plan[0][0], trailer_axle(ctx.plan.x, ctx.vehicle), atol=1e-5)
+    # Whether the plan was refined, in words: a search path must never pass for a refined plan.
+    _, status = column(rrd, "/world/plan/status", "TextDocument:text", is_static=True)
+    assert str(status[0][0]) == f"plan: {ctx.plan.refinement_status}"
+    assert "search path" in str(status[0][0])
 
 
 def test_occupancy_image_rows_follow_the_grid(rrd, session):
