@@ -42,10 +42,6 @@ from stack.optim.exact_clearance import ExactTerms, StageTerms, TermCounts
 TWO_PI = 2.0 * np.pi
 LOOKAHEAD_STEP_S = 0.5
 """[s] How finely the moving-obstacle check samples its look-ahead beyond the horizon."""
-TRACKER_FEATURES = 1
-"""Obstacles per body corner in the tracker's clearance rows: one (the refinement's two made its generated code
-half as large again; the tracker finds its terms anew every period, where a corner's nearest obstacle changes
-by centimetres)."""
 WAIT_LATER_S = 1.0
 """[s] A tracker that sees a moving obstacle coming drives on while the reference this much later would still be a
 clear place to wait (a margin for the rig's lag behind its reference)."""
@@ -94,7 +90,7 @@ def build_tracker_problem(vehicle: VehicleParams, cfg: ControllerConfig, *, clea
     number of moving-obstacle discs per body (:func:`stack.control.prediction.slots_for`) each row avoids.
     """
     use_clearance = cfg.clearance if clearance is None else clearance
-    counts = TermCounts(TRACKER_FEATURES, cfg.clearance_points) if use_clearance else None
+    counts = TermCounts(points=cfg.clearance_points) if use_clearance else None
     ocp = build_tracking_ocp(vehicle, cfg, counts, moving_slots=moving_slots if use_clearance else 0)
     code = (code or CodeCache.default()) if cfg.compiled else None
     return TrackerProblem(vehicle, cfg, counts, ocp, make_backend(cfg, ocp, code),

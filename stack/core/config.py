@@ -77,8 +77,8 @@ class RefineConfig:
     check_substeps: int = param(10, "RK4 steps per period of the replay that checks the result", lo=1, hi=1000)
     replay_tolerance: float = param(0.02, "the replay of the refined inputs (whose states become the plan) may leave "
                                           "the solution's states by this much [m, rad]", lo=0.0, hi=1.0)
-    clearance_points: int = param(6, "obstacle vertices per body in the exact clearance rows (beside each corner's "
-                                     "two nearest obstacles)", lo=1, hi=50)
+    clearance_points: int = param(4, "obstacle vertices per body in the exact clearance rows (beside each corner's "
+                                     "nearest obstacle)", lo=1, hi=50)
     margin_gain: float = param(0.1, "where the search path has less than the margin, ask this much more than it "
                                     "has [m]", lo=0.0, hi=2.0)
     linearisations: int = param(4, "solves at most, the clearance terms remade at each solution",

@@ -31,8 +31,11 @@ from stack.core.obstacle_kernels import soft_rows_into
 from stack.core.vehicle import VehicleParams
 from stack.optim.blocks import soft_min, soft_min_np
 
-FEATURES = 2
-"""Obstacles per corner: two, so that a corner in a nook (the end wall of a bay and its side) sees both."""
+FEATURES = 1
+"""Obstacles per corner: the nearest. A corner in a nook (a bay's end wall and its side) sees one of them, and the
+other corners and the vertex terms (the nook's own vertex among them) the rest; the terms are found again at each
+linearisation. Two per corner made the refinement a fifth slower and the tracker's generated code half as large
+again, and refined the same plans to the same clearance (measured on six walled bays, docks and kerbs)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -41,7 +44,7 @@ class TermCounts:
 
     features: int = FEATURES
     """Obstacle models per body corner."""
-    points: int = 6
+    points: int = 4
     """Obstacle vertices per body."""
 
     @property

@@ -175,7 +175,7 @@ def test_the_parameters_clearance_terms_and_slacks_are_those_of_the_exact_terms_
 
     cfg = ControllerConfig(solver="rti", horizon=12, compiled=False, estimate_bias=True)
     ctrl = NmpcTracker(straight, P, cfg, walled)
-    terms = ExactTerms(walled, P, TermCounts(1, cfg.clearance_points), cfg.clearance_sharpness)
+    terms = ExactTerms(walled, P, TermCounts(points=cfg.clearance_points), cfg.clearance_sharpness)
     ocp, lay = ctrl._ocp, ctrl._ocp.layout
     rows_of = ca.Function("g", [ocp.w, ocp.p], [ocp.g])
     ctrl._backend = recorder

@@ -64,7 +64,7 @@ def test_a_real_time_iteration_takes_the_step_of_the_unstructured_qp(clearance, 
     """HPIPM on the stage-wise rows (the last stage's clearance rows and slacks moved to stage N - 1), and qrqp
     through its buffers, solve the QP of the problem as declared."""
     cfg = ControllerConfig(horizon=8)
-    ocp = build_tracking_ocp(P, cfg, TermCounts(1, cfg.clearance_points) if clearance else None)
+    ocp = build_tracking_ocp(P, cfg, TermCounts(points=cfg.clearance_points) if clearance else None)
     backend = GaussNewtonSqpBackend(ocp, 1, qpsol)
     rng = np.random.default_rng(2)
     for _ in range(3):
@@ -80,7 +80,7 @@ def test_a_real_time_iteration_takes_the_step_of_the_unstructured_qp(clearance, 
 
 def test_a_non_finite_guess_and_ill_posed_bounds_are_failures_not_exceptions():
     cfg = ControllerConfig(horizon=6)
-    ocp = build_tracking_ocp(P, cfg, TermCounts(1, cfg.clearance_points))
+    ocp = build_tracking_ocp(P, cfg, TermCounts(points=cfg.clearance_points))
     backend = GaussNewtonSqpBackend(ocp, 1)
     w, p, lam_x, lam_g = _guess(ocp, np.random.default_rng(0))
     bad = w.copy()
@@ -97,7 +97,7 @@ def test_ipopt_through_its_buffer_gives_the_plain_calls_solutions_solve_after_so
     status and iteration count as a plain call of the same solver gives them (a buffer reused across calls was
     seen to go wrong with another of CasADi's solvers)."""
     cfg = ControllerConfig(horizon=8)
-    ocp = build_tracking_ocp(P, cfg, TermCounts(1, cfg.clearance_points))
+    ocp = build_tracking_ocp(P, cfg, TermCounts(points=cfg.clearance_points))
     backend = IpoptBackend(ocp, 30)
     rng = np.random.default_rng(4)
     w, p, lam_x, lam_g = _guess(ocp, rng)

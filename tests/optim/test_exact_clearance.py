@@ -9,7 +9,6 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from stack.control.nmpc import TRACKER_FEATURES
 from stack.core.config import ControllerConfig, RefineConfig
 from stack.core.footprint import body_polygons
 from stack.core.obstacle_index import ObstacleIndex
@@ -52,10 +51,12 @@ def _worlds():
 
 
 @pytest.mark.parametrize("name,world", list(_worlds()), ids=lambda v: v if isinstance(v, str) else "")
-@pytest.mark.parametrize("counts,sharpness", [(TermCounts(2, RefineConfig().clearance_points),
+@pytest.mark.parametrize("counts,sharpness", [(TermCounts(points=RefineConfig().clearance_points),
                                                 RefineConfig().clearance_sharpness),
-                                               (TermCounts(TRACKER_FEATURES, ControllerConfig().clearance_points),
-                                                ControllerConfig().clearance_sharpness)], ids=["refinement", "tracker"])
+                                               (TermCounts(points=ControllerConfig().clearance_points),
+                                                ControllerConfig().clearance_sharpness),
+                                               (TermCounts(2, 6), RefineConfig().clearance_sharpness)],
+                         ids=["refinement", "tracker", "two-per-corner"])
 def test_the_rows_are_within_1_cm_below_the_exact_clearance_of_each_body(name, world, counts, sharpness):
     """At the defaults of both optimisers (their terms and soft-min sharpness)."""
     terms = ExactTerms(ObstacleIndex.build(world), P, counts, sharpness)
