@@ -212,9 +212,12 @@ class SummaryFigure:
                 self._path.plot(tr[cusps, 0], tr[cusps, 1], "D", color="tab:red", ms=6, zorder=6,
                                 label="change of gear (trailer axle)")
             self._path.plot(plan.x[:, 0], plan.x[:, 1], color="tab:orange", lw=1.4, label="car rear axle (plan)")
-            status = "" if plan.refine is not None and plan.refine.refined else f"\n{plan.refinement_status}"
-            self._path.set_title("planned path with car (orange) and trailer (green) outlines; driven trailer paths "
-                                 "dashed" + status, color="black" if not status else "tab:red")
+            if plan.refine is not None and plan.refine.refined:
+                self._path.set_title("planned path with car (orange) and trailer (green) outlines; driven trailer "
+                                     "paths dashed")
+            else:  # in red, on one line (a second one ran into the panel above)
+                self._path.set_title(f"plan: {plan.refinement_status}; driven trailer paths dashed", color="tab:red",
+                                     fontsize="small")
             self._inputs = (fig.add_subplot(gs[row, 0]), fig.add_subplot(gs[row, 1]))
             _draw_plan_inputs(*self._inputs, plan, p)
             if scene.with_runs:
