@@ -28,6 +28,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/nmpc_moving.py
 	$(BIN)/python bench/sweep.py --runs 30
 	$(BIN)/python bench/drivable_grid.py
+	$(BIN)/python bench/walled_bays.py
 	$(BIN)/python bench/stack_run.py
 
 # 1,000 mutated scenarios through the reader and through stack-run itself (long: outside `make test`).
