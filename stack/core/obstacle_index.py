@@ -36,11 +36,6 @@ class CornerAndVertexTerms:
     point_values: np.ndarray
     """``[N, 2, K]`` their signed distances to the body [m]."""
 
-    def terms(self) -> np.ndarray:
-        """``[N, 2, 4 F + K]`` every term's value per body: the corners' first."""
-        n = self.corner_values.shape[0]
-        return np.concatenate((self.corner_values.reshape(n, 2, -1), self.point_values), axis=-1)
-
 
 @dataclass(frozen=True, slots=True)
 class ObstacleIndex:
