@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import time
 from pathlib import Path
 
@@ -16,6 +17,7 @@ from stack.core.rig import advance_np
 from stack.planning import clearance_cap
 from stack.planning.hybrid_astar import plan_hybrid_astar
 from stack.planning.refinement import MIN_LEG, _goal_tolerance, _vanishing_legs, refine
+from stack.core.world import World
 from stack.scenario import load
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -49,13 +51,38 @@ def test_the_refined_plan_replays_exactly_within_the_actuator_limits_and_ends_at
     assert world.checker.clearance(plan.x).min() >= tol.clearance_floor
 
 
-def test_a_failed_refinement_keeps_the_search_path_and_says_why(parallel):
+def test_a_failed_refinement_keeps_the_search_path_and_says_why_naming_the_stage_and_the_body(parallel):
     sc, world, search = parallel
     plan = refine(search, world, sc.vehicle, sc.goal, dataclasses.replace(sc.planner.refine, max_iter=1),
                   time.perf_counter)
     assert plan.refine is not None and not plan.refine.refined
     assert "IPOPT" in plan.refine.reason
+    assert re.search(r"the (car|trailer) at stage \d+ \(t = [\d.]+ s\)", plan.refine.reason), plan.refine.reason
     np.testing.assert_array_equal(plan.x, search.x)
+
+
+@pytest.mark.parametrize("gap", [0.2, 0.4])
+def test_a_plan_that_backs_the_trailer_to_a_wall_is_refined_up_to_it(gap):
+    """A walled 3.5 m bay, its end wall ``gap`` behind the trailer's rear face at the goal: with disc covers (whose
+    discs stood 0.78 m out past the trailer's rear face) the problem was infeasible; with the exact bodies the plan
+    is refined, ends at the goal, and keeps the floor from the map everywhere."""
+    sc = load(ROOT / "scenarios" / "garage.yaml")
+    back = -5.4 - sc.vehicle.trailer_rear - gap  # the end wall's inner face
+    obstacles = [[(-2.05, back - 0.3), (2.05, back - 0.3), (2.05, back), (-2.05, back)],
+                 [(-2.05, back), (-1.75, back), (-1.75, -2.5), (-2.05, -2.5)],
+                 [(1.75, back), (2.05, back), (2.05, -2.5), (1.75, -2.5)], list(sc.world.obstacles[-1])]
+    walled = World.build(sc.world.bounds, obstacles, sc.world.resolution)
+    world = MapContext.build(walled, sc.vehicle, clearance_cap(sc.vehicle, sc.planner))
+    search = plan_hybrid_astar(world, sc.vehicle, sc.start, sc.goal, sc.planner)
+    plan = refine(search, world, sc.vehicle, sc.goal, sc.planner.refine, time.perf_counter)
+    assert plan.refine.refined, plan.refine.reason
+    cfg = sc.planner.refine
+    assert world.checker.clearance(plan.x).min() >= cfg.clearance_floor
+    from stack.core.goal import goal_errors
+
+    pos, yaw = goal_errors(plan.x[-1], sc.goal, sc.vehicle)
+    assert pos <= cfg.goal_position + 1e-6 and yaw <= cfg.goal_yaw + 1e-6
+    assert np.abs(np.diff(plan.steer)).max() / plan.dt <= sc.vehicle.max_steer_rate + 1e-9
 
 
 def test_the_goal_tolerance_is_the_tighter_of_the_refinements_and_the_scenarios():
