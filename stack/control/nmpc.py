@@ -289,7 +289,7 @@ class NmpcTracker:
 
     def _solve(self, w0, lam_x0, lam_g0, y: np.ndarray, x_ref: np.ndarray, u_ref: np.ndarray,
                moving: np.ndarray | None):
-        """Fill the parameters (clearance models at the guess, the moving obstacles' predicted discs ``moving[N, S,
+        """Fill the parameters (the clearance terms at the guess, the moving obstacles' predicted discs ``moving[N, S,
         3]`` at stages 1..N), lift the slacks, and solve."""
         sl = self._p_slices
         p = np.zeros(self._ocp.params.size)
@@ -382,6 +382,11 @@ class NmpcTracker:
         from one period to the next the window moves on by a stage, so all but its newest states were seen (and
         finding the terms of every state again was a fifth of a real-time iteration, measured)."""
         memo = self._plan_clearance
+        if len(memo) > 8 * self._cfg.horizon:  # a bound: the states of the last few windows are what repeats
+            memo.clear()
+        # Rounded to the nanometre: the window's times are sums of periods, whose last bits drift from one period
+        # to the next, and unrounded states missed two keys in five (measured).
+        states = np.round(states, 9)
         keys = [row.tobytes() for row in states]
         new = [i for i, k in enumerate(keys) if k not in memo]
         if new:

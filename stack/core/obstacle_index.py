@@ -87,7 +87,8 @@ class ObstacleIndex:
                     members[by * nx + bx].append(i)
         poly_start = np.concatenate(([0], np.cumsum([len(b) for b in members]))).astype(np.int64)
         poly_ids = np.array([i for b in members for i in b], dtype=np.int64)
-        verts = np.concatenate([o for o in world.obstacles]) if m else np.zeros((0, 2))
+        # Once each: touching obstacles share vertices, and a repeated one would take two of a body's slots.
+        verts = np.unique(np.concatenate([o for o in world.obstacles]), axis=0) if m else np.zeros((0, 2))
         vx, vy = max(1, int(np.ceil((x1 - x0) / vertex_bucket))), max(1, int(np.ceil((y1 - y0) / vertex_bucket)))
         cells = (np.clip(np.floor((verts[:, 1] - y0) / vertex_bucket), 0, vy - 1) * vx
                  + np.clip(np.floor((verts[:, 0] - x0) / vertex_bucket), 0, vx - 1)).astype(np.int64)

@@ -10,7 +10,12 @@ smallest of its terms (:mod:`stack.core.obstacle_kernels`):
   by the optimiser itself at every iterate (exact everywhere).
 
 Per body, one row: a soft minimum of its terms, shifted by their smallest (so it stays finite wherever an
-iterate goes). It reads low by at most ``ln(4 F + K) / sharpness`` where all terms tie, by ``ln(2) / sharpness``
+iterate goes).
+
+Where the outlines overlap the terms still read negative wherever a corner is inside an obstacle or an obstacle
+vertex inside the body, but a body lying across a thin wall with neither (a state no motion from a clear one
+reaches without passing through contact) reads clear: the plant's exact polygon test and the refinement's check
+decide contact, never these rows. It reads low by at most ``ln(4 F + K) / sharpness`` where all terms tie, by ``ln(2) / sharpness``
 where two do (a side along a wall), and by nothing where one term is nearest by more than a few
 ``1 / sharpness``. The refinement (``planning``) and the tracker (``control``) both build their rows from
 :func:`rows_function` and fill its parameters from :class:`ExactTerms`.
@@ -125,6 +130,18 @@ def stable_soft_min(values: list, sharpness: float):
     return soft_min(values, least, sharpness)
 
 
+EXPONENT_CAP = 600.0
+"""The shifted soft-min's exponents are capped here (``exp(709)`` overflows): a term metres below the shift, where a
+trial step of a line search may put an affine corner model, gives a large finite row instead of inf and NaN
+derivatives."""
+
+
+def _clamped_soft_min(values: list, shift, sharpness: float):
+    """:func:`stack.optim.blocks.soft_min` with every exponent capped at :data:`EXPONENT_CAP` (the same value
+    wherever no term is more than ``EXPONENT_CAP / sharpness`` below the shift)."""
+    return shift - ca.log(sum(ca.exp(ca.fmin(-sharpness * (v - shift), EXPONENT_CAP)) for v in values)) / sharpness
+
+
 def rows_function(p: VehicleParams, counts: TermCounts, sharpness: float, shifted: bool = False) -> ca.Function:
     """``(x[4], corners[3, 8 F], points[2, 2 K]) -> [2]``: each body's soft-min clearance [m] at the rig state
     ``x`` from its terms (see the module docstring).
@@ -139,7 +156,7 @@ def rows_function(p: VehicleParams, counts: TermCounts, sharpness: float, shifte
     car, trailer = body_terms(x[0], x[1], x[2], x[3], corners, points, p, counts, casadi_math())
     if shifted:
         shift = ca.SX.sym("shift", 2)
-        rows = ca.vertcat(soft_min(car, shift[0], sharpness), soft_min(trailer, shift[1], sharpness))
+        rows = ca.vertcat(_clamped_soft_min(car, shift[0], sharpness), _clamped_soft_min(trailer, shift[1], sharpness))
         return ca.Function("body_clearance", [x, corners, points, shift], [rows],
                            ["x", "corners", "points", "shift"], ["clearance"])
     rows = ca.vertcat(stable_soft_min(car, sharpness), stable_soft_min(trailer, sharpness))
@@ -179,7 +196,10 @@ class ExactTerms:
         n = len(t.corner_models)
         rows, least = np.empty((n, 2)), np.empty((n, 2))
         soft_rows_into(t.corner_values, t.point_values, self.sharpness, rows, least)
-        return StageTerms(t.corner_models.reshape(n, -1, 3), t.points.reshape(n, -1, 2), rows, least)
+        bad = ~np.isfinite(np.reshape(states, (n, 4))).all(axis=1)
+        rows[bad] = least[bad] = np.nan  # the kernels' comparisons pass NaN by: a non-finite state is not clear
+        return StageTerms(t.corner_models.reshape(n, self.counts.corner_slots, 3),
+                          t.points.reshape(n, self.counts.point_slots, 2), rows, least)
 
     def rows(self, states: np.ndarray, terms: StageTerms) -> np.ndarray:
         """``[N, 2]`` the rows that ``terms`` (found elsewhere) give at ``states[N, 4]``: what the optimiser sees."""

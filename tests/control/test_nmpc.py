@@ -188,7 +188,8 @@ def test_the_parameters_clearance_terms_and_slacks_are_those_of_the_exact_terms_
         x_ref = p[ocp.params["x_ref"].slice].reshape(-1, 4)
         u_ref = p[ocp.params["u_ref"].slice].reshape(-1, 2)
         here = terms.at(w0[lay.z[1:, :4]])
-        relax = np.maximum(cfg.clearance_tolerance - (terms.at(x_ref[1:]).rows - cfg.clearance_margin), 0.0)
+        plan = terms.at(np.round(x_ref[1:], 9)).rows  # the plan's own rows, at its states to the nanometre
+        relax = np.maximum(cfg.clearance_tolerance - (plan - cfg.clearance_margin), 0.0)
         rows = here.rows - cfg.clearance_margin + relax
         want_p = ocp.params.pack(x0=y, steer0=p[ocp.params["steer0"].slice][0], bias=ctrl.bias_estimate,
                                  gain=ctrl.speed_gain_estimate, x_ref=x_ref, u_ref=u_ref, corners=here.corners,

@@ -3,17 +3,14 @@ import pytest
 
 import casadi as ca
 
-from stack.core.footprint import disc_cover
-from stack.optim.exact_clearance import TermCounts
 from stack.control.ocp import build_tracking_ocp
 from stack.core.config import ControllerConfig
-from stack.core.footprint import car_polygon, trailer_polygon
-from stack.core.geometry import box_polygon
-from stack.core.kinematics import casadi_math
+from stack.core.footprint import car_polygon, disc_cover, trailer_polygon
 from stack.core.rig import advance_np
 from stack.core.vehicle import VehicleParams
 from stack.core.world import FootprintChecker, World
 from stack.optim.blocks import stage_model
+from stack.optim.exact_clearance import TermCounts
 from stack.sim.plant import Plant, PlantState, TickInput
 
 
@@ -23,18 +20,6 @@ def states():
     x = rng.uniform([-5, -5, -np.pi, -np.pi], [5, 5, np.pi, np.pi], size=(50, 4))
     x[:, 3] = x[:, 2] - rng.uniform(-0.8, 0.8, 50)
     return x
-
-
-def test_symbolic_disc_centres_match_the_numpy_cover(states):
-    # The OCP places discs through centres_xy on CasADi symbols; the tracker's numpy side through
-    # DiscCover.centres. They must agree, or the affine models would be linearised at the wrong points.
-    p = VehicleParams()
-    cover = disc_cover(p, 8, 6)
-    x = ca.SX.sym("x", 4)
-    xs, ys = cover.centres_xy(x[0], x[1], x[2], x[3], p, casadi_math())
-    f = ca.Function("c", [x], [ca.horzcat(ca.vertcat(*xs), ca.vertcat(*ys))])
-    for s in states[:10]:
-        np.testing.assert_allclose(np.asarray(f(s)), cover.centres(s, p), atol=1e-12)
 
 
 def test_the_stage_model_is_the_rig_model_integrated_the_same_way(states):

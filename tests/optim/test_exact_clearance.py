@@ -77,6 +77,8 @@ def test_the_rows_are_within_1_cm_below_the_exact_clearance_of_each_body(name, w
 
 
 def test_overlapping_bodies_read_negative():
+    """All but a body lying across a thin obstacle with no corner in it and no vertex of it inside the body (see
+    the module docstring of stack.optim.exact_clearance): 3 % of the overlapping poses here."""
     world = _cluttered(2)
     terms = ExactTerms(ObstacleIndex.build(world), P, TermCounts(2, 6), 150.0)
     x = _poses(world, 5000, 3)
@@ -133,3 +135,17 @@ def test_soft_min_np_is_a_lower_bound_within_log_n_over_k_and_stable_far_from_ze
     assert (soft <= values.min(axis=1) + 1e-12).all()
     assert (soft >= values.min(axis=1) - np.log(14) / 40.0 - 1e-12).all()
     np.testing.assert_allclose(soft_min_np(values + 1e3, 40.0), soft + 1e3, atol=1e-9)
+
+
+def test_the_kernels_soft_min_is_soft_min_np_and_a_non_finite_state_is_not_clear():
+    world = _cluttered(10)
+    terms = ExactTerms(ObstacleIndex.build(world), P, TermCounts(), 200.0)
+    x = _poses(world, 500, 11)
+    found = terms.at(x)
+    raw = terms.index.terms(x, P, terms.counts.features, terms.counts.points)
+    values = np.concatenate((raw.corner_values.reshape(len(x), 2, -1), raw.point_values), axis=-1)
+    np.testing.assert_allclose(found.rows, soft_min_np(values, 200.0), atol=1e-12)
+    np.testing.assert_allclose(found.least, values.min(axis=-1), atol=0)
+    x[3, 1] = np.nan
+    bad = terms.at(x[:5])
+    assert np.isnan(bad.rows[3]).all() and np.isnan(bad.least[3]).all() and np.isfinite(bad.rows[:3]).all()
