@@ -45,14 +45,21 @@ def disc_centres_into(x, hitch_offset, trailer_wheelbase, on_trailer, offsets, o
 
 
 @njit(cache=True)
+def corner_of(ax, ay, c, s, ahead, behind, half_width, k):  # pragma: no cover - compiled
+    """Corner ``k`` of the rectangle reaching ``ahead`` and ``behind`` its reference point ``(ax, ay)`` along the
+    heading ``(c, s)`` and ``half_width`` to each side: front-right, front-left, rear-left, rear-right
+    (counter-clockwise)."""
+    lon = ahead if k < 2 else -behind
+    lat = half_width if k == 1 or k == 2 else -half_width
+    return ax + c * lon - s * lat, ay + s * lon + c * lat
+
+
+@njit(cache=True)
 def _rectangle_into(cx, cy, c, s, ahead, behind, half_width, out):  # pragma: no cover - compiled
-    """:func:`stack.core.geometry.rectangles` of one reference point and heading ``(cos, sin)`` into ``out[4, 2]``:
-    front-right, front-left, rear-left, rear-right (counter-clockwise)."""
+    """:func:`stack.core.geometry.rectangles` of one reference point and heading ``(cos, sin)`` into ``out[4, 2]``
+    (the corners of :func:`corner_of`)."""
     for k in range(4):
-        lon = ahead if k < 2 else -behind
-        lat = half_width if k == 1 or k == 2 else -half_width
-        out[k, 0] = cx + c * lon - s * lat
-        out[k, 1] = cy + s * lon + c * lat
+        out[k, 0], out[k, 1] = corner_of(cx, cy, c, s, ahead, behind, half_width, k)
 
 
 @njit(cache=True)

@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numba import njit
 
-from stack.core.footprint_kernels import trailer_axle_of
+from stack.core.footprint_kernels import corner_of, trailer_axle_of
 
 
 @njit(cache=True)
@@ -33,15 +33,6 @@ def body_frame(x, body, hitch_offset, trailer_wheelbase):  # pragma: no cover - 
         return x[0], x[1], math.cos(x[2]), math.sin(x[2])
     tx, ty = trailer_axle_of(x[0], x[1], x[2], x[3], hitch_offset, trailer_wheelbase)
     return tx, ty, math.cos(x[3]), math.sin(x[3])
-
-
-@njit(cache=True)
-def corner_of(ax, ay, c, s, ahead, behind, half_width, k):  # pragma: no cover - compiled
-    """Corner ``k`` of the rectangle about its axle ``(ax, ay)`` along heading ``(c, s)``, in the order of
-    :func:`stack.core.footprint_kernels._rectangle_into` (front-right, front-left, rear-left, rear-right)."""
-    lon = ahead if k < 2 else -behind
-    lat = half_width if k == 1 or k == 2 else -half_width
-    return ax + c * lon - s * lat, ay + s * lon + c * lat
 
 
 @njit(cache=True)

@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -95,21 +94,11 @@ def _warm_start(problem: Problem, x_ref: np.ndarray, v_ref: np.ndarray, search: 
     return problem.pack(np.column_stack((x_ref, steer)), np.column_stack((v_ref, np.diff(steer) / dt)))
 
 
-@dataclass(frozen=True, slots=True)
-class _Clearance:
-    """The map as the problem sees it: each body's exact clearance terms, found at a linearisation point."""
-
-    terms: ExactTerms
-
-    def at(self, x: np.ndarray) -> StageTerms:
-        """The terms at states ``x[N, 4]``."""
-        return self.terms.at(x)
-
-    def shortfall(self, x: np.ndarray, found: StageTerms, margin: np.ndarray) -> float:
-        """How far the clearance rows at ``x`` fall short of what the terms ``found`` elsewhere promised there, up
-        to ``margin`` (beyond the margin a wrong promise changes nothing) [m]."""
-        promised = np.minimum(self.terms.rows(x, found), margin)
-        return float(np.max(promised - self.terms.at(x).rows))
+def shortfall(terms: ExactTerms, x: np.ndarray, found: StageTerms, margin: np.ndarray) -> float:
+    """How far the clearance rows at ``x`` fall short of what the terms ``found`` elsewhere promised there, up to
+    ``margin`` (beyond the margin a wrong promise changes nothing) [m]."""
+    promised = np.minimum(terms.rows(x, found), margin)
+    return float(np.max(promised - terms.at(x).rows))
 
 
 MIN_LEG = 0.05
@@ -235,7 +224,7 @@ def refine(search: Plan, world: MapContext, vehicle: VehicleParams, goal: Goal, 
     built = solvers.get(Shape(vehicle, cfg, dt, n))
     build = clock() - t_build
     problem, solver = built.problem, built.solver
-    clearance = _Clearance(ExactTerms(world.obstacles, vehicle, problem.shape.counts, cfg.clearance_sharpness))
+    clearance = ExactTerms(world.obstacles, vehicle, problem.shape.counts, cfg.clearance_sharpness)
     margin = stage_margins(x_ref, world, vehicle, cfg)
     lbw, ubw = _bounds(vehicle, x_ref[0], gear)
     lbg, ubg = row_bounds(n, built.hitch_bound, *_goal_tolerance(cfg, goal))
@@ -253,7 +242,7 @@ def refine(search: Plan, world: MapContext, vehicle: VehicleParams, goal: Goal, 
         if status not in _SOLVED or not np.all(np.isfinite(w)):
             break  # a later solve that fails leaves the last solution that did not (checked below like any)
         solved = w
-        if clearance.shortfall(problem.unpack(w)[0][1:, :4], terms, margin) <= cfg.linearisation_tolerance:
+        if shortfall(clearance, problem.unpack(w)[0][1:, :4], terms, margin) <= cfg.linearisation_tolerance:
             break
     plan = _as_plan(solved, problem, search, dt, moving + extra) if solved is not None else None
     if plan is None:
