@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: run test bench fuzz install clean
+.PHONY: run test bench fuzz stress install clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -34,6 +34,12 @@ bench: $(STAMP)
 # 1,000 mutated scenarios through the reader and through stack-run itself (long: outside `make test`).
 fuzz: $(STAMP)
 	FUZZ_EXAMPLES=1000 FUZZ_RUN=1 $(BIN)/python -m pytest -q tests/test_fuzz_scenarios.py
+
+# The safety layer's stress campaign: unshipped layouts of every class at 1x, 2x and 3x the default disturbances,
+# then the shipped scenarios' start grids (long: outside `make test` and `make bench`).
+stress: $(STAMP)
+	$(BIN)/python bench/stress.py --layouts unshipped --seeds 3 --out bench/results/stress
+	$(BIN)/python bench/stress.py --layouts shipped --starts 3 --seeds 2 --out bench/results/stress_shipped
 
 clean:
 	rm -rf $(VENV) build *.egg-info

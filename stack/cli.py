@@ -8,7 +8,8 @@ them up until Ctrl-C when stdin is a terminal (a person is watching), otherwise 
 seconds; the exit code is the run's either way. The native viewer is a process of its own and stays open.
 
 The only place that knows about folders, printing and exit codes. Exit codes: 0 completed, 2 invalid
-input, 3 no plan found, 4 a closed-loop run ended in collision, jackknife or controller failure (with --strict), 130
+input, 3 no plan found, 4 a closed-loop run ended in collision, jackknife or controller failure (with --strict), 6
+the safety layer stopped the closed loop and no plan went on from there (``stopped_safe``, with --strict), 130
 interrupted (Ctrl-C or SIGTERM).
 """
 
@@ -36,7 +37,7 @@ from stack.sinks.live_base import (DEFAULT_FOXGLOVE_PORT, DEFAULT_SERVE_PORT, DE
                                    LiveConfig)
 from stack.sinks.sink_process import FOLDER_SINKS, SinkProcess  # noqa: E402
 
-EXIT_OK, EXIT_NO_PLAN, EXIT_UNSAFE = 0, 3, 4
+EXIT_OK, EXIT_NO_PLAN, EXIT_UNSAFE, EXIT_STOPPED_SAFE = 0, 3, 4, 6
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -45,7 +46,8 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--out", metavar="DIR", help="run folder (default logs/<name>/<timestamp>/); must be new or empty")
     ap.add_argument("--seed", type=int, default=0, help="disturbance seed (default 0)")
     ap.add_argument("--strict", action="store_true",
-                    help="exit 4 when the closed loop collides, jackknifes or its controller gives up")
+                    help="exit 4 when the closed loop collides, jackknifes or its controller gives up, 6 when the "
+                         "safety layer stopped it for good (stopped_safe)")
     ap.add_argument("--debug", action="store_true", help="show tracebacks")
     live = ap.add_argument_group("live viewing (the run's files are written as always; all on 127.0.0.1)")
     live.add_argument("--view", nargs="?", const=DEFAULT_VIEW_PORT, type=_port(1), metavar="PORT",
@@ -144,7 +146,14 @@ def _print_runs(metrics: dict) -> None:
     print(f"{'':28s}" + "".join(f"{lab:>16s}" for lab in labels))
     for title, key, fmt in rows:
         print(f"{title:28s}" + "".join(f"{_cell(fmt, runs[lab].get(key)):>16s}" for lab in labels))
+    if any("safety_stops" in runs[lab] for lab in labels):
+        print(f"{'safety stops':28s}" + "".join(f"{_cell('{}', runs[lab].get('safety_stops')):>16s}" for lab in labels))
     cl = runs.get("closed_loop")
+    for lab in labels:
+        for stop in runs[lab].get("stops", ()):
+            print(f"  {lab} safety stop at {stop['t_s']:.1f} s: {stop['reason']}")
+        if runs[lab].get("stopped_reason"):
+            print(f"  {lab} stopped safe: {runs[lab]['stopped_reason']}")
     if cl and cl.get("solve_time_ms"):
         st = cl["solve_time_ms"]
         print(f"{'NMPC solve [ms] med/p95/max':28s}{'':>16s}{st['median']:.1f}/{st['p95']:.1f}/{st['max']:.1f}"
@@ -217,6 +226,8 @@ def _report(out, args, interrupt: "_Interrupt", folder: Path, started: float) ->
     cl = metrics["runs"].get("closed_loop", {})
     if args.strict and (cl.get("collision") or cl.get("jackknife") or cl.get("outcome") == "controller_failure"):
         return EXIT_UNSAFE
+    if args.strict and cl.get("outcome") == "stopped_safe":
+        return EXIT_STOPPED_SAFE
     return EXIT_OK
 
 

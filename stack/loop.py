@@ -1,6 +1,8 @@
 """The closed loop: the only place where planning, control, sim and sinks meet.
 
-Each tick: measure -> (replan?) -> controller.step -> disturb -> plant.step -> StepRecord -> every sink.
+Each tick: measure -> (replan?) -> controller.step -> safety layer -> disturb -> plant.step -> StepRecord -> every
+sink. While the safety layer stops the rig, it commands instead of the controller; once the rig stands, the loop
+replans from there, and a run that cannot go on ends ``stopped_safe``.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from stack.core.records import Controller, Diagnostics, Retargetable, RunResult,
 from stack.core.kinematics import trailer_axle
 from stack.core.reference import Reference, next_leg, tracking_errors
 from stack.sim.disturbances import Realisation
+from stack.safety import SafetyLayer
 from stack.sim.plant import Plant, PlantState, TickInput
 
 
@@ -53,9 +56,10 @@ class Replanning:
 
     cfg: ReplanConfig
     """Triggers and budget."""
-    plan_from: Callable[[np.ndarray, tuple], Plan | None]
+    plan_from: Callable[[np.ndarray, tuple], Plan | str | None]
     """A new plan starting at the measured state ``[4]`` (its times from 0) around the extra standing polygons
-    given (``[n, 2]`` each; the moving obstacles' footprints when waiting for them took too long), or None."""
+    given (``[n, 2]`` each; the moving obstacles' footprints when waiting for them took too long), or why there is
+    none (a sentence, or None)."""
     believed: object
     """stack.core.vehicle.VehicleParams the controller's references use."""
 
@@ -72,6 +76,8 @@ class _ReplanState:
         """When a new plan was adopted."""
         self.waited = 0.0
         """How long the tracker has been waiting for moving obstacles without a break [s]."""
+        self.stop_replans = 0
+        """Replans after safety stops so far."""
 
     def due(self, t: float, reference: Reference, leg: int, measured: np.ndarray, last: Diagnostics | None,
             dt: float) -> str | None:
@@ -103,8 +109,25 @@ class _ReplanState:
         self.slack_ticks = 0
         self.waited = 0.0
         plan = self.replanning.plan_from(measured, avoid)
-        if plan is not None:
-            self.times.append(t)
+        if not isinstance(plan, Plan):
+            return None
+        self.times.append(t)
+        return plan
+
+    def after_stop(self, t: float, measured: np.ndarray, budget: int) -> Plan | str:
+        """A plan from where the safety layer stopped the rig, or why there is none; ``budget`` such replans per run
+        (apart from the triggers' budget)."""
+        r = self.replanning
+        if r is None or not r.cfg.enabled:
+            return "this run does not replan (controller.replan.enabled, or a controller that cannot retarget)"
+        if self.stop_replans >= budget:
+            return f"its {budget} replan{'s' if budget != 1 else ''} after stops (safety.max_replans) are spent"
+        self.stop_replans += 1
+        self.last, self.slack_ticks, self.waited = t, 0, 0.0
+        plan = r.plan_from(measured, ())
+        if not isinstance(plan, Plan):
+            return f"no plan from where it stands ({plan or 'the planner found none'})"
+        self.times.append(t)
         return plan
 
 
@@ -156,12 +179,16 @@ def _retarget(controller: Controller, plan: Plan, t: float, believed) -> Referen
 
 
 def run(label: str, setup: LoopSetup, controller: Controller, sinks: Iterable[Sink],
-        stop: Callable[[], bool] = lambda: False, replanning: Replanning | None = None) -> RunResult:
+        stop: Callable[[], bool] = lambda: False, replanning: Replanning | None = None,
+        safety: SafetyLayer | None = None) -> RunResult:
     """Drive one run to the goal, a failure or the time limit, streaming every tick to the sinks.
 
     ``stop`` is asked before every tick; when it says so (or a ``KeyboardInterrupt`` arrives) the run ends
     with outcome 'interrupted', every sink having seen every finished tick. With ``replanning`` (and a
     controller that can ``retarget``) the loop plans again from the measured state when a trigger fires.
+    With ``safety`` (a fresh layer for this run) every command passes the safety layer first; when it has stopped
+    the rig, the loop replans from there (``safety.max_replans`` such plans at most), and ends the
+    run 'stopped_safe' when it cannot.
     """
     sinks = list(sinks)
     reference, plant, real = setup.reference, setup.plant, setup.realisation
@@ -172,6 +199,7 @@ def run(label: str, setup: LoopSetup, controller: Controller, sinks: Iterable[Si
     replans = _ReplanState(replanning if isinstance(controller, Retargetable) else None)
     k, leg = 0, 0  # leg: which leg of the plan the rig drives (:func:`stack.core.reference.next_leg`)
     waited, hit = 0.0, ""  # time spent waiting for moving obstacles extends the run by as much
+    stopped_reason = ""
     try:
         while k < setup.max_ticks(reference, waited):
             if stop():
@@ -180,13 +208,33 @@ def run(label: str, setup: LoopSetup, controller: Controller, sinks: Iterable[Si
             t = k * dt
             state = _pushed(state, real, k)
             measured = state.x + real.measurement_noise[k]
-            why = replans.due(t, reference, leg, measured, last_diag, dt)
-            avoid = tuple(o.polygon_at(t) for o in plant.moving) if why == "moving" else ()
-            new_plan = replans.attempt(t, measured, avoid) if why else None
+            new_plan, ending, verdict = None, None, None
+            if safety is not None:
+                safety.observe(measured)
+            if safety is not None and safety.standing:
+                after = replans.after_stop(t, measured, safety.max_replans)
+                if isinstance(after, Plan):
+                    new_plan = after
+                    safety.resume()
+                else:
+                    ending, stopped_reason = "stopped_safe", f"stopped at {safety.stops[-1].t:.1f} s: " \
+                        f"{safety.stops[-1].reason}; {after}"
+            elif safety is None or not safety.stopping:
+                why = replans.due(t, reference, leg, measured, last_diag, dt)
+                avoid = tuple(o.polygon_at(t) for o in plant.moving) if why == "moving" else ()
+                new_plan = replans.attempt(t, measured, avoid) if why else None
             if new_plan is not None:
                 reference, leg = _retarget(controller, new_plan, t, replanning.believed), 0
-            out = controller.step(t, measured)
-            u, diag = _checked(out.u, out.diagnostics, last_u)
+            if ending is not None:
+                u, diag = safety.sent(np.array([0.0, last_u[1]])), Diagnostics(status="stopped_safe")
+            elif safety is not None and safety.stopping:
+                u, diag = safety.ramp(), Diagnostics(status="safety stop")
+            else:
+                out = controller.step(t, measured)
+                u, diag = _checked(out.u, out.diagnostics, last_u)
+                if safety is not None:
+                    verdict = safety.check(t, u, diag.predicted, diag.geometry_uncertainty)
+                    u = verdict.u
             tick = _tick_input(real, k)
             speed, wheel = plant.delivered(state, u, tick)
             leg = next_leg(reference, leg, speed, setup.sim.stop_speed, trailer_axle(state.x, p))
@@ -195,12 +243,15 @@ def run(label: str, setup: LoopSetup, controller: Controller, sinks: Iterable[Si
             moving = plant.moving_clearance(state, t)
             rec = StepRecord(label, k, t, state.x.copy(), measured, u.copy(), np.array([speed, wheel]),
                              reference.state_at(t), float(e_ct[0]), float(e_yaw[0]), clearance, diag, new_plan,
-                             float(moving.min()) if moving.size else np.inf)
+                             float(moving.min()) if moving.size else np.inf,
+                             verdict.clearance if verdict is not None else np.inf,
+                             safety is not None and (verdict is None or verdict.stop is not None),
+                             verdict.stop if verdict is not None else None)
             rows.append(rec)
             for s in sinks:
                 s.step(rec)
             waited += dt if diag.yielding else 0.0
-            outcome = _end(setup, reference, state, clearance, moving, t, u, diag) or outcome
+            outcome = _end(setup, reference, state, clearance, moving, t, u, diag) or ending or outcome
             if outcome != "time_limit":
                 hit = plant.hit(state, moving) if outcome == "collision" else ""
                 break
@@ -209,10 +260,12 @@ def run(label: str, setup: LoopSetup, controller: Controller, sinks: Iterable[Si
             last_u, last_diag, k = u, diag, k + 1
     except KeyboardInterrupt:
         outcome = "interrupted"
-    return _result(label, rows, outcome, replans.times, hit)
+    return _result(label, rows, outcome, replans.times, hit, tuple(safety.stops) if safety is not None else (),
+                   stopped_reason)
 
 
-def _result(label: str, rows: list[StepRecord], outcome: str, replan_times: list[float], hit: str) -> RunResult:
+def _result(label: str, rows: list[StepRecord], outcome: str, replan_times: list[float], hit: str,
+            stops: tuple = (), stopped_reason: str = "") -> RunResult:
     def col(f, shape=()):
         return np.array([f(r) for r in rows], dtype=float).reshape((len(rows),) + shape)
 
@@ -223,4 +276,6 @@ def _result(label: str, rows: list[StepRecord], outcome: str, replan_times: list
         solve_ms=col(lambda r: r.diagnostics.solve_ms), iterations=col(lambda r: r.diagnostics.iterations),
         failed=np.array([r.diagnostics.failed for r in rows], dtype=bool), outcome=outcome,
         replan_times=np.asarray(replan_times, dtype=float), moving_clearance=col(lambda r: r.moving_clearance),
-        yielding=np.array([r.diagnostics.yielding for r in rows], dtype=bool), hit=hit)
+        yielding=np.array([r.diagnostics.yielding for r in rows], dtype=bool), hit=hit, stops=stops,
+        stopped_reason=stopped_reason, safety_clearance=col(lambda r: r.safety_clearance),
+        stopping=np.array([r.stopping for r in rows], dtype=bool))

@@ -211,6 +211,21 @@ def result_metrics(result: RunResult, goal: Goal, vehicle: VehicleParams) -> dic
         out["hit"] = result.hit
     if result.moving_clearance.size and np.isfinite(result.moving_clearance).any():
         out.update(moving_metrics(result))
+    if result.stops or (result.safety_clearance.size and np.isfinite(result.safety_clearance).any()):
+        out.update(safety_metrics(result))
+    return out
+
+
+def safety_metrics(result: RunResult) -> dict:
+    """What the safety layer did in a run it supervised: its stops, why a ``stopped_safe`` run could not go on, and
+    the least clearance its sweeps found (of the believed bodies, widened as checked)."""
+    swept = result.safety_clearance[np.isfinite(result.safety_clearance)]
+    out = {"safety_stops": len(result.stops),
+           "stops": [{"t_s": float(s.t), "clearance_m": float(s.clearance), "travel_m": float(s.travel),
+                      "reason": s.reason} for s in result.stops],
+           "min_swept_clearance_m": float(swept.min()) if swept.size else None}
+    if result.stopped_reason:
+        out["stopped_reason"] = result.stopped_reason
     return out
 
 

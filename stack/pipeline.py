@@ -28,6 +28,7 @@ from stack.metrics import failed_plan_metrics, plan_metrics, result_metrics
 from stack.optim.compiled import CodeCache
 from stack.planning import PlannerCache, clearance_cap
 from stack.planning import plan as run_planner
+from stack.safety import SafetyLayer
 from stack.scenario import Scenario, dump
 from stack.sim.disturbances import realise
 from stack.sim.plant import Plant
@@ -112,6 +113,14 @@ def _loop_setup(sc: Scenario, world: MapContext, rig: VehicleParams, reference: 
     return LoopSetup(reference, plant, realisation, sc.goal, sc.sim, wait)
 
 
+def safety_layer(sc: Scenario, world: MapContext) -> SafetyLayer | None:
+    """A fresh safety layer for one closed-loop run (None with ``safety.enabled`` off): the believed bodies on the
+    map."""
+    if not sc.safety.enabled:
+        return None
+    return SafetyLayer(sc.safety, sc.vehicle, world.checker, sc.controller.dt)
+
+
 def start_from_state(x: np.ndarray, vehicle: VehicleParams) -> StartPose | None:
     """The planner's start pose of a rig state (None where the hitch is beyond what a plan may start from)."""
     hitch = float(wrap_angle(x[2] - x[3]))
@@ -126,16 +135,16 @@ def _replanning(sc: Scenario, world: MapContext, vehicle: VehicleParams, clock,
     """The closed loop's replanning: the scenario's planner (refinement included) from the measured state, on the
     map with the standing polygons it is given added (the map built again for them)."""
 
-    def plan_from(measured: np.ndarray, avoid: tuple = ()) -> Plan | None:
+    def plan_from(measured: np.ndarray, avoid: tuple = ()) -> Plan | str:
         start = start_from_state(measured, vehicle)
         if start is None:
-            return None
+            return "the hitch is beyond what a plan may start from"
         here = world if not avoid else MapContext.build(world.world.with_obstacles(avoid), vehicle,
                                                         world.clearance.cap)
         try:
             return run_planner(here, vehicle, start, sc.goal, sc.planner, clock, cache)
-        except PlanningFailed:
-            return None
+        except PlanningFailed as e:
+            return f"{e.reason}, {e.stats.expansions} expansions"
 
     return Replanning(sc.controller.replan, plan_from, vehicle)
 
@@ -189,8 +198,9 @@ def run_scenario(sc: Scenario, seed: int, sinks: Iterable[Sink], progress: Calla
             controller = OpenLoopReplay(reference)
         else:
             controller = make_tracker(reference, vehicle, sc.controller, world)
-        result = run(label, setup, controller, sinks, stop,
-                     _replanning(sc, world, vehicle, clock, cache) if label == "closed_loop" else None)
+        closed = label == "closed_loop"
+        result = run(label, setup, controller, sinks, stop, _replanning(sc, world, vehicle, clock, cache) if closed
+                     else None, safety_layer(sc, world) if closed else None)
         m = {**result_metrics(result, sc.goal, rig), "replans": int(len(result.replan_times))}
         results[label] = result
         metrics["runs"][label] = m

@@ -18,7 +18,8 @@ from typing import Any
 import numpy as np
 import yaml
 
-from stack.core.config import ControllerConfig, DisturbanceConfig, Goal, PlannerConfig, SimConfig, StartPose
+from stack.core.config import (ControllerConfig, DisturbanceConfig, Goal, PlannerConfig, SafetyConfig, SimConfig,
+                               StartPose)
 from stack.core.errors import ScenarioError
 from stack.core.footprint import trailer_polygon
 from stack.core.geometry import box_polygon, is_convex
@@ -159,6 +160,8 @@ class Scenario:
     """Injected disturbances."""
     sim: SimConfig
     """Plant settings."""
+    safety: SafetyConfig = SafetyConfig()
+    """The safety layer beside the tracker."""
     source: str = "<memory>"
     """Where it was read from."""
 
@@ -175,8 +178,10 @@ class Scenario:
 
 
 SECTIONS: dict[str, type] = {"vehicle": VehicleParams, "start": StartPose, "goal": Goal, "planner": PlannerConfig,
-                             "controller": ControllerConfig, "disturbances": DisturbanceConfig, "sim": SimConfig}
-TOP_KEYS = ("version", "name", "vehicle", "map", "start", "goal", "planner", "controller", "disturbances", "sim")
+                             "controller": ControllerConfig, "disturbances": DisturbanceConfig, "sim": SimConfig,
+                             "safety": SafetyConfig}
+TOP_KEYS = ("version", "name", "vehicle", "map", "start", "goal", "planner", "controller", "disturbances", "sim",
+            "safety")
 MAP_KEYS = ("bounds", "resolution", "obstacles", "moving")
 """The ``map`` keys of a map drawn from bounds and obstacles."""
 IMAGE_KEYS = ("image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh", "mode")

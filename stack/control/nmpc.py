@@ -264,7 +264,12 @@ class NmpcTracker:
         self._lam_g = np.zeros(self._ocp.layout.n_g)
 
     def _observe(self, t: float, y: np.ndarray) -> None:
-        """Feed the observer the last tick: the previous measurement, the actuator then, the command, and ``y``."""
+        """Feed the observer the last tick: the previous measurement, the actuator then, the command, and ``y``.
+
+        Only a tick this tracker commanded: after a gap (the safety layer stopped the rig meanwhile, with commands
+        of its own) the previous command says nothing of what happened."""
+        if t - (self._t_prev if self._t_prev is not None else -np.inf) > 1.5 * self._cfg.dt:
+            return
         if self._observer and self._y_prev is not None and self._t_prev is not None:
             self._observer.update(align_yaws(self._y_prev, y), self._steer_prev, self._u_prev, y, t - self._t_prev)
 

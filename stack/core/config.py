@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 from stack.core.params import param
@@ -325,6 +326,11 @@ class DisturbanceConfig:
     push: Push = param(Push(), "a one-off push")
     model_error: ModelError = param(ModelError(), "the simulated rig's geometry and steering differ from the model")
 
+    def scaled(self, factor: float) -> "DisturbanceConfig":
+        """Every disturbance ``factor`` times as large: biases, noise, offsets, the push and the model error (a
+        stress level: 2 is "every default doubled")."""
+        return _scaled(self, factor)
+
 
 @dataclass(frozen=True, slots=True)
 class SimConfig:
@@ -335,3 +341,38 @@ class SimConfig:
     time_limit: float = param(300.0, "hard limit on a run's simulated time [s]", lo=1.0, hi=1e5)
     stop_speed: float = param(0.1, "a run ends at the goal once, after the plan's end, the trailer is in the goal "
                                    "region and the commanded speed is at most this [m/s]", lo=0.0, hi=2.0)
+
+
+@dataclass(frozen=True, slots=True)
+class SafetyConfig:
+    """The safety layer beside the tracker: it slows or stops the rig before the contact it predicts."""
+
+    enabled: bool = param(True, "supervise the closed loop (the open-loop replay is never supervised: it shows what "
+                                "the plan alone does)")
+    stop_clearance: float = param(0.03, "slow or stop where the swept bodies (the trailer widened) would come closer "
+                                        "than this to the map [m]: the refinement's clearance floor",
+                                  lo=0.0, hi=1.0)
+    deceleration: float = param(1.5, "the stop's speed ramp [m/s^2]: a firm stop at parking speeds, well inside "
+                                     "what a car's brakes give (about 8)", lo=0.05, lo_open=False, hi=20.0)
+    reach: float = param(0.1, "the sweep looks this far beyond the stopping distance [m]", lo=0.0, hi=5.0)
+    length_uncertainty: float = param(0.1, "how far the true trailer axle may lie from the believed one along the "
+                                           "trailer [m]: the hitch offset's and the trailer wheelbase's tape-measure "
+                                           "uncertainty (5 cm each); the swept trailer is lengthened by this at both "
+                                           "ends and widened by half of it times the sine of the hitch, until an "
+                                           "observer gives its own estimate", lo=0.0, hi=2.0)
+    filter_ticks: int = param(5, "the check's pose: the mean of the last this many measurements, each carried to "
+                                 "now through the commands applied since (1: the measurement alone)", lo=1, hi=50)
+    max_replans: int = param(3, "replans after stops per run at most; a stop beyond them ends the run "
+                                "stopped_safe", lo=0, hi=100)
+
+
+def _scaled(obj, factor: float):
+    """A config dataclass with every float field times ``factor`` (nested ones too); a push's time stays."""
+    changes = {}
+    for f in dataclasses.fields(obj):
+        v = getattr(obj, f.name)
+        if dataclasses.is_dataclass(v):
+            changes[f.name] = _scaled(v, factor)
+        elif isinstance(v, float) and not (isinstance(obj, Push) and f.name == "time"):
+            changes[f.name] = v * factor
+    return dataclasses.replace(obj, **changes)

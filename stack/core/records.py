@@ -32,6 +32,9 @@ class Diagnostics:
     """The largest amount by which the predicted horizon misses its clearance margin [m] (0: it keeps it)."""
     yielding: bool = False
     """True when the reference waited this tick for a moving obstacle in its way."""
+    geometry_uncertainty: float | None = None
+    """How far the true trailer axle may lie from the believed one along the trailer [m], an observer's estimate
+    (None without one: the safety layer then widens by its prior, ``safety.length_uncertainty``)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -93,6 +96,13 @@ class StepRecord:
     """The plan adopted at this tick (a stack.core.plan.Plan, its times from this tick's), None when none was."""
     moving_clearance: float = float("inf")
     """Exact distance from the rig to the nearest moving obstacle [m] (inf when there are none)."""
+    safety_clearance: float = float("inf")
+    """The least clearance the safety layer's sweep of the believed bodies found this tick [m] (inf: unsupervised,
+    or nothing checked)."""
+    stopping: bool = False
+    """True when the safety layer, not the controller, commanded this tick (a stop in progress)."""
+    stop: object = None
+    """The stop the safety layer began at this tick (a stack.safety.Stop), None when it began none."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -124,7 +134,8 @@ class RunResult:
     failed: np.ndarray
     """``[N]`` solver failure per tick."""
     outcome: str
-    """'goal', 'collision', 'jackknife', 'left_map', 'time_limit', 'controller_failure' or 'interrupted'."""
+    """'goal', 'collision', 'jackknife', 'left_map', 'time_limit', 'controller_failure', 'stopped_safe' (the
+    safety layer stopped the rig and no plan went on from there) or 'interrupted'."""
     replan_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
     """Times at which the loop adopted a new plan [s]."""
     moving_clearance: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -133,6 +144,14 @@ class RunResult:
     """``[N]`` whether the controller waited for a moving obstacle at each tick."""
     hit: str = ""
     """What a collision touched: a moving obstacle's name, ``map.obstacles[i]`` or 'the map edge' ('' otherwise)."""
+    stops: tuple = ()
+    """The safety layer's stops (stack.safety.Stop), in order."""
+    stopped_reason: str = ""
+    """Why a ``stopped_safe`` run could not go on ('' otherwise)."""
+    safety_clearance: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    """``[N]`` the safety layer's least swept clearance per tick [m] (inf unsupervised; empty from older callers)."""
+    stopping: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    """``[N]`` whether the safety layer commanded each tick."""
 
 
 class Sink(Protocol):

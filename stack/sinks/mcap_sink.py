@@ -32,6 +32,8 @@ content at 0, so two recordings of the same run are identical)::
     /<run>/errors                     trailer_stack.Errors per tick: e_ct, e_yaw, clearance
     /<run>/solver                     trailer_stack.Solver per tick: solve time, iterations, status, failure,
                                       bias estimate, predicted horizon and reference window
+    /<run>/safety                     trailer_stack.SafetyStop at each tick the safety layer began a stop: its
+                                      swept clearance, its reason and where the trailer was
 
 Metadata records: ``scenario`` (name, seed, runs, resolved YAML), ``goal`` and ``vehicle`` (JSON of the
 dataclasses, so the log alone suffices to recompute goal errors), ``run/<run>`` when a run ends (outcome, ticks,
@@ -80,6 +82,11 @@ CUSTOM_SCHEMAS = (
                "yielding: the reference waited for a moving obstacle.",
      _TICK + (("solve_ms", "num"), ("iterations", "int"), ("status", "str"), ("failed", "bool"),
               ("bias_estimate", "num"), ("predicted", "rows"), ("reference", "rows"), ("yielding", "bool"))),
+    ("SafetyStop", "A stop the safety layer began at this tick: the least clearance its sweep of the believed "
+                   "bodies found [m], how far ahead along the car's rear-axle travel [m], why in words, and where "
+                   "the trailer axle was.",
+     _TICK + (("clearance", "num"), ("travel", "num"), ("reason", "str"), ("trailer_x", "num"),
+              ("trailer_y", "num"))),
     ("Plan", "The planned path: times [s], states [N][4], inputs [N][2], gear (-1 reverse, +1 forward, 0 rest), "
              "the steering actuator's angle [N] [rad] (empty when the plan has none: a search path), and status: "
              "'refined', or that it is the search path and why. A replan's times are on the run's clock, starting "
@@ -351,6 +358,11 @@ class McapSink:
             self._publish(f"/{run}/replan", SCHEMA_PREFIX + "Plan", t, plan_message(np.asarray(plan.t) + t, plan), run)
             entities.append(_entity(t, f"{run}/replan", lines=[_line(LINE_STRIP, _points(trailer_axle(
                 np.asarray(plan.x, dtype=float), self._believed)), REPLAN_COLOUR, 0.06)]))
+        if record.stop is not None:
+            stop = record.stop
+            self._publish(f"/{run}/safety", SCHEMA_PREFIX + "SafetyStop", t, {
+                **tick, "clearance": _f(stop.clearance), "travel": _f(stop.travel), "reason": str(stop.reason),
+                "trailer_x": _f(tr[0]), "trailer_y": _f(tr[1])}, run)
         self._publish(f"/{run}/scene", "foxglove.SceneUpdate", t, {"deletions": [], "entities": entities}, run)
 
     def end_run(self, result: RunResult, metrics: dict) -> None:

@@ -21,6 +21,9 @@ Entity tree::
                                              and the reference window it tracked, as trailer-axle paths
     /world/<run>/replan                      one row per replan, at the tick that adopted it: the new plan's
                                              trailer-axle path (the latest row up to the cursor is the plan in use)
+    /world/<run>/safety_stop                 one row per safety stop, at the tick it began: a marker at the trailer
+                                             axle labelled with its reason
+    /safety/<run>                            a text log, one warning line per safety stop
     /plots/<panel>/<run>/<signal>            scalar series on ``sim_time``, sent in bulk with ``send_columns``
     /plots/<panel>/plan/<signal>             the plan's series on the same time axis
     /plots/tracking/<run>/replan             a marker per replan at its tick (value: the cross-track error then)
@@ -73,6 +76,7 @@ OTHER_RUN_COLOUR = (150, 60, 200)
 PLAN_COLOUR = (40, 40, 40)
 TRAILER_PATH_COLOUR = (30, 150, 70)
 REPLAN_COLOUR = (240, 190, 25)
+STOP_COLOUR = (220, 30, 30)
 GOAL_COLOUR = (220, 0, 200)
 
 
@@ -226,6 +230,8 @@ class RerunSink:
                            None if d.reference is None else np.array(d.reference, dtype=float)))
         if record.replan is not None:
             self._log_replan(run, float(record.t), record.replan, float(record.e_ct))
+        if record.stop is not None:
+            self._log_stop(run, record.stop, np.asarray(record.x, dtype=float))
         if len(ticks) - self._sent[run] >= self._batch_ticks:
             self._send_geometry(run)
 
@@ -356,6 +362,16 @@ class RerunSink:
         path = trailer_axle(np.asarray(plan.x, dtype=float), self._believed)
         rec.send_columns(line, indexes=index, columns=rr.LineStrips2D.columns(strips=[path]))
         rec.send_columns(marker, indexes=index, columns=rr.Scalars.columns(scalars=[e_ct]))
+
+    def _log_stop(self, run: str, stop, x: np.ndarray) -> None:
+        """A safety stop of ``run``, at its tick: a marker where the trailer axle was, labelled with its reason, and a
+        warning line in the run's safety log."""
+        rec, index = self._rec, [rr.TimeColumn(TIMELINE, duration=[float(stop.t)])]
+        where = trailer_axle(x, self._vehicle)
+        rec.send_columns(f"/world/{run}/safety_stop", indexes=index, columns=rr.Points2D.columns(
+            positions=[where], radii=[0.2], colors=[STOP_COLOUR], labels=[f"stop: {stop.reason}"]))
+        rec.send_columns(f"/safety/{run}", indexes=index, columns=rr.TextLog.columns(
+            text=[f"safety stop at {stop.t:.1f} s: {stop.reason}"], level=["WARN"]))
 
     def _style_run(self, run: str) -> None:
         """Colours, widths and names of a run's entities, logged once as static components.

@@ -6,6 +6,7 @@ from __future__ import annotations
 import collections
 import functools
 import math
+import textwrap
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -260,6 +261,7 @@ class SummaryFigure:
             for (label, run), color in zip(runs.items(), ("tab:blue", "tab:purple")):
                 self._path.plot(run["trailer_xy"][:, 0], run["trailer_xy"][:, 1], lw=1.8, ls="--", color=color,
                                 zorder=5, label=f"trailer driven, {label}")
+            _draw_stops(self._path, runs)
             closed = runs.get("closed_loop")
             if scene.world.moving and closed is not None and "x" in closed:
                 _draw_moving(self._path, scene.world, closed, "closed-loop", rig or scene.vehicle)
@@ -280,10 +282,31 @@ class SummaryFigure:
                      pil_kwargs=PNG_OPTIONS)
 
 
+def _draw_stops(ax, runs: dict) -> None:
+    """Each safety stop as a red cross where the trailer axle was when it began, and in the panel's corner the first
+    stop's reason (or why a run ended stopped_safe), in red."""
+    lines = []
+    for label, run in runs.items():
+        stops = run.get("stops", ())
+        if not stops:
+            continue
+        at = np.array([run["trailer_xy"][int(np.argmin(np.abs(run["t"] - s.t)))] for s in stops])
+        ax.plot(at[:, 0], at[:, 1], "X", color="red", ms=9, mec="k", mew=0.6, zorder=8,
+                label=f"safety stop, {label} ({len(stops)})")
+        lines.append(f"{label}: stopped safe, {run['stopped_reason']}" if run.get("stopped_reason")
+                     else f"{label}: {len(stops)} safety stop{'s' if len(stops) != 1 else ''}, the first at "
+                          f"{stops[0].t:.1f} s: {stops[0].reason}")
+    if lines:
+        ax.text(0.01, 0.01, "\n".join(textwrap.shorten(line, 170) for line in lines), transform=ax.transAxes,
+                fontsize=7, color="red", va="bottom", ha="left", zorder=9,
+                bbox=dict(facecolor="white", alpha=0.8, edgecolor="none"))
+
+
 def run_traces(result: RunResult, rig: VehicleParams) -> dict:
     """What :meth:`SummaryFigure.save` draws of one driven run."""
     return {"t": result.t, "x": result.x, "u": result.u_applied, "trailer_xy": trailer_axle(result.x, rig),
-            "e_ct": result.e_ct, "moving_clearance": result.moving_clearance}
+            "e_ct": result.e_ct, "moving_clearance": result.moving_clearance, "stops": result.stops,
+            "stopped_reason": result.stopped_reason}
 
 
 class SummarySink:

@@ -114,7 +114,8 @@ def spread(values) -> Spread | None:
 
 def outcome(row: dict, label: str) -> str:
     """What became of one controller's run: 'success', 'no plan', 'error', 'collision', 'jackknife',
-    'controller failure' (the tracker gave up) or 'missed goal'."""
+    'controller failure' (the tracker gave up), 'stopped safe' (the safety layer stopped it before contact and no
+    plan went on from there; never a success, never a collision) or 'missed goal'."""
     if row.get("status") != "ok":
         return "error"
     if not row.get("plan.found"):
@@ -127,6 +128,8 @@ def outcome(row: dict, label: str) -> str:
         return "jackknife"
     if row.get(f"{label}.outcome") == "controller_failure":
         return "controller failure"
+    if row.get(f"{label}.outcome") == "stopped_safe":
+        return "stopped safe"
     return "missed goal"
 
 

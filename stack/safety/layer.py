@@ -1,0 +1,198 @@
+"""The safety layer: each tick, can the rig still stop clear if it takes this command? If not, slow it or stop.
+
+The check is a braking-distance invariant. Taking the command means one more period at its speed and then, at
+the worst, a ramp down at ``SafetyConfig.deceleration``. The layer sweeps the believed bodies over that distance
+plus ``reach`` (:mod:`stack.safety.sweep`), from a pose with the measurement noise averaged down
+(:class:`~stack.safety.pose_filter.CarriedMean`), with the trailer grown by how far its true geometry may be
+from the believed one (:func:`widened`).
+
+Where the sweep comes closer than ``stop_clearance`` to the map, the command's speed is lowered to one the rig
+can stop from short of that place (a slow-down zone, as Nav2's collision monitor has). Where even a creep would
+not stop short, or where the rig is inside the stop clearance already and the command does not lead away (a rig
+driving away from a wall it stands near is let go; one driving along it is not), the command is replaced by the
+ramp: the speed falls by ``deceleration * period`` a tick, the steer holds. When the ramp reaches zero the rig
+stands, and the loop replans from there (:meth:`SafetyLayer.resume` once a plan is adopted).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from stack.core.config import SafetyConfig
+from stack.core.footprint import body_polygons
+from stack.core.moving import touched
+from stack.core.vehicle import VehicleParams
+from stack.core.world import FootprintChecker, bounds_clearance
+from stack.safety.pose_filter import CarriedMean
+from stack.safety.sweep import along, held, speed_within, stopping_distance
+
+APPROACH_TOLERANCE = 0.005
+"""[m] Below the stop clearance a sweep is let go only when it leads away: it never comes this much closer than
+the rig is now, and each of its paths ends this much further off (less is what a prediction's own wiggle from a
+noisy measurement amounts to)."""
+CREEP_SPEED = 0.05
+"""[m/s] Below this a slowed command is not worth sending: the layer stops instead (and the loop replans)."""
+BODIES = ("car", "trailer")
+
+
+@dataclass(frozen=True, slots=True)
+class Stop:
+    """One stop the safety layer made."""
+
+    t: float
+    """When it began [s] (the tick its ramp was first commanded)."""
+    clearance: float
+    """The least clearance of the swept bodies that set it off [m] (widened, as checked)."""
+    travel: float
+    """How far ahead along the sweep [m] of the car's rear axle that least clearance lies."""
+    reason: str
+    """What the sweep ran into, in words."""
+
+
+@dataclass(frozen=True, slots=True)
+class Verdict:
+    """The layer's answer to one tick's command."""
+
+    u: np.ndarray
+    """``[2]`` the command to send: the proposed one, or a step of the stop's ramp."""
+    clearance: float
+    """The least clearance of the swept bodies [m] (inf when there was nothing to check)."""
+    stop: Stop | None = None
+    """The stop this tick began, None when it began none."""
+    limited: bool = False
+    """True when the command's speed was lowered to one the rig can stop from in the room the sweep leaves."""
+
+
+def widened(p: VehicleParams, sigma: float, hitch: float) -> VehicleParams:
+    """The believed rig with its trailer body grown to cover where the true one may be, when the true trailer axle
+    may lie up to ``sigma`` from the believed one along the trailer (at ``|hitch|`` up to ``hitch``).
+
+    Along the trailer the error is the hitch offset's and the trailer wheelbase's together: the body may be
+    ``sigma`` further back or forward. Across it only the hitch offset's share (taken as half) moves it, and only
+    by the sine of the hitch angle, since the hitch point moves along the car's axis.
+    """
+    if sigma <= 0.0:
+        return p
+    across = 0.5 * sigma * math.sin(min(hitch, 0.5 * math.pi))
+    return dataclasses.replace(p, trailer_front=p.trailer_front + sigma, trailer_rear=p.trailer_rear + sigma,
+                               trailer_width=p.trailer_width + 2.0 * across)
+
+
+class SafetyLayer:
+    """The supervisor of one run; see the module docstring. Its state is the stop in progress, if any."""
+
+    def __init__(self, cfg: SafetyConfig, vehicle: VehicleParams, checker: FootprintChecker, period: float) -> None:
+        """``vehicle``: the rig as the stack believes it; ``checker``: the map's exact clearance of those bodies."""
+        self._cfg = cfg
+        self._vehicle = vehicle
+        self._checker = checker
+        self._period = period
+        self._pose_filter = CarriedMean(vehicle, period, cfg.filter_ticks)
+        self._pose = np.full(4, np.nan)
+        self._sent: np.ndarray | None = None
+        self._ramp: np.ndarray | None = None
+        self.stops: list[Stop] = []
+        """Every stop so far, in order."""
+
+    @property
+    def max_replans(self) -> int:
+        """How many times a run may replan after a stop (``safety.max_replans``)."""
+        return self._cfg.max_replans
+
+    @property
+    def stopping(self) -> bool:
+        """True while a stop is in progress (the layer, not the controller, commands the rig)."""
+        return self._ramp is not None
+
+    @property
+    def standing(self) -> bool:
+        """True once the stop's ramp has reached zero and the rig has stood still for a tick."""
+        return self._ramp is not None and self._ramp[0] == 0.0 and self._sent is not None and self._sent[0] == 0.0
+
+    def observe(self, measured: np.ndarray) -> np.ndarray:
+        """Fold in this tick's measurement; the pose the checks use now ``[4]``."""
+        self._pose = self._pose_filter.update(measured, self._sent)
+        return self._pose
+
+    def ramp(self) -> np.ndarray:
+        """The next command of the stop in progress."""
+        assert self._ramp is not None, "no stop in progress"
+        v = float(self._ramp[0])
+        self._ramp = np.array([np.sign(v) * max(abs(v) - self._cfg.deceleration * self._period, 0.0),
+                               self._ramp[1]])
+        return self.sent(self._ramp)
+
+    def check(self, t: float, u: np.ndarray, predicted: np.ndarray | None,
+              length_uncertainty: float | None = None) -> Verdict:
+        """Let the proposed command ``u`` through, slow it, or begin a stop; ``predicted[N + 1, 4]`` is the
+        tracker's prediction from this tick (None for a controller without one), ``length_uncertainty`` how far
+        the true trailer axle may lie from the believed one along the trailer [m] (an observer's; None: the prior,
+        ``safety.length_uncertainty``)."""
+        cfg = self._cfg
+        x = self._pose
+        if not np.all(np.isfinite(x)):
+            return Verdict(self.sent(u), np.inf)
+        distance = stopping_distance(float(u[0]), self._period, cfg.deceleration) + cfg.reach
+        paths = [held(x, u, distance, self._vehicle)]
+        if predicted is not None and np.all(np.isfinite(predicted)):
+            # The prediction starts from the raw measurement: moved to start from the averaged pose.
+            paths.append(along(predicted - predicted[0] + x, distance))
+        swept = np.concatenate([states for states, _ in paths])
+        travel = np.concatenate([s for _, s in paths])
+        sigma = cfg.length_uncertainty if length_uncertainty is None else length_uncertainty
+        bodies = widened(self._vehicle, sigma, float(np.abs(swept[:, 2] - swept[:, 3]).max()))
+        clear = self._checker.polygon_clearance(body_polygons(swept, bodies))  # [M, 2]
+        worst = clear.min(axis=1)
+        least = float(worst.min())
+        if least >= cfg.stop_clearance:
+            return Verdict(self.sent(u), least)
+        now = float(worst[0])
+        starts = np.cumsum([0] + [len(s) for _, s in paths])
+        if now < cfg.stop_clearance:
+            # Inside the stop clearance already: only a command that leads away goes on.
+            opening = all(worst[a:b].min() >= now - APPROACH_TOLERANCE and worst[b - 1] >= now + APPROACH_TOLERANCE
+                          for a, b in zip(starts[:-1], starts[1:]))
+            if opening:
+                return Verdict(self.sent(u), least)
+            room = 0.0
+        else:
+            # Up to the last sample short of the first one that comes too close: never beyond where it does.
+            room = min(float(travel[a + int(np.argmax(worst[a:b] < cfg.stop_clearance)) - 1])
+                       for a, b in zip(starts[:-1], starts[1:]) if worst[a:b].min() < cfg.stop_clearance) - cfg.reach
+        # Slower, the rig needs less room to stop: as fast as stops short of where the sweep comes too close.
+        limit = speed_within(room, self._period, cfg.deceleration)
+        last = self._sent if self._sent is not None else np.array([0.0, float(u[1])])
+        slowest = max(abs(float(last[0])) - cfg.deceleration * self._period, 0.0)
+        if limit >= max(slowest, CREEP_SPEED):
+            return Verdict(self.sent(np.array([math.copysign(limit, float(u[0])), float(u[1])])), least,
+                           limited=True)
+        k = int(np.argmin(worst))
+        body = int(np.argmin(clear[k]))
+        ahead = float(travel[k])
+        stop = Stop(t, least, ahead, f"the {BODIES[body]} would come {least:.3f} m from "
+                                     f"{self._nearest(swept[k], least)} within {ahead:.2f} m (below "
+                                     f"safety.stop_clearance {cfg.stop_clearance:.3f} m)")
+        self.stops.append(stop)
+        self._ramp = np.array([float(last[0]), float(u[1])])
+        return Verdict(self.ramp(), least, stop)
+
+    def _nearest(self, x: np.ndarray, least: float) -> str:
+        """What the bodies at ``x[4]`` are nearest to: 'the map edge' or ``map.obstacles[i]``."""
+        world = self._checker.world
+        edge = float(bounds_clearance(body_polygons(x, self._vehicle), world.bounds).min())
+        if edge <= least + 1e-9 or not len(world.obstacles):
+            return "the map edge"
+        return touched(x, self._vehicle, world.obstacles, (), np.zeros(0))
+
+    def resume(self) -> None:
+        """The stop is over (a new plan is adopted): the controller commands again from the next tick."""
+        self._ramp = None
+
+    def sent(self, u: np.ndarray) -> np.ndarray:
+        """Note ``u`` as the command sent this tick (the pose filter carries the measurements through it)."""
+        self._sent = np.asarray(u, dtype=float).copy()
+        return self._sent

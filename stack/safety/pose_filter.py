@@ -1,0 +1,53 @@
+"""The pose the safety layer checks: recent measurements averaged, each carried to now through the commands.
+
+A trailer corner 4 m behind the car's axle moves about 1.7 cm (one sigma) with the default measurement noise
+(1 cm on positions, 0.2 deg on the yaws): as much as the margins the layer guards. Averaging the last M
+measurements divides that by sqrt(M); carrying each one forward through the commands applied since keeps the
+average where the rig is now, not where it was M ticks ago. What the carrying gets wrong (a speed scale error, a
+steering bias) grows with the age of a measurement, so M stays small: 5 ticks (0.5 s) by default.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from stack.core.angles import wrap_angle
+from stack.core.rig import hold
+from stack.core.vehicle import VehicleParams
+
+
+class CarriedMean:
+    """The mean of the last ``ticks`` measurements, each carried forward through the commands applied since."""
+
+    def __init__(self, vehicle: VehicleParams, period: float, ticks: int) -> None:
+        self._vehicle = vehicle
+        self._period = period
+        self._ticks = ticks
+        self._carried = np.zeros((0, 4))
+        self._steer: float | None = None
+
+    def reset(self) -> None:
+        """Forget every measurement (the next one stands alone)."""
+        self._carried = np.zeros((0, 4))
+        self._steer = None
+
+    def update(self, measured: np.ndarray, u_prev: np.ndarray | None) -> np.ndarray:
+        """The pose now ``[4]``, given this tick's ``measured`` state and the command ``u_prev`` applied over the last
+        period (None at the first tick). A non-finite measurement is left out (the pose is then the carried
+        mean alone, or NaN when there is nothing to carry)."""
+        if u_prev is not None and len(self._carried):
+            # The actuator ramps from where it was to the command over a period: on average half way.
+            steer = float(u_prev[1]) if self._steer is None else 0.5 * (self._steer + float(u_prev[1]))
+            self._carried = hold(self._carried, np.array([float(u_prev[0]), steer]), self._period, self._vehicle)
+        if u_prev is not None:
+            self._steer = float(u_prev[1])
+        y = np.asarray(measured, dtype=float)
+        if np.all(np.isfinite(y)):
+            self._carried = np.vstack((self._carried[-(self._ticks - 1):] if self._ticks > 1 else
+                                       np.zeros((0, 4)), y))
+        if not len(self._carried):
+            return np.full(4, np.nan)
+        ref = self._carried[-1]
+        offsets = self._carried - ref
+        offsets[:, 2:] = wrap_angle(offsets[:, 2:])
+        return ref + offsets.mean(axis=0)

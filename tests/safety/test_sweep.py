@@ -1,0 +1,44 @@
+"""The safety layer's sweep: stopping distances, paths cut at a travel and resampled, the command held."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stack.core.vehicle import VehicleParams
+from stack.safety.sweep import SPACING, along, held, speed_within, stopping_distance
+
+P = VehicleParams()
+
+
+def test_the_speed_within_a_distance_is_the_stopping_distance_inverted():
+    for v in (0.0, 0.1, 0.7, 1.5):
+        assert speed_within(stopping_distance(v, 0.1, 1.5), 0.1, 1.5) == pytest.approx(v)
+    assert stopping_distance(-1.0, 0.1, 2.0) == pytest.approx(0.1 + 0.25)
+    assert speed_within(-0.1, 0.1, 1.5) == 0.0
+
+
+def test_a_path_is_cut_at_the_travel_and_resampled_within_the_spacing():
+    path = np.array([[s, 0.0, 0.0, 0.0] for s in np.linspace(0.0, -3.0, 31)])  # 0.1 m steps, in reverse
+    states, travel = along(path, 0.42)
+    assert travel[0] == 0.0 and travel[-1] == pytest.approx(0.42)
+    assert np.diff(travel).max() <= SPACING + 1e-12
+    np.testing.assert_allclose(states[:, 0], -travel)
+    short, t_short = along(path[:3], 5.0)  # a path shorter than the distance ends where it ends
+    assert t_short[-1] == pytest.approx(0.2) and short[-1, 0] == pytest.approx(-0.2)
+
+
+def test_yaws_are_interpolated_across_the_wrap():
+    path = np.array([[0.0, 0.0, np.pi - 0.01, np.pi - 0.01], [-0.1, 0.0, -np.pi + 0.01, -np.pi + 0.01]])
+    states, _ = along(path, 0.1)
+    assert np.all(np.abs(np.abs(states[:, 2]) - np.pi) < 0.011)
+
+
+def test_the_command_held_travels_the_distance_on_its_arc():
+    x0 = np.zeros(4)
+    states, travel = held(x0, np.array([-0.8, 0.3]), 0.6, P)
+    assert travel[-1] == pytest.approx(0.6) and np.diff(travel).max() <= SPACING + 1e-12
+    arc = np.linalg.norm(np.diff(states[:, :2], axis=0), axis=1).sum()
+    assert arc == pytest.approx(0.6, rel=1e-3)
+    assert states[-1, 0] < 0.0 and states[-1, 2] != 0.0  # backwards, turning
+    assert held(x0, np.array([0.0, 0.0]), 0.0, P)[0].shape == (1, 4)
