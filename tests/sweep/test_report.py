@@ -78,3 +78,13 @@ def test_full_logs_write_every_run_folder_with_the_same_metrics(tmp_path, monkey
     verify = subprocess.run([RERUN_CLI, "rrd", "verify", str(run / "recording.rrd")], capture_output=True, text=True,
                             timeout=120)
     assert verify.returncode == 0, verify.stderr
+
+
+def test_a_run_the_safety_layer_stopped_is_its_own_outcome_never_a_success_or_a_collision():
+    from stack.sweep.report import outcome, summarise
+
+    stopped = {"status": "ok", "plan.found": True, "closed_loop.success": False, "closed_loop.collision": False,
+               "closed_loop.jackknife": False, "closed_loop.outcome": "stopped_safe", "open_loop.success": True}
+    assert outcome(stopped, "closed_loop") == "stopped safe"
+    s = summarise([stopped], 1)
+    assert s.outcomes["closed_loop"] == {"stopped safe": 1} and s.success["closed_loop"].k == 0
