@@ -153,6 +153,9 @@ def _same(a, b, rel: float = 1e-9, abs_: float = 1e-12) -> bool:
     if isinstance(a, dict) or isinstance(b, dict):
         return isinstance(a, dict) and isinstance(b, dict) and a.keys() == b.keys() and all(
             _same(a[k], b[k], rel, abs_) for k in a)
+    if isinstance(a, list) or isinstance(b, list):
+        return isinstance(a, list) and isinstance(b, list) and len(a) == len(b) and all(
+            _same(x, y, rel, abs_) for x, y in zip(a, b))
     if isinstance(a, (bool, str)) or isinstance(b, (bool, str)) or a is None or b is None:
         return a == b
     return math.isclose(float(a), float(b), rel_tol=rel, abs_tol=abs_)

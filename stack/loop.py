@@ -62,6 +62,8 @@ class Replanning:
     none (a sentence, or None)."""
     believed: object
     """stack.core.vehicle.VehicleParams the controller's references use."""
+    plan_after_stop: Callable[[np.ndarray], Plan | str | None] | None = None
+    """The planner from where the safety layer stopped the rig (None: ``plan_from`` with no extra polygons)."""
 
 
 class _ReplanState:
@@ -124,7 +126,7 @@ class _ReplanState:
             return f"its {budget} replan{'s' if budget != 1 else ''} after stops (safety.max_replans) are spent"
         self.stop_replans += 1
         self.last, self.slack_ticks, self.waited = t, 0, 0.0
-        plan = r.plan_from(measured, ())
+        plan = r.plan_after_stop(measured) if r.plan_after_stop is not None else r.plan_from(measured, ())
         if not isinstance(plan, Plan):
             return f"no plan from where it stands ({plan or 'the planner found none'})"
         self.times.append(t)
@@ -211,7 +213,13 @@ def run(label: str, setup: LoopSetup, controller: Controller, sinks: Iterable[Si
             new_plan, ending, verdict = None, None, None
             if safety is not None:
                 safety.observe(measured)
-            if safety is not None and safety.standing:
+            if safety is not None and safety.standing and bool(in_goal(measured, setup.goal, safety.vehicle)):
+                # Stopped inside the goal region (as measured): the manoeuvre is over, whatever the plan had left.
+                # The referee (the true state, below) says whether it truly is.
+                ending = "goal" if bool(in_goal(state.x, setup.goal, p)) else "stopped_safe"
+                stopped_reason = "" if ending == "goal" else f"stopped at {safety.stops[-1].t:.1f} s inside the " \
+                    "goal region as measured, where the true trailer is not"
+            elif safety is not None and safety.standing:
                 after = replans.after_stop(t, measured, safety.max_replans)
                 if isinstance(after, Plan):
                     new_plan = after
@@ -226,7 +234,7 @@ def run(label: str, setup: LoopSetup, controller: Controller, sinks: Iterable[Si
             if new_plan is not None:
                 reference, leg = _retarget(controller, new_plan, t, replanning.believed), 0
             if ending is not None:
-                u, diag = safety.sent(np.array([0.0, last_u[1]])), Diagnostics(status="stopped_safe")
+                u, diag = safety.sent(np.array([0.0, last_u[1]])), Diagnostics(status=f"safety stop: {ending}")
             elif safety is not None and safety.stopping:
                 u, diag = safety.ramp(), Diagnostics(status="safety stop")
             else:
@@ -261,7 +269,7 @@ def run(label: str, setup: LoopSetup, controller: Controller, sinks: Iterable[Si
     except KeyboardInterrupt:
         outcome = "interrupted"
     return _result(label, rows, outcome, replans.times, hit, tuple(safety.stops) if safety is not None else (),
-                   stopped_reason)
+                   stopped_reason if outcome == "stopped_safe" else "")
 
 
 def _result(label: str, rows: list[StepRecord], outcome: str, replan_times: list[float], hit: str,

@@ -6,6 +6,7 @@ nothing of folders or exit codes (that is the CLI's business).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import time
 from dataclasses import dataclass
@@ -15,7 +16,7 @@ import numpy as np
 
 from stack.control import NmpcTracker, OpenLoopReplay
 from stack.core.angles import wrap_angle
-from stack.core.config import ControllerConfig, StartPose
+from stack.core.config import ControllerConfig, PlannerConfig, StartPose
 from stack.core.kinematics import trailer_axle
 from stack.core.map_context import MapContext
 from stack.core.plan import Plan, PlanningFailed
@@ -135,18 +136,20 @@ def _replanning(sc: Scenario, world: MapContext, vehicle: VehicleParams, clock,
     """The closed loop's replanning: the scenario's planner (refinement included) from the measured state, on the
     map with the standing polygons it is given added (the map built again for them)."""
 
-    def plan_from(measured: np.ndarray, avoid: tuple = ()) -> Plan | str:
+    def plan_from(measured: np.ndarray, avoid: tuple = (), cfg: PlannerConfig = sc.planner) -> Plan | str:
         start = start_from_state(measured, vehicle)
         if start is None:
             return "the hitch is beyond what a plan may start from"
         here = world if not avoid else MapContext.build(world.world.with_obstacles(avoid), vehicle,
                                                         world.clearance.cap)
         try:
-            return run_planner(here, vehicle, start, sc.goal, sc.planner, clock, cache)
+            return run_planner(here, vehicle, start, sc.goal, cfg, clock, cache)
         except PlanningFailed as e:
             return f"{e.reason}, {e.stats.expansions} expansions"
 
-    return Replanning(sc.controller.replan, plan_from, vehicle)
+    # Stopped short of something, a reverse-only planner can only reverse on into it: a driver pulls forward.
+    recovery = dataclasses.replace(sc.planner, allow_forward=True) if sc.safety.replan_forward else sc.planner
+    return Replanning(sc.controller.replan, plan_from, vehicle, lambda measured: plan_from(measured, (), recovery))
 
 
 def run_scenario(sc: Scenario, seed: int, sinks: Iterable[Sink], progress: Callable[[str], None] = lambda s: None,

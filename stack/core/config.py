@@ -354,16 +354,22 @@ class SafetyConfig:
                                   lo=0.0, hi=1.0)
     deceleration: float = param(1.5, "the stop's speed ramp [m/s^2]: a firm stop at parking speeds, well inside "
                                      "what a car's brakes give (about 8)", lo=0.05, lo_open=False, hi=20.0)
-    reach: float = param(0.1, "the sweep looks this far beyond the stopping distance [m]", lo=0.0, hi=5.0)
+    reach: float = param(0.05, "the sweep looks this far beyond the stopping distance [m]", lo=0.0, hi=5.0)
     length_uncertainty: float = param(0.1, "how far the true trailer axle may lie from the believed one along the "
                                            "trailer [m]: the hitch offset's and the trailer wheelbase's tape-measure "
                                            "uncertainty (5 cm each); the swept trailer is lengthened by this at both "
                                            "ends and widened by half of it times the sine of the hitch, until an "
                                            "observer gives its own estimate", lo=0.0, hi=2.0)
+    noise_sigmas: float = param(2.0, "both bodies are widened by this many standard deviations of the check's pose, "
+                                     "as the spread of the measurements it averages shows it (0: not at all)",
+                                lo=0.0, hi=10.0)
     filter_ticks: int = param(5, "the check's pose: the mean of the last this many measurements, each carried to "
                                  "now through the commands applied since (1: the measurement alone)", lo=1, hi=50)
     max_replans: int = param(3, "replans after stops per run at most; a stop beyond them ends the run "
                                 "stopped_safe", lo=0, hi=100)
+    replan_forward: bool = param(True, "a replan after a stop may pull forward (both gears) even where the planner "
+                                       "is reverse-only, as a driver pulls forward and tries again; false: the "
+                                       "planner as configured")
 
 
 def _scaled(obj, factor: float):

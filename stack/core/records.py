@@ -65,6 +65,20 @@ class Retargetable(Controller, Protocol):
 
 
 @dataclass(frozen=True, slots=True)
+class Stop:
+    """One stop the safety layer (stack.safety) made."""
+
+    t: float
+    """When it began [s] (the tick its ramp was first commanded)."""
+    clearance: float
+    """The least clearance of the swept bodies that set it off [m] (widened, as checked)."""
+    travel: float
+    """How far ahead along the sweep [m] of the car's rear axle that least clearance lies."""
+    reason: str
+    """What the sweep ran into, in words."""
+
+
+@dataclass(frozen=True, slots=True)
 class StepRecord:
     """One control tick of one run."""
 
@@ -101,8 +115,8 @@ class StepRecord:
     or nothing checked)."""
     stopping: bool = False
     """True when the safety layer, not the controller, commanded this tick (a stop in progress)."""
-    stop: object = None
-    """The stop the safety layer began at this tick (a stack.safety.Stop), None when it began none."""
+    stop: Stop | None = None
+    """The stop the safety layer began at this tick, None when it began none."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -144,8 +158,8 @@ class RunResult:
     """``[N]`` whether the controller waited for a moving obstacle at each tick."""
     hit: str = ""
     """What a collision touched: a moving obstacle's name, ``map.obstacles[i]`` or 'the map edge' ('' otherwise)."""
-    stops: tuple = ()
-    """The safety layer's stops (stack.safety.Stop), in order."""
+    stops: tuple[Stop, ...] = ()
+    """The safety layer's stops, in order."""
     stopped_reason: str = ""
     """Why a ``stopped_safe`` run could not go on ('' otherwise)."""
     safety_clearance: np.ndarray = field(default_factory=lambda: np.zeros(0))

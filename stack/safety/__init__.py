@@ -4,7 +4,8 @@ Apart from the controller, as Nav2's collision monitor is: it reads the measurem
 prediction, and may replace the command with a stop. What counts as contact is still the plant's to say.
 """
 
-from stack.safety.layer import SafetyLayer, Stop, Verdict
+from stack.core.records import Stop
+from stack.safety.layer import SafetyLayer, Verdict
 from stack.safety.pose_filter import CarriedMean
 
 __all__ = ["CarriedMean", "SafetyLayer", "Stop", "Verdict"]

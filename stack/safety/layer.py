@@ -4,7 +4,8 @@ The check is a braking-distance invariant. Taking the command means one more per
 the worst, a ramp down at ``SafetyConfig.deceleration``. The layer sweeps the believed bodies over that distance
 plus ``reach`` (:mod:`stack.safety.sweep`), from a pose with the measurement noise averaged down
 (:class:`~stack.safety.pose_filter.CarriedMean`), with the trailer grown by how far its true geometry may be
-from the believed one (:func:`widened`).
+from the believed one (:func:`widened`), and both bodies by how far the pose may be off (``noise_sigmas`` of its
+standard deviation, which the spread of the measurements shows).
 
 Where the sweep comes closer than ``stop_clearance`` to the map, the command's speed is lowered to one the rig
 can stop from short of that place (a slow-down zone, as Nav2's collision monitor has). Where even a creep would
@@ -25,6 +26,7 @@ import numpy as np
 from stack.core.config import SafetyConfig
 from stack.core.footprint import body_polygons
 from stack.core.moving import touched
+from stack.core.records import Stop
 from stack.core.vehicle import VehicleParams
 from stack.core.world import FootprintChecker, bounds_clearance
 from stack.safety.pose_filter import CarriedMean
@@ -37,20 +39,6 @@ noisy measurement amounts to)."""
 CREEP_SPEED = 0.05
 """[m/s] Below this a slowed command is not worth sending: the layer stops instead (and the loop replans)."""
 BODIES = ("car", "trailer")
-
-
-@dataclass(frozen=True, slots=True)
-class Stop:
-    """One stop the safety layer made."""
-
-    t: float
-    """When it began [s] (the tick its ramp was first commanded)."""
-    clearance: float
-    """The least clearance of the swept bodies that set it off [m] (widened, as checked)."""
-    travel: float
-    """How far ahead along the sweep [m] of the car's rear axle that least clearance lies."""
-    reason: str
-    """What the sweep ran into, in words."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -99,6 +87,11 @@ class SafetyLayer:
         """Every stop so far, in order."""
 
     @property
+    def vehicle(self) -> VehicleParams:
+        """The rig as the layer believes it."""
+        return self._vehicle
+
+    @property
     def max_replans(self) -> int:
         """How many times a run may replan after a stop (``safety.max_replans``)."""
         return self._cfg.max_replans
@@ -145,7 +138,7 @@ class SafetyLayer:
         travel = np.concatenate([s for _, s in paths])
         sigma = cfg.length_uncertainty if length_uncertainty is None else length_uncertainty
         bodies = widened(self._vehicle, sigma, float(np.abs(swept[:, 2] - swept[:, 3]).max()))
-        clear = self._checker.polygon_clearance(body_polygons(swept, bodies))  # [M, 2]
+        clear = self._checker.polygon_clearance(body_polygons(swept, bodies)) - self.noise_margins  # [M, 2]
         worst = clear.min(axis=1)
         least = float(worst.min())
         if least >= cfg.stop_clearance:
@@ -179,6 +172,20 @@ class SafetyLayer:
         self.stops.append(stop)
         self._ramp = np.array([float(last[0]), float(u[1])])
         return Verdict(self.ramp(), least, stop)
+
+    @property
+    def noise_margins(self) -> np.ndarray:
+        """``[2]`` how far the car's and the trailer's corners may be from where the pose puts them [m]:
+        ``noise_sigmas`` standard deviations of the pose, through each body's lever arms (the car's corners about
+        its rear axle; the trailer's through the hitch offset and then about the hitch)."""
+        cfg, p = self._cfg, self._vehicle
+        if cfg.noise_sigmas <= 0.0:
+            return np.zeros(2)
+        sp, s1, s2 = float(np.hypot(*self._pose_filter.pose_std[:2]) / math.sqrt(2.0)), *self._pose_filter.pose_std[2:]
+        car = math.hypot(max(p.wheelbase + p.front_overhang, p.rear_overhang), 0.5 * p.width)
+        trailer = math.hypot(max(p.trailer_front, p.trailer_wheelbase + p.trailer_rear), 0.5 * p.trailer_width)
+        return cfg.noise_sigmas * np.array([math.hypot(sp, s1 * car),
+                                            math.sqrt(sp * sp + (s1 * p.hitch_offset) ** 2 + (s2 * trailer) ** 2)])
 
     def _nearest(self, x: np.ndarray, least: float) -> str:
         """What the bodies at ``x[4]`` are nearest to: 'the map edge' or ``map.obstacles[i]``."""

@@ -4,7 +4,9 @@ A trailer corner 4 m behind the car's axle moves about 1.7 cm (one sigma) with t
 (1 cm on positions, 0.2 deg on the yaws): as much as the margins the layer guards. Averaging the last M
 measurements divides that by sqrt(M); carrying each one forward through the commands applied since keeps the
 average where the rig is now, not where it was M ticks ago. What the carrying gets wrong (a speed scale error, a
-steering bias) grows with the age of a measurement, so M stays small: 5 ticks (0.5 s) by default.
+steering bias) grows with the age of a measurement, so M stays small: 5 ticks (0.5 s) by default. The spread of
+the M measurements about their mean tells how noisy they are, so the layer knows how far to widen the bodies
+without being told the sensors' noise (:attr:`CarriedMean.pose_std`).
 """
 
 from __future__ import annotations
@@ -16,6 +18,10 @@ from stack.core.rig import hold
 from stack.core.vehicle import VehicleParams
 
 
+NOISE_TICKS = 50
+"""Ticks (5 s at the default period) over which the measurements' spread is averaged into :attr:`CarriedMean.pose_std`."""
+
+
 class CarriedMean:
     """The mean of the last ``ticks`` measurements, each carried forward through the commands applied since."""
 
@@ -25,11 +31,15 @@ class CarriedMean:
         self._ticks = ticks
         self._carried = np.zeros((0, 4))
         self._steer: float | None = None
+        self._var: np.ndarray | None = None
 
-    def reset(self) -> None:
-        """Forget every measurement (the next one stands alone)."""
-        self._carried = np.zeros((0, 4))
-        self._steer = None
+    @property
+    def pose_std(self) -> np.ndarray:
+        """``[4]`` the standard deviation of the pose's components, as the spread of the measurements it averages
+        shows it (each measurement's over the root of their count; zeros until there are two)."""
+        if self._var is None:
+            return np.zeros(4)
+        return np.sqrt(self._var / max(len(self._carried), 1))
 
     def update(self, measured: np.ndarray, u_prev: np.ndarray | None) -> np.ndarray:
         """The pose now ``[4]``, given this tick's ``measured`` state and the command ``u_prev`` applied over the last
@@ -50,4 +60,10 @@ class CarriedMean:
         ref = self._carried[-1]
         offsets = self._carried - ref
         offsets[:, 2:] = wrap_angle(offsets[:, 2:])
-        return ref + offsets.mean(axis=0)
+        mean = offsets.mean(axis=0)
+        if len(self._carried) > 1:
+            # The spread of the carried measurements about their mean: the sensors' noise and what the carrying
+            # gets wrong, averaged over about NOISE_TICKS ticks.
+            var = ((offsets - mean) ** 2).sum(axis=0) / (len(self._carried) - 1)
+            self._var = var if self._var is None else self._var + (var - self._var) / NOISE_TICKS
+        return ref + mean

@@ -18,12 +18,14 @@ from mcap.reader import make_reader
 from zstandard import ZstdError
 
 from stack.core.config import Goal, GoalTolerance
-from stack.core.records import RunResult
+from stack.core.records import RunResult, Stop
 from stack.core.vehicle import VehicleParams
 from stack.sinks.mcap_sink import SCHEMA_PREFIX
 
 PLAN_TOPIC = "/plan/states"
 """Where the writer logs the plan's arrays (one message)."""
+SAFETY = "safety"
+"""``/<run>/safety``: where the writer logs each stop of the safety layer (one message per stop)."""
 REPLAN = "replan"
 """``/<run>/replan``: where the writer logs each plan a run adopted mid-run (one message per replan)."""
 UNFINISHED = "interrupted"
@@ -158,7 +160,12 @@ def _run(label: str, messages: dict[str, list[dict]], end: dict | None, path: Pa
                        else np.full(n, np.inf),
                        yielding=col(solver, "yielding", bool) if solver and "yielding" in solver[0]
                        else np.zeros(n, dtype=bool),
-                       replan_times=np.array([p.t[0] for p in replans if len(p.t)], dtype=float))
+                       replan_times=np.array([p.t[0] for p in replans if len(p.t)], dtype=float),
+                       stops=tuple(Stop(_num(m["t"]), _num(m["clearance"]), _num(m["travel"]), m["reason"])
+                                   for m in messages.get(f"/{label}/{SAFETY}", [])),
+                       stopped_reason=(end or {}).get("stopped_reason", ""),
+                       safety_clearance=col(errors, "safety_clearance") if errors and "safety_clearance" in errors[0]
+                       else np.full(n, np.inf))
     recorded = json.loads(end["metrics_json"]) if end and "metrics_json" in end else None
     return LoggedRun(result=result, x_reference=states(ref), finished=end is not None, recorded_metrics=recorded,
                      replans=replans)
@@ -193,7 +200,7 @@ def _read(path: Path, validate_crcs: bool) -> LoggedSession:
         scenario = meta["scenario"]
         labels = tuple(json.loads(scenario["runs"]))
         topics = [f"/{label}/{name}" for label in labels for name in ("state", "input", "reference", "errors",
-                                                                       "solver", REPLAN)] + [PLAN_TOPIC]
+                                                                       "solver", REPLAN, SAFETY)] + [PLAN_TOPIC]
         messages: dict[str, list[dict]] = {}
         for schema, channel, message in reader.iter_messages(topics=topics, log_time_order=False):
             if schema is None or not schema.name.startswith(SCHEMA_PREFIX):

@@ -37,7 +37,7 @@ content at 0, so two recordings of the same run are identical)::
 
 Metadata records: ``scenario`` (name, seed, runs, resolved YAML), ``goal`` and ``vehicle`` (JSON of the
 dataclasses, so the log alone suffices to recompute goal errors), ``run/<run>`` when a run ends (outcome, ticks,
-the loop's metrics for it) and ``metrics`` on close (the final metrics.json content).
+why a stopped_safe run could not go on, the loop's metrics for it) and ``metrics`` on close (the final metrics.json content).
 """
 
 from __future__ import annotations
@@ -76,8 +76,10 @@ CUSTOM_SCHEMAS = (
      _TICK + (("x_r", "num"), ("y_r", "num"), ("psi1", "num"), ("psi2", "num"), ("trailer_x", "num"),
               ("trailer_y", "num"))),
     ("Errors", "Signed trailer cross-track error [m], trailer yaw error [rad], exact footprint clearance [m], exact "
-               "distance to the nearest moving obstacle [m] (null without any).",
-     _TICK + (("e_ct", "num"), ("e_yaw", "num"), ("clearance", "num"), ("moving_clearance", "num"))),
+               "distance to the nearest moving obstacle [m] (null without any), the least clearance the safety "
+               "layer's sweep found [m] (null where it did not check).",
+     _TICK + (("e_ct", "num"), ("e_yaw", "num"), ("clearance", "num"), ("moving_clearance", "num"),
+              ("safety_clearance", "num"))),
     ("Solver", "Controller diagnostics; predicted and reference are [N + 1][4] state rows, empty without a horizon; "
                "yielding: the reference waited for a moving obstacle.",
      _TICK + (("solve_ms", "num"), ("iterations", "int"), ("status", "str"), ("failed", "bool"),
@@ -335,7 +337,7 @@ class McapSink:
             "trailer_x": _f(tr_ref[0]), "trailer_y": _f(tr_ref[1])}, run)
         self._publish(f"/{run}/errors", SCHEMA_PREFIX + "Errors", t, {
             **tick, "e_ct": _f(record.e_ct), "e_yaw": _f(record.e_yaw), "clearance": _f(record.clearance),
-            "moving_clearance": _f(record.moving_clearance)}, run)
+            "moving_clearance": _f(record.moving_clearance), "safety_clearance": _f(record.safety_clearance)}, run)
         self._publish(f"/{run}/solver", SCHEMA_PREFIX + "Solver", t, {
             **tick, "solve_ms": _f(d.solve_ms), "iterations": int(d.iterations), "status": str(d.status),
             "failed": bool(d.failed), "bias_estimate": _f(d.bias_estimate),
@@ -368,7 +370,7 @@ class McapSink:
     def end_run(self, result: RunResult, metrics: dict) -> None:
         """Record how the run ended and the loop's metrics for it."""
         self._writer.add_metadata(f"run/{result.run}", {
-            "outcome": result.outcome, "ticks": str(len(result.t)),
+            "outcome": result.outcome, "ticks": str(len(result.t)), "stopped_reason": result.stopped_reason,
             "metrics_json": json.dumps(json_ready(metrics))})
 
     def close(self, metrics: dict) -> None:

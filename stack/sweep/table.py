@@ -35,7 +35,7 @@ def _flat(prefix: str, d: dict, out: dict) -> None:
         if isinstance(v, dict):
             _flat(f"{prefix}{k}.", v, out)
         else:
-            out[prefix + k] = v
+            out[prefix + k] = _scalar(v)  # a list (a run's safety stops) as its JSON text: one cell
 
 
 def _scalar(v):

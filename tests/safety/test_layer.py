@@ -18,7 +18,9 @@ from stack.core.vehicle import VehicleParams
 from stack.core.world import FootprintChecker, World
 from stack.loop import LoopSetup, Replanning, run
 from stack.metrics import result_metrics
+from stack.core.footprint import body_polygons
 from stack.safety import SafetyLayer
+from stack.safety.layer import widened
 from stack.safety.sweep import SPACING, speed_within, stopping_distance
 from stack.sim.disturbances import realise
 from stack.sim.plant import Plant
@@ -147,12 +149,12 @@ def test_near_the_wall_driving_away_goes_on_and_driving_along_or_towards_it_stop
 
 def test_the_trailer_is_widened_by_the_geometry_uncertainty_an_observer_reports():
     w = world()
-    gap = 0.2  # the trailer's believed rear 20 cm from the wall
+    gap = 0.15  # the trailer's believed rear 15 cm from the wall
     sure, unsure = layer(w, dataclasses.replace(CFG, length_uncertainty=0.0)), layer(w)
     for g in (sure, unsure):
         _pose(g, WALL_X + 1.0 + gap)
         g.sent(np.array([-0.3, 0.0]))
-    assert sure.check(0.0, np.array([-0.05, 0.0]), None).stop is None  # 20 cm, no doubt: may creep on
+    assert sure.check(0.0, np.array([-0.05, 0.0]), None).stop is None  # 15 cm, no doubt: may creep on
     assert unsure.check(0.0, np.array([-0.05, 0.0]), None).stop is not None  # the 10 cm prior: it may be there
     learnt = layer(w)
     _pose(learnt, WALL_X + 1.0 + gap)
@@ -167,3 +169,33 @@ def test_a_supervised_run_without_obstacles_is_never_touched():
     assert res.outcome == plain.outcome == "goal" and not res.stops and not res.stopping.any()
     np.testing.assert_array_equal(res.u_command, plain.u_command)
     assert np.isfinite(res.safety_clearance).all() and np.isinf(plain.safety_clearance).all()
+
+
+def test_a_stop_inside_the_goal_region_ends_the_run_at_the_goal_without_a_replan():
+    w, calls = world(), []
+    wide = Goal(x=-5.0, y=0.0, yaw=0.0, tolerance=GoalTolerance(position=2.0, yaw=math.radians(5.0)))
+    s = dataclasses.replace(setup(w), goal=wide)
+    res = run("closed_loop", s, _Retargeting(REF), [],
+              replanning=Replanning(ReplanConfig(), lambda x, avoid=(): calls.append(x) or "never asked", P),
+              safety=layer(w))
+    assert res.outcome == "goal" and len(res.stops) == 1 and not calls and res.stopped_reason == ""
+    assert res.t[-1] < REF.duration  # before the plan's end: the wall is short of the planned goal
+
+
+def test_noisier_measurements_widen_the_bodies_more():
+    w = world()
+    rng = np.random.default_rng(4)
+    margins = {}
+    for noise in (0.0, 0.03):
+        guard = layer(w)
+        x = state_from_trailer(WALL_X + 1.0 + 0.6, 0.0, 0.0, 0.0, P)
+        for _ in range(60):  # standing, measured again and again
+            pose = guard.observe(x + np.r_[rng.normal(0.0, noise, 2), rng.normal(0.0, noise / 5, 2)])
+            guard.sent(np.zeros(2))
+        margins[noise] = guard.noise_margins
+        clear = guard.check(0.0, np.array([-0.05, 0.0]), None).clearance
+        exact = FootprintChecker.build(w, P).polygon_clearance(
+            body_polygons(pose, widened(P, CFG.length_uncertainty, 0.0))).min()
+        assert clear == pytest.approx(exact - margins[noise].max(), abs=0.06)  # the sweep's reach, at most
+    np.testing.assert_array_equal(margins[0.0], 0.0)
+    assert margins[0.03].min() > 2 * 0.8 * 0.03 / np.sqrt(5)  # two sigmas of the averaged pose, at least

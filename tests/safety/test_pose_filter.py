@@ -45,3 +45,14 @@ def test_a_missing_measurement_leaves_the_carried_mean_and_nothing_gives_nan():
     first = f.update(np.zeros(4), None)
     carried = f.update(np.full(4, np.nan), np.array([1.0, 0.0]))
     assert carried[0] > first[0] and np.isfinite(carried).all()
+
+
+def test_the_spread_of_the_averaged_measurements_gives_the_poses_uncertainty():
+    u = np.array([-0.8, 0.0])
+    for noise in (0.01, 0.03):
+        truth, measured = _drive(600, u, noise, np.random.default_rng(2))
+        f = CarriedMean(P, 0.1, 5)
+        for k, m in enumerate(measured):
+            f.update(m, None if k == 0 else u)
+        assert 0.8 * noise / np.sqrt(5) < f.pose_std[1] < 1.2 * noise / np.sqrt(5)
+        assert f.pose_std[3] < 1e-9  # the yaws were measured exactly

@@ -270,3 +270,28 @@ def test_the_plan_says_whether_it_was_refined(mcap_path, session):
     (plan,) = messages(mcap_path, "/plan/states")
     assert plan["status"] == session.context.plan.refinement_status
     assert plan["status"].startswith("search path")
+
+
+def test_a_safety_stop_is_one_message_at_its_tick_and_the_run_reads_back_with_it(tmp_path, session, drive):
+    from stack.core.records import Stop
+
+    k, records = 7, session.records["closed_loop"]
+    stop = Stop(float(records[k].t), 0.012, 0.4, "the trailer would come 0.012 m from map.obstacles[0] within 0.40 m")
+    swept = [dataclasses.replace(r, safety_clearance=(0.5 - 0.01 * i) if i < k + 3 else float("inf"),
+                                 stop=stop if i == k else None, stopping=i >= k) for i, r in enumerate(records)]
+    result = dataclasses.replace(session.results["closed_loop"], outcome="stopped_safe", stops=(stop,),
+                                 stopped_reason="stopped at 0.7 s: ...; no plan from where it stands (no_path)",
+                                 safety_clearance=np.array([r.safety_clearance for r in swept]),
+                                 stopping=np.array([r.stopping for r in swept]))
+    stopped = dataclasses.replace(session, records={**session.records, "closed_loop": swept},
+                                  results={**session.results, "closed_loop": result})
+    path = tmp_path / "recording.mcap"
+    drive([McapSink(path)], stopped)
+    (doc,) = messages(path, "/closed_loop/safety")
+    assert doc["k"] == k and doc["t"] == stop.t and doc["reason"] == stop.reason and doc["clearance"] == 0.012
+    assert not messages(path, "/open_loop/safety")
+    logged = {r.result.run: r.result for r in read_session(path).runs}
+    assert logged["closed_loop"].stops == (stop,) and logged["closed_loop"].stopped_reason == result.stopped_reason
+    np.testing.assert_array_equal(np.nan_to_num(logged["closed_loop"].safety_clearance, nan=np.inf),
+                                  result.safety_clearance)
+    assert logged["open_loop"].stops == ()
