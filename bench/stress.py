@@ -28,12 +28,13 @@ from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from provenance import command, git_commit, load_average
 from stack.scenario import load, parse, to_dict
 from stack.sweep.execute import Task, run_all
 from stack.sweep.executors import dask_local, process_pool
-from stack.sweep.expand import Run, expand, run_key
+from stack.sweep.expand import Run, expand, run_key, set_path
 from stack.sweep.report import Rate
 from stack.sweep.spec import load_sweep
 from walled_bays import bay, kerbside
@@ -77,11 +78,16 @@ def shipped(starts: int) -> list[tuple[str, dict]]:
     return out
 
 
-def tasks(layouts: list[tuple[str, dict]], levels: list[float], seeds: int) -> list[tuple[dict, Task]]:
-    """(what the run is, its task) for every layout, level and seed; at 1x also without the safety layer."""
+def tasks(layouts: list[tuple[str, dict]], levels: list[float], seeds: int,
+          settings: tuple[tuple[str, object], ...] = ()) -> list[tuple[dict, Task]]:
+    """(what the run is, its task) for every layout, level and seed, with the scenario keys ``settings`` set (key
+    path, value); at 1x also without the safety layer."""
     out = []
     for layout, (cls, data) in enumerate(layouts):
-        sc = parse(data, f"{cls} layout {layout}")
+        resolved = to_dict(parse(data, f"{cls} layout {layout}"))
+        for path, value in settings:
+            set_path(resolved, path, value)
+        sc = parse(resolved, f"{cls} layout {layout} with {dict(settings)}")
         for level in levels:
             for safety in ((True, False) if level == 1.0 else (True,)):
                 d = to_dict(dataclasses.replace(sc, disturbances=sc.disturbances.scaled(level),
@@ -171,6 +177,8 @@ def main() -> int:
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--starts", type=int, default=3, help="starts per shipped start grid")
     ap.add_argument("--classes", nargs="+", help="only these classes")
+    ap.add_argument("--set", nargs="+", default=[], metavar="KEY=VALUE",
+                    help="scenario keys to set in every run, e.g. safety.length_uncertainty=0.25 (YAML values)")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--dask-local", action="store_true", help="run on a Dask LocalCluster instead of a process pool")
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "stress")
@@ -178,7 +186,8 @@ def main() -> int:
     layouts = unshipped() if args.layouts == "unshipped" else shipped(args.starts)
     if args.classes:
         layouts = [(c, d) for c, d in layouts if c in args.classes]
-    todo = tasks(layouts, args.levels, args.seeds)
+    settings = tuple((k, yaml.safe_load(v)) for k, v in (item.split("=", 1) for item in args.set))
+    todo = tasks(layouts, args.levels, args.seeds, settings)
     metas = {t.run.index: meta for meta, t in todo}
     args.out.mkdir(parents=True, exist_ok=True)
     rows: list[dict] = []
@@ -199,7 +208,7 @@ def main() -> int:
             run_all([t for _, t in todo], pool.executor, pool.slots, keep)
         executor = pool.description
     summary = summarise(rows)
-    meta = {"when": time.strftime("%Y-%m-%d %H:%M"), "commit": git_commit(), "command": command(),
+    meta = {"when": time.strftime("%Y-%m-%d %H:%M"), "commit": git_commit(), "command": command(), "settings": args.set,
             "executor": executor, "load_before": load_before, "load_after": load_average(),
             "wall_s": time.perf_counter() - t0}
     (args.out / "stress.json").write_text(json.dumps({"meta": meta, "summary": summary}, indent=1) + "\n")

@@ -19,8 +19,9 @@ from stack.core.plan import Plan
 from stack.core.records import Controller, Diagnostics, Retargetable, RunResult, Sink, StepRecord
 from stack.core.kinematics import trailer_axle
 from stack.core.reference import Reference, next_leg, tracking_errors
-from stack.sim.disturbances import Realisation
+from stack.core.vehicle import VehicleParams
 from stack.safety import SafetyLayer
+from stack.sim.disturbances import Realisation
 from stack.sim.plant import Plant, PlantState, TickInput
 
 
@@ -173,6 +174,25 @@ def _end(setup: LoopSetup, reference: Reference, state: PlantState, clearance: f
     return None
 
 
+def _after_stop(safety: SafetyLayer, replans: _ReplanState, t: float, measured: np.ndarray, x_true: np.ndarray,
+                goal: Goal, rig: VehicleParams) -> tuple[Plan | None, str | None, str]:
+    """What follows a safety stop once the rig stands: ``(plan, None, '')`` to drive on, or ``(None, outcome,
+    why)`` to end the run."""
+    last = safety.stops[-1]
+    if bool(in_goal(measured, goal, safety.vehicle)):
+        # Stopped inside the goal region as measured: the manoeuvre is over, whatever the plan had left. The
+        # referee (the true state of the ``rig``) says whether it truly is.
+        if bool(in_goal(x_true, goal, rig)):
+            return None, "goal", ""
+        return None, "stopped_safe", f"stopped at {last.t:.1f} s inside the goal region as measured, where the " \
+                                     "true trailer is not"
+    after = replans.after_stop(t, measured, safety.max_replans)
+    if isinstance(after, Plan):
+        safety.resume()
+        return after, None, ""
+    return None, "stopped_safe", f"stopped at {last.t:.1f} s: {last.reason}; {after}"
+
+
 def _retarget(controller: Controller, plan: Plan, t: float, believed) -> Reference:
     """The new plan as the controller's reference from time ``t``."""
     reference = Reference.of_plan(plan, believed, t0=t)
@@ -213,20 +233,8 @@ def run(label: str, setup: LoopSetup, controller: Controller, sinks: Iterable[Si
             new_plan, ending, verdict = None, None, None
             if safety is not None:
                 safety.observe(measured)
-            if safety is not None and safety.standing and bool(in_goal(measured, setup.goal, safety.vehicle)):
-                # Stopped inside the goal region (as measured): the manoeuvre is over, whatever the plan had left.
-                # The referee (the true state, below) says whether it truly is.
-                ending = "goal" if bool(in_goal(state.x, setup.goal, p)) else "stopped_safe"
-                stopped_reason = "" if ending == "goal" else f"stopped at {safety.stops[-1].t:.1f} s inside the " \
-                    "goal region as measured, where the true trailer is not"
-            elif safety is not None and safety.standing:
-                after = replans.after_stop(t, measured, safety.max_replans)
-                if isinstance(after, Plan):
-                    new_plan = after
-                    safety.resume()
-                else:
-                    ending, stopped_reason = "stopped_safe", f"stopped at {safety.stops[-1].t:.1f} s: " \
-                        f"{safety.stops[-1].reason}; {after}"
+            if safety is not None and safety.standing:
+                new_plan, ending, stopped_reason = _after_stop(safety, replans, t, measured, state.x, setup.goal, p)
             elif safety is None or not safety.stopping:
                 why = replans.due(t, reference, leg, measured, last_diag, dt)
                 avoid = tuple(o.polygon_at(t) for o in plant.moving) if why == "moving" else ()

@@ -36,6 +36,8 @@ APPROACH_TOLERANCE = 0.005
 """[m] Below the stop clearance a sweep is let go only when it leads away: it never comes this much closer than
 the rig is now, and each of its paths ends this much further off (less is what a prediction's own wiggle from a
 noisy measurement amounts to)."""
+LEAVE_LOOK = 0.3
+"""[m] Inside the stop clearance, how far ahead the tracker's intent must open up for the rig to drive on."""
 CREEP_SPEED = 0.05
 """[m/s] Below this a slowed command is not worth sending: the layer stops instead (and the loop replans)."""
 BODIES = ("car", "trailer")
@@ -131,14 +133,15 @@ class SafetyLayer:
             return Verdict(self.sent(u), np.inf)
         distance = stopping_distance(float(u[0]), self._period, cfg.deceleration) + cfg.reach
         paths = [held(x, u, distance, self._vehicle)]
-        if predicted is not None and np.all(np.isfinite(predicted)):
-            # The prediction starts from the raw measurement: moved to start from the averaged pose.
-            paths.append(along(predicted - predicted[0] + x, distance))
+        # The prediction starts from the raw measurement: moved to start from the averaged pose.
+        intent = predicted - predicted[0] + x if predicted is not None and np.all(np.isfinite(predicted)) else None
+        if intent is not None:
+            paths.append(along(intent, distance))
         swept = np.concatenate([states for states, _ in paths])
         travel = np.concatenate([s for _, s in paths])
         sigma = cfg.length_uncertainty if length_uncertainty is None else length_uncertainty
         bodies = widened(self._vehicle, sigma, float(np.abs(swept[:, 2] - swept[:, 3]).max()))
-        clear = self._checker.polygon_clearance(body_polygons(swept, bodies)) - self.noise_margins  # [M, 2]
+        clear = self._clearance(swept, bodies)  # [M, 2]
         worst = clear.min(axis=1)
         least = float(worst.min())
         if least >= cfg.stop_clearance:
@@ -146,10 +149,13 @@ class SafetyLayer:
         now = float(worst[0])
         starts = np.cumsum([0] + [len(s) for _, s in paths])
         if now < cfg.stop_clearance:
-            # Inside the stop clearance already: only a command that leads away goes on.
-            opening = all(worst[a:b].min() >= now - APPROACH_TOLERANCE and worst[b - 1] >= now + APPROACH_TOLERANCE
-                          for a, b in zip(starts[:-1], starts[1:]))
-            if opening:
+            # Inside the stop clearance already: only a command that leads away goes on. Stopping must not come
+            # closer, and where the tracker means to go (the command held, without a prediction) must open up
+            # within LEAVE_LOOK: at a creep the stopping distance is too short to tell.
+            ahead = along(intent, LEAVE_LOOK)[0] if intent is not None else held(x, u, LEAVE_LOOK, self._vehicle)[0]
+            opens = self._clearance(ahead, bodies).min(axis=1)
+            if least >= now - APPROACH_TOLERANCE and opens.min() >= now - APPROACH_TOLERANCE \
+                    and opens[-1] >= now + APPROACH_TOLERANCE:
                 return Verdict(self.sent(u), least)
             room = 0.0
         else:
@@ -173,6 +179,11 @@ class SafetyLayer:
         self._ramp = np.array([float(last[0]), float(u[1])])
         return Verdict(self.ramp(), least, stop)
 
+    def _clearance(self, states: np.ndarray, bodies: VehicleParams) -> np.ndarray:
+        """``[M, 2]`` each body's exact clearance at ``states[M, 4]`` with the ``bodies`` given, less its noise
+        margin."""
+        return self._checker.polygon_clearance(body_polygons(states, bodies)) - self.noise_margins
+
     @property
     def noise_margins(self) -> np.ndarray:
         """``[2]`` how far the car's and the trailer's corners may be from where the pose puts them [m]:
@@ -181,11 +192,13 @@ class SafetyLayer:
         cfg, p = self._cfg, self._vehicle
         if cfg.noise_sigmas <= 0.0:
             return np.zeros(2)
-        sp, s1, s2 = float(np.hypot(*self._pose_filter.pose_std[:2]) / math.sqrt(2.0)), *self._pose_filter.pose_std[2:]
-        car = math.hypot(max(p.wheelbase + p.front_overhang, p.rear_overhang), 0.5 * p.width)
-        trailer = math.hypot(max(p.trailer_front, p.trailer_wheelbase + p.trailer_rear), 0.5 * p.trailer_width)
-        return cfg.noise_sigmas * np.array([math.hypot(sp, s1 * car),
-                                            math.sqrt(sp * sp + (s1 * p.hitch_offset) ** 2 + (s2 * trailer) ** 2)])
+        std = self._pose_filter.pose_std
+        position = float(np.sqrt(0.5 * (std[0] ** 2 + std[1] ** 2)))  # along any one direction
+        car_arm = math.hypot(max(p.wheelbase + p.front_overhang, p.rear_overhang), 0.5 * p.width)
+        trailer_arm = math.hypot(p.trailer_wheelbase + p.trailer_rear, 0.5 * p.trailer_width)  # from the hitch
+        car = math.hypot(position, std[2] * car_arm)
+        trailer = math.sqrt(position ** 2 + (std[2] * p.hitch_offset) ** 2 + (std[3] * trailer_arm) ** 2)
+        return cfg.noise_sigmas * np.array([car, trailer])
 
     def _nearest(self, x: np.ndarray, least: float) -> str:
         """What the bodies at ``x[4]`` are nearest to: 'the map edge' or ``map.obstacles[i]``."""
