@@ -10,8 +10,10 @@ from stack.core.kinematics import trailer_axle
 from stack.core.records import RunContext, RunResult, StepRecord
 from stack.sinks.files import PLAN_COLUMNS
 
-RUN_COLUMNS = PLAN_COLUMNS + ("v_r_applied", "delta_f_applied", "e_ct", "e_yaw", "clearance", "solve_ms")
-"""v_r and delta_f are the commands; the applied columns what the actuators delivered."""
+RUN_COLUMNS = PLAN_COLUMNS + ("v_r_applied", "delta_f_applied", "e_ct", "e_yaw", "clearance", "solve_ms",
+                              "swept_clearance", "safety_stopping")
+"""v_r and delta_f are the commands; the applied columns what the actuators delivered; swept_clearance the safety
+layer's least clearance this tick (inf unsupervised), safety_stopping 1 where the layer commanded."""
 
 
 class CsvSink:
@@ -33,7 +35,8 @@ class CsvSink:
             self._files[r.run] = f
         xt = trailer_axle(r.x, self._vehicle)
         row = np.concatenate(([r.t], r.x, xt, r.u_command, r.u_applied,
-                              [r.e_ct, r.e_yaw, r.clearance, r.diagnostics.solve_ms]))
+                              [r.e_ct, r.e_yaw, r.clearance, r.diagnostics.solve_ms, r.safety_clearance,
+                               float(r.stopping)]))
         f.write(",".join(f"{v:.10g}" for v in row) + "\n")
         f.flush()
 

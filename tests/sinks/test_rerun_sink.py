@@ -223,3 +223,26 @@ def test_moving_obstacles_are_animated_on_sim_time_and_hold_their_last_pose(tmp_
     for t, (strip,) in zip(times, strips):
         np.testing.assert_allclose(np.asarray(strip)[:4], walker.polygon_at(t), atol=1e-5)
     del sink
+
+
+def test_a_safety_stop_is_marked_where_the_trailer_was_and_logged_with_its_reason(tmp_path, session, drive):
+    import dataclasses
+
+    from stack.core.records import Stop
+
+    k, records = 9, session.records["closed_loop"]
+    stop = Stop(float(records[k].t), 0.012, 0.4, "the trailer would come 0.012 m from map.obstacles[0] within 0.40 m")
+    stopped = dataclasses.replace(session, records={**session.records, "closed_loop": [
+        dataclasses.replace(r, stop=stop if i == k else None) for i, r in enumerate(records)]})
+    path = tmp_path / "recording.rrd"
+    sink = RerunSink(path, "synthetic-stop-test", batch_ticks=4)
+    drive([sink], stopped)
+    assert rerun_cli("rrd", "verify", str(path)).returncode == 0
+    times, positions = column(path, "/world/closed_loop/safety_stop", "Points2D:positions")
+    np.testing.assert_allclose(times, [stop.t], atol=1e-9)
+    np.testing.assert_allclose(positions[0][0], trailer_axle(records[k].x, session.context.rig), atol=1e-5)
+    _, labels = column(path, "/world/closed_loop/safety_stop", "Points2D:labels")
+    assert stop.reason in labels[0][0]
+    _, lines = column(path, "/safety/closed_loop", "TextLog:text")
+    assert lines == [[f"safety stop at {stop.t:.1f} s: {stop.reason}"]]
+    assert chunks(path, "/world/open_loop/safety_stop", False) == []
