@@ -43,6 +43,9 @@ ROOT = Path(__file__).resolve().parents[1]
 OUTCOMES = ("goal", "stopped_safe", "collision", "missed")
 """The campaign's outcomes: 'missed' is every other end (the time limit, a jackknife, a tracker that gave up, no
 plan)."""
+START_IN_CONTACT = "start_in_contact"
+"""A run whose disturbed start (the initial offsets scaled with the level) already touches something: no
+controller's doing, so it is left out of the rates and counted apart."""
 MOVING = ("aisle_crossing", "passing_car")
 """Shipped scenarios with moving obstacles: run from their own start."""
 
@@ -104,6 +107,8 @@ def outcome(metrics: dict | None) -> str:
     if not metrics or not metrics.get("plan", {}).get("found"):
         return "missed"
     cl = metrics["runs"]["closed_loop"]
+    if cl.get("collision") and cl.get("duration_s", 1.0) == 0.0:
+        return START_IN_CONTACT
     if cl.get("collision"):
         return "collision"
     if cl["outcome"] == "stopped_safe":
@@ -121,14 +126,15 @@ def summarise(rows: list[dict]) -> dict:
             groups[("all", r["level"])].append(r)
     unsupervised = {(r["layout"], r["seed"]): r for r in rows if not r["safety"]}
     out = {}
-    for (cls, level), rs in sorted(groups.items(), key=lambda kv: (kv[0][0] == "all", kv[0])):
+    for (cls, level), every in sorted(groups.items(), key=lambda kv: (kv[0][0] == "all", kv[0])):
+        rs = [r for r in every if r["outcome"] != START_IN_CONTACT]
         n = len(rs)
         clear = np.array([r["min_clearance_m"] for r in rs if r["min_clearance_m"] is not None])
         entry = {"runs": n, **{o: sum(r["outcome"] == o for r in rs) for o in OUTCOMES},
                  # The p99 of the worst cases: the clearance 99 % of runs keep at least (the 1st percentile).
                  "min_clearance_p01_m": float(np.percentile(clear, 1)) if clear.size else None,
                  "min_clearance_min_m": float(clear.min()) if clear.size else None,
-                 "stops": sum(r["stops"] for r in rs)}
+                 "stops": sum(r["stops"] for r in rs), "start_in_contact": len(every) - n}
         if level == 1.0:
             twins = [(r, unsupervised.get((r["layout"], r["seed"]))) for r in rs]
             clean = [(r, u) for r, u in twins if u is not None and u["outcome"] == "goal"]
@@ -147,6 +153,7 @@ def row(meta: dict, record: dict) -> dict:
             "loop_outcome": cl.get("outcome"), "min_clearance_m": cl.get("min_clearance_m"),
             "stops": int(cl.get("safety_stops") or 0), "stopped_reason": cl.get("stopped_reason"),
             "hit": cl.get("hit"), "final_position_error_m": cl.get("final_position_error_m"),
+            "duration_s": cl.get("duration_s"),
             "wall_s": record.get("wall_s")}
 
 
@@ -159,14 +166,17 @@ def markdown(summary: dict, meta: dict) -> str:
              "the closed loop, each with its 95 % Wilson interval: goal (reached, no contact), stopped_safe (the "
              "safety layer stopped it before contact and no plan went on), collision (the plant's verdict: any "
              "contact), missed (time limit, jackknife, controller failure, no plan). Min clearance: the true "
-             "bodies' least exact clearance in a run; p01 is the value 99 % of runs keep at least.", "",
+             "bodies' least exact clearance in a run; p01 is the value 99 % of runs keep at least. A false stop is "
+             "a stop in a 1x run that reached the goal cleanly without the safety layer. Runs whose disturbed start "
+             "already touches something (the scaled initial offset) are left out and counted apart.", "",
              "| class x level | runs | goal | stopped_safe | collision | missed | min clearance p01 / min [m] | "
-             "stops | false stops at 1x |", "|" + "---|" * 9]
+             "stops | false stops at 1x | start in contact |", "|" + "---|" * 10]
     for key, e in summary.items():
         cells = [Rate(e[o], e["runs"]).text() for o in OUTCOMES]
         p01 = "-" if e["min_clearance_p01_m"] is None else f"{e['min_clearance_p01_m']:.3f} / {e['min_clearance_min_m']:.3f}"
         false = f"{e['false_stops']} of {e['clean_without_safety']} clean" if "false_stops" in e else "-"
-        lines.append(f"| {key} | {e['runs']} | " + " | ".join(cells) + f" | {p01} | {e['stops']} | {false} |")
+        lines.append(f"| {key} | {e['runs']} | " + " | ".join(cells) + f" | {p01} | {e['stops']} | {false} | "
+                     f"{e['start_in_contact']} |")
     return "\n".join(lines) + "\n"
 
 

@@ -25,17 +25,22 @@ import numpy as np
 
 from stack.core.config import SafetyConfig
 from stack.core.footprint import body_polygons
+from stack.core.footprint_kernels import polygons_clearance
 from stack.core.moving import touched
 from stack.core.records import Stop
 from stack.core.vehicle import VehicleParams
 from stack.core.world import FootprintChecker, bounds_clearance
 from stack.safety.pose_filter import CarriedMean
+from stack.safety.rollouts import HeldPath
 from stack.safety.sweep import along, held, speed_within, stopping_distance
 
 APPROACH_TOLERANCE = 0.005
 """[m] Below the stop clearance a sweep is let go only when it leads away: it never comes this much closer than
 the rig is now, and each of its paths ends this much further off (less is what a prediction's own wiggle from a
 noisy measurement amounts to)."""
+NEAR = 1.0
+"""[m] Obstacles further than this from where the swept bodies are do not enter the check; clearances are capped
+here (far above any stop clearance)."""
 LEAVE_LOOK = 0.3
 """[m] Inside the stop clearance, how far ahead the tracker's intent must open up for the rig to drive on."""
 CREEP_SPEED = 0.05
@@ -50,7 +55,8 @@ class Verdict:
     u: np.ndarray
     """``[2]`` the command to send: the proposed one, or a step of the stop's ramp."""
     clearance: float
-    """The least clearance of the swept bodies [m] (inf when there was nothing to check)."""
+    """The least clearance of the swept bodies [m]; a lower bound of it where the rig was too far from the map for
+    the sweep to matter (inf when there was nothing to check)."""
     stop: Stop | None = None
     """The stop this tick began, None when it began none."""
     limited: bool = False
@@ -72,6 +78,21 @@ def widened(p: VehicleParams, sigma: float, hitch: float) -> VehicleParams:
                                trailer_width=p.trailer_width + 2.0 * across)
 
 
+def point_speed(p: VehicleParams) -> float:
+    """How fast any point of either body moves at most, per unit speed of the car's rear axle.
+
+    A car point ``r`` from the rear axle moves at most ``1 + r k`` times as fast, ``k`` the sharpest curvature
+    the steering allows. The hitch point moves at most ``1 + |L_H| k`` times as fast, the trailer turns about it
+    at most that speed over ``L_T``, so a trailer point ``r`` from the hitch moves at most ``(1 + |L_H| k)
+    (1 + r / L_T)`` times as fast.
+    """
+    k = math.tan(p.max_steer) / p.wheelbase
+    car = 1.0 + k * math.hypot(max(p.wheelbase + p.front_overhang, p.rear_overhang), 0.5 * p.width)
+    arm = math.hypot(max(abs(p.trailer_wheelbase - p.trailer_front), p.trailer_wheelbase + p.trailer_rear),
+                     0.5 * p.trailer_width)
+    return max(car, (1.0 + abs(p.hitch_offset) * k) * (1.0 + arm / p.trailer_wheelbase))
+
+
 class SafetyLayer:
     """The supervisor of one run; see the module docstring. Its state is the stop in progress, if any."""
 
@@ -82,6 +103,11 @@ class SafetyLayer:
         self._checker = checker
         self._period = period
         self._pose_filter = CarriedMean(vehicle, period, cfg.filter_ticks)
+        self._held = HeldPath(vehicle)
+        self._point_speed = point_speed(vehicle)
+        self._widest_for: tuple[float, VehicleParams] | None = None
+        self._widened: dict[tuple[float, int], VehicleParams] = {}
+        self._margins = np.zeros(2)
         self._pose = np.full(4, np.nan)
         self._sent: np.ndarray | None = None
         self._ramp: np.ndarray | None = None
@@ -111,6 +137,7 @@ class SafetyLayer:
     def observe(self, measured: np.ndarray) -> np.ndarray:
         """Fold in this tick's measurement; the pose the checks use now ``[4]``."""
         self._pose = self._pose_filter.update(measured, self._sent)
+        self._margins = self._noise_margins()
         return self._pose
 
     def ramp(self) -> np.ndarray:
@@ -132,15 +159,21 @@ class SafetyLayer:
         if not np.all(np.isfinite(x)):
             return Verdict(self.sent(u), np.inf)
         distance = stopping_distance(float(u[0]), self._period, cfg.deceleration) + cfg.reach
-        paths = [held(x, u, distance, self._vehicle)]
+        sigma = cfg.length_uncertainty if length_uncertainty is None else length_uncertainty
+        # Most ticks the rig is further from everything than any of its points can move over the sweep: one
+        # clearance then settles it.
+        now_clear = self._checker.polygon_clearance(body_polygons(x, self._widest(sigma))) - self._margins
+        bound = float(now_clear.min()) - self._point_speed * distance
+        if bound >= cfg.stop_clearance:
+            return Verdict(self.sent(u), bound)
+        paths = [held(self._held, x, u, distance)]
         # The prediction starts from the raw measurement: moved to start from the averaged pose.
         intent = predicted - predicted[0] + x if predicted is not None and np.all(np.isfinite(predicted)) else None
         if intent is not None:
             paths.append(along(intent, distance))
         swept = np.concatenate([states for states, _ in paths])
         travel = np.concatenate([s for _, s in paths])
-        sigma = cfg.length_uncertainty if length_uncertainty is None else length_uncertainty
-        bodies = widened(self._vehicle, sigma, float(np.abs(swept[:, 2] - swept[:, 3]).max()))
+        bodies = self._widened_for(sigma, float(np.abs(swept[:, 2] - swept[:, 3]).max()))
         clear = self._clearance(swept, bodies)  # [M, 2]
         worst = clear.min(axis=1)
         least = float(worst.min())
@@ -152,7 +185,7 @@ class SafetyLayer:
             # Inside the stop clearance already: only a command that leads away goes on. Stopping must not come
             # closer, and where the tracker means to go (the command held, without a prediction) must open up
             # within LEAVE_LOOK: at a creep the stopping distance is too short to tell.
-            ahead = along(intent, LEAVE_LOOK)[0] if intent is not None else held(x, u, LEAVE_LOOK, self._vehicle)[0]
+            ahead = along(intent, LEAVE_LOOK)[0] if intent is not None else held(self._held, x, u, LEAVE_LOOK)[0]
             opens = self._clearance(ahead, bodies).min(axis=1)
             if least >= now - APPROACH_TOLERANCE and opens.min() >= now - APPROACH_TOLERANCE \
                     and opens[-1] >= now + APPROACH_TOLERANCE:
@@ -179,13 +212,45 @@ class SafetyLayer:
         self._ramp = np.array([float(last[0]), float(u[1])])
         return Verdict(self.ramp(), least, stop)
 
+    def _widened_for(self, sigma: float, hitch: float) -> VehicleParams:
+        """:func:`widened` at the hitch rounded up to the next degree, kept for the next ticks."""
+        key = (sigma, min(int(math.ceil(math.degrees(hitch))), 90))
+        if key not in self._widened:
+            if len(self._widened) > 256:  # a new uncertainty each tick (an observer's) would grow it without end
+                self._widened.clear()
+            self._widened[key] = widened(self._vehicle, sigma, math.radians(key[1]))
+        return self._widened[key]
+
+    def _widest(self, sigma: float) -> VehicleParams:
+        """The bodies :func:`widened` for ``sigma`` at the largest hitch the rig may have (kept for the next tick)."""
+        if self._widest_for is None or self._widest_for[0] != sigma:
+            self._widest_for = (sigma, widened(self._vehicle, sigma, self._vehicle.max_hitch))
+        return self._widest_for[1]
+
     def _clearance(self, states: np.ndarray, bodies: VehicleParams) -> np.ndarray:
         """``[M, 2]`` each body's exact clearance at ``states[M, 4]`` with the ``bodies`` given, less its noise
-        margin."""
-        return self._checker.polygon_clearance(body_polygons(states, bodies)) - self.noise_margins
+        margin.
+
+        Only the obstacles whose bounding circles come within :data:`NEAR` of the outlines' bounding box enter:
+        a farther one cannot be nearest where it matters (what is further off than that passes anyway), and a
+        map of many (an image's blocked pixels) would otherwise cost each tick as much as all of them.
+        """
+        c = self._checker
+        polys = np.ascontiguousarray(body_polygons(states, bodies).reshape(-1, 4, 2))
+        lo, hi = polys.reshape(-1, 2).min(axis=0), polys.reshape(-1, 2).max(axis=0)
+        centre, radius = 0.5 * (lo + hi), 0.5 * float(np.hypot(*(hi - lo)))
+        near = np.linalg.norm(c.centres - centre, axis=1) - c.radii <= radius + NEAR if len(c.radii) else \
+            np.zeros(0, dtype=bool)
+        clear = polygons_clearance(polys, np.asarray(c.world.bounds, dtype=float), c.padded[near], c.counts[near])
+        return np.minimum(clear.reshape(len(states), 2), NEAR) - self._margins
 
     @property
     def noise_margins(self) -> np.ndarray:
+        """``[2]`` how far the car's and the trailer's corners may be from where this tick's pose puts them [m]
+        (:meth:`_noise_margins`)."""
+        return self._margins
+
+    def _noise_margins(self) -> np.ndarray:
         """``[2]`` how far the car's and the trailer's corners may be from where the pose puts them [m]:
         ``noise_sigmas`` standard deviations of the pose, through each body's lever arms (the car's corners about
         its rear axle; the trailer's through the hitch offset and then about the hitch)."""

@@ -14,8 +14,8 @@ from __future__ import annotations
 import numpy as np
 
 from stack.core.angles import wrap_angle
-from stack.core.rig import hold
 from stack.core.vehicle import VehicleParams
+from stack.safety.rollouts import Carry
 
 
 NOISE_TICKS = 50
@@ -26,7 +26,7 @@ class CarriedMean:
     """The mean of the last ``ticks`` measurements, each carried forward through the commands applied since."""
 
     def __init__(self, vehicle: VehicleParams, period: float, ticks: int) -> None:
-        self._vehicle = vehicle
+        self._carry = Carry(vehicle, ticks)
         self._period = period
         self._ticks = ticks
         self._carried = np.zeros((0, 4))
@@ -48,7 +48,7 @@ class CarriedMean:
         if u_prev is not None and len(self._carried):
             # The actuator ramps from where it was to the command over a period: on average half way.
             steer = float(u_prev[1]) if self._steer is None else 0.5 * (self._steer + float(u_prev[1]))
-            self._carried = hold(self._carried, np.array([float(u_prev[0]), steer]), self._period, self._vehicle)
+            self._carried = self._carry(self._carried, float(u_prev[0]), steer, self._period)
         if u_prev is not None:
             self._steer = float(u_prev[1])
         y = np.asarray(measured, dtype=float)

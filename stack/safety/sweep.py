@@ -13,8 +13,7 @@ import math
 import numpy as np
 
 from stack.core.angles import wrap_angle
-from stack.core.rig import hold_rollout
-from stack.core.vehicle import VehicleParams
+from stack.safety.rollouts import HeldPath
 
 SPACING = 0.05
 """[m] The sweep's samples are at most this far apart along the car's rear axle: a body turns too little between
@@ -31,30 +30,35 @@ def stopping_distance(speed: float, period: float, deceleration: float) -> float
 def along(states: np.ndarray, distance: float) -> tuple[np.ndarray, np.ndarray]:
     """``states[N, 4]`` (a path from its first state) cut at ``distance`` of rear-axle travel and resampled at most
     :data:`SPACING` apart: ``(states[M, 4], travel[M])``, the first state included."""
-    steps = np.linalg.norm(np.diff(states[:, :2], axis=0), axis=1)
-    s = np.concatenate(([0.0], np.cumsum(steps)))
-    end = min(distance, float(s[-1]))
+    d = np.diff(states[:, :2], axis=0)
+    s = np.concatenate(([0.0], np.cumsum(np.hypot(d[:, 0], d[:, 1]))))
+    # Only as far as the cut (a tracker's prediction runs seconds beyond it).
+    last = min(int(np.searchsorted(s, distance)) + 1, len(states))
+    s, part = s[:last], states[:last].copy()
     # Yaws unwrapped first, so that interpolating across +-pi does not swing through zero.
-    unwrapped = states.copy()
-    unwrapped[:, 2:] = states[0, 2:] + np.cumsum(np.vstack((np.zeros((1, 2)),
-                                                            wrap_angle(np.diff(states[:, 2:], axis=0)))), axis=0)
+    part[1:, 2:] = part[0, 2:] + np.cumsum(wrap_angle(np.diff(part[:, 2:], axis=0)), axis=0)
+    end = min(distance, float(s[-1]))
     if end <= 0.0:
-        return unwrapped[:1], np.zeros(1)
-    at = np.linspace(0.0, end, max(int(math.ceil(end / SPACING)), 1) + 1)
-    keep = np.concatenate(([True], steps > 0.0))  # interp needs increasing abscissae
-    return np.stack([np.interp(at, s[keep], unwrapped[keep, i]) for i in range(4)], axis=1), at
+        return part[:1], np.zeros(1)
+    n = max(int(math.ceil(end / SPACING)), 1)
+    at = np.arange(n + 1) * (end / n)
+    keep = np.concatenate(([True], np.diff(s) > 0.0))  # interp needs increasing abscissae
+    return np.stack([np.interp(at, s[keep], part[keep, i]) for i in range(4)], axis=1), at
 
 
-def held(x: np.ndarray, u: np.ndarray, distance: float, p: VehicleParams) -> tuple[np.ndarray, np.ndarray]:
+def held(path: HeldPath, x: np.ndarray, u: np.ndarray, distance: float) -> tuple[np.ndarray, np.ndarray]:
     """The rig from ``x[4]`` with the command ``u = (v, steer)`` held on the wheels for ``distance`` of rear-axle
-    travel, at most :data:`SPACING` apart: ``(states[M, 4], travel[M])``, ``x`` included."""
+    travel, at most :data:`SPACING` apart (``path``: the rig's held-path rollout): ``(states[M, 4], travel[M])``,
+    ``x`` included."""
     if distance <= 0.0:
         return np.asarray(x, dtype=float)[None], np.zeros(1)
     steps = max(int(math.ceil(distance / SPACING)), 1)
     # The rear axle moves at |v|: at unit speed the sample time is the spacing, whatever the speed is.
-    direction = 1.0 if u[0] >= 0.0 else -1.0
-    states = hold_rollout(np.asarray(x, dtype=float), np.array([direction, float(u[1])]), distance / steps, steps, p)
-    return states, np.linspace(0.0, distance, steps + 1)
+    direction, ds = (1.0 if u[0] >= 0.0 else -1.0), distance / steps
+    states = [np.asarray(x, dtype=float)[None]]
+    while sum(len(s) for s in states) < steps + 1:
+        states.append(path(states[-1][-1], direction, float(u[1]), ds)[1:])
+    return np.concatenate(states)[:steps + 1], np.arange(steps + 1) * ds
 
 
 def speed_within(distance: float, period: float, deceleration: float) -> float:

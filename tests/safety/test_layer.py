@@ -20,7 +20,7 @@ from stack.loop import LoopSetup, Replanning, run
 from stack.metrics import result_metrics
 from stack.core.footprint import body_polygons
 from stack.safety import SafetyLayer
-from stack.safety.layer import widened
+from stack.safety.layer import point_speed, widened
 from stack.safety.sweep import SPACING, speed_within, stopping_distance
 from stack.sim.disturbances import realise
 from stack.sim.plant import Plant
@@ -196,6 +196,22 @@ def test_noisier_measurements_widen_the_bodies_more():
         clear = guard.check(0.0, np.array([-0.05, 0.0]), None).clearance
         exact = FootprintChecker.build(w, P).polygon_clearance(
             body_polygons(pose, widened(P, CFG.length_uncertainty, 0.0))).min()
-        assert clear == pytest.approx(exact - margins[noise].max(), abs=0.06)  # the sweep's reach, at most
+        # The sweep's least, or a lower bound of it (when nothing is within reach): never more than at the pose.
+        reach = stopping_distance(0.05, 0.1, CFG.deceleration) + CFG.reach
+        assert exact - margins[noise].max() - point_speed(P) * reach - 1e-9 <= clear <= exact - margins[noise].min()
     np.testing.assert_array_equal(margins[0.0], 0.0)
     assert margins[0.03].min() > 2 * 0.8 * 0.03 / np.sqrt(5)  # two sigmas of the averaged pose, at least
+
+
+def test_no_point_of_either_body_moves_faster_than_the_point_speed_bound():
+    from stack.core.rig import hold
+
+    rng = np.random.default_rng(5)
+    bound = point_speed(P)
+    for _ in range(200):
+        hitch = rng.uniform(-0.9, 0.9) * P.max_hitch
+        x = state_from_trailer(0.0, 0.0, rng.uniform(-3, 3), hitch, P)
+        u = np.array([rng.choice([-1.0, 1.0]), rng.uniform(-1, 1) * P.max_steer])
+        step = 1e-4
+        moved = np.linalg.norm(body_polygons(hold(x, u, step, P), P) - body_polygons(x, P), axis=-1).max()
+        assert moved / step <= bound + 1e-6

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from stack.core.vehicle import VehicleParams
+from stack.safety.rollouts import HeldPath
 from stack.safety.sweep import SPACING, along, held, speed_within, stopping_distance
 
 P = VehicleParams()
@@ -36,9 +37,18 @@ def test_yaws_are_interpolated_across_the_wrap():
 
 def test_the_command_held_travels_the_distance_on_its_arc():
     x0 = np.zeros(4)
-    states, travel = held(x0, np.array([-0.8, 0.3]), 0.6, P)
+    states, travel = held(HeldPath(P), x0, np.array([-0.8, 0.3]), 0.6)
     assert travel[-1] == pytest.approx(0.6) and np.diff(travel).max() <= SPACING + 1e-12
     arc = np.linalg.norm(np.diff(states[:, :2], axis=0), axis=1).sum()
     assert arc == pytest.approx(0.6, rel=1e-3)
     assert states[-1, 0] < 0.0 and states[-1, 2] != 0.0  # backwards, turning
-    assert held(x0, np.array([0.0, 0.0]), 0.0, P)[0].shape == (1, 4)
+    assert held(HeldPath(P), x0, np.array([0.0, 0.0]), 0.0)[0].shape == (1, 4)
+
+
+def test_a_path_longer_than_one_call_goes_on_from_where_the_last_call_ended():
+    from stack.core.rig import hold_rollout
+
+    x0 = np.array([1.0, 2.0, 0.3, 0.1])
+    states, travel = held(HeldPath(P), x0, np.array([-1.0, 0.2]), 2.0)  # 40 samples: two calls
+    assert len(states) == 41 and travel[-1] == pytest.approx(2.0)
+    np.testing.assert_allclose(states, hold_rollout(x0, np.array([-1.0, 0.2]), 0.05, 40, P), atol=1e-12)
