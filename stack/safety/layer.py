@@ -32,7 +32,8 @@ from stack.core.vehicle import VehicleParams
 from stack.core.world import FootprintChecker, bounds_clearance
 from stack.safety.pose_filter import CarriedMean
 from stack.safety.rollouts import HeldPath
-from stack.safety.sweep import along, held, speed_within, stopping_distance
+from stack.safety.sweep import along, car_reach, held, speed_within, stopping_distance, trailer_reach
+from stack.safety.sweep_kernels import moved_along
 
 APPROACH_TOLERANCE = 0.005
 """[m] Below the stop clearance a sweep is let go only when it leads away: it never comes this much closer than
@@ -166,9 +167,17 @@ class SafetyLayer:
         bound = float(now_clear.min()) - self._point_speed * distance
         if bound >= cfg.stop_clearance:
             return Verdict(self.sent(u), bound)
-        paths = [held(self._held, x, u, distance)]
+        stopping = held(self._held, x, u, distance)
         # The prediction starts from the raw measurement: moved to start from the averaged pose.
         intent = predicted - predicted[0] + x if predicted is not None and np.all(np.isfinite(predicted)) else None
+        # Next, how far the bodies actually move along both paths: near the map, most ticks still pass here.
+        widest = self._widest(sigma)
+        moved = moved_along(x, stopping[0], intent if intent is not None else np.zeros((0, 4)), distance,
+                            widest.hitch_offset, car_reach(widest), trailer_reach(widest))
+        bound = float(now_clear.min()) - moved
+        if bound >= cfg.stop_clearance:
+            return Verdict(self.sent(u), bound)
+        paths = [stopping]
         if intent is not None:
             paths.append(along(intent, distance))
         swept = np.concatenate([states for states, _ in paths])

@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from stack.core.angles import wrap_angle
+from stack.core.vehicle import VehicleParams
 from stack.safety.rollouts import HeldPath
 
 SPACING = 0.05
@@ -66,3 +67,26 @@ def speed_within(distance: float, period: float, deceleration: float) -> float:
     if distance <= 0.0:
         return 0.0
     return deceleration * (math.sqrt(period * period + 2.0 * distance / deceleration) - period)
+
+
+def displacement(a: np.ndarray, b: np.ndarray, p: VehicleParams) -> np.ndarray:
+    """How far any point of either body (``p``'s outlines) may move between the states ``a[..., 4]`` and
+    ``b[..., 4]`` (broadcast), at most: a rigid body's reference point's move plus its reach times its turn (the
+    car about its rear axle, the trailer about the hitch point)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    turn = np.abs(wrap_angle(b[..., 2:] - a[..., 2:]))
+    car = np.hypot(b[..., 0] - a[..., 0], b[..., 1] - a[..., 1]) + turn[..., 0] * car_reach(p)
+    hx = b[..., 0] - a[..., 0] - p.hitch_offset * (np.cos(b[..., 2]) - np.cos(a[..., 2]))
+    hy = b[..., 1] - a[..., 1] - p.hitch_offset * (np.sin(b[..., 2]) - np.sin(a[..., 2]))
+    return np.maximum(car, np.hypot(hx, hy) + turn[..., 1] * trailer_reach(p))
+
+
+def car_reach(p: VehicleParams) -> float:
+    """The car's farthest outline point from its rear axle [m]."""
+    return math.hypot(max(p.wheelbase + p.front_overhang, p.rear_overhang), 0.5 * p.width)
+
+
+def trailer_reach(p: VehicleParams) -> float:
+    """The trailer's farthest outline point from the hitch [m]."""
+    return math.hypot(max(abs(p.trailer_wheelbase - p.trailer_front), p.trailer_wheelbase + p.trailer_rear),
+                      0.5 * p.trailer_width)

@@ -52,3 +52,35 @@ def test_a_path_longer_than_one_call_goes_on_from_where_the_last_call_ended():
     states, travel = held(HeldPath(P), x0, np.array([-1.0, 0.2]), 2.0)  # 40 samples: two calls
     assert len(states) == 41 and travel[-1] == pytest.approx(2.0)
     np.testing.assert_allclose(states, hold_rollout(x0, np.array([-1.0, 0.2]), 0.05, 40, P), atol=1e-12)
+
+
+def test_no_outline_point_moves_further_than_the_displacement_bound():
+    from stack.core.footprint import body_polygons
+    from stack.safety.sweep import displacement
+
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        a = np.array([*rng.uniform(-5, 5, 2), *rng.uniform(-3, 3, 2)])
+        b = a + np.array([*rng.normal(0, 0.5, 2), *rng.normal(0, 0.3, 2)])
+        moved = np.linalg.norm(body_polygons(b, P) - body_polygons(a, P), axis=-1).max()
+        assert moved <= displacement(a, b, P) + 1e-9
+
+
+def test_the_compiled_bound_is_the_largest_displacement_along_both_paths():
+    from stack.safety.sweep import car_reach, displacement, trailer_reach
+    from stack.safety.sweep_kernels import moved_along
+
+    rng = np.random.default_rng(8)
+    x0 = np.array([1.0, 2.0, 0.4, 0.2])
+    held_states = x0 + np.cumsum(rng.normal(0, 0.03, (10, 4)), axis=0)
+    intent = x0 + np.cumsum(rng.normal(0, 0.05, (31, 4)), axis=0)
+    intent[0] = x0
+    got = moved_along(x0, held_states, intent, 0.3, P.hitch_offset, car_reach(P), trailer_reach(P))
+    travel = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(intent[:, :2], axis=0).T))))
+    last = int(np.argmax(travel >= 0.3)) if travel[-1] >= 0.3 else len(intent) - 1
+    raw = intent[:last + 1]
+    expected = max(displacement(x0, held_states, P).max(),
+                   displacement(x0, raw[1:], P).max() + displacement(raw[:-1], raw[1:], P).max())
+    assert got == pytest.approx(expected, rel=1e-12)
+    assert moved_along(x0, held_states, np.zeros((0, 4)), 0.3, P.hitch_offset, car_reach(P), trailer_reach(P)) \
+        == pytest.approx(displacement(x0, held_states, P).max(), rel=1e-12)
