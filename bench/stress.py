@@ -166,10 +166,11 @@ def markdown(summary: dict, meta: dict) -> str:
              "the closed loop, each with its 95 % Wilson interval: goal (reached, no contact), stopped_safe (the "
              "safety layer stopped it before contact and no plan went on), collision (the plant's verdict: any "
              "contact), missed (time limit, jackknife, controller failure, no plan). Min clearance: the true "
-             "bodies' least exact clearance in a run; p01 is the value 99 % of runs keep at least. A false stop is "
+             "bodies' least exact clearance in a run, its p99 worst case (the value 99 % of runs keep at least, the "
+             "1st percentile) and the least of all. A false stop is "
              "a stop in a 1x run that reached the goal cleanly without the safety layer. Runs whose disturbed start "
              "already touches something (the scaled initial offset) are left out and counted apart.", "",
-             "| class x level | runs | goal | stopped_safe | collision | missed | min clearance p01 / min [m] | "
+             "| class x level | runs | goal | stopped_safe | collision | missed | min clearance p99 worst / least [m] | "
              "stops | false stops at 1x | start in contact |", "|" + "---|" * 10]
     for key, e in summary.items():
         cells = [Rate(e[o], e["runs"]).text() for o in OUTCOMES]
@@ -192,7 +193,13 @@ def main() -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--dask-local", action="store_true", help="run on a Dask LocalCluster instead of a process pool")
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "stress")
+    ap.add_argument("--summarise", action="store_true",
+                    help="only write stress.md and stress.json again from --out's records.jsonl")
     args = ap.parse_args()
+    if args.summarise:
+        rows = [json.loads(line) for line in (args.out / "records.jsonl").read_text().splitlines() if line]
+        meta = json.loads((args.out / "stress.json").read_text())["meta"]
+        return _write(args.out, summarise(rows), meta)
     layouts = unshipped() if args.layouts == "unshipped" else shipped(args.starts)
     if args.classes:
         layouts = [(c, d) for c, d in layouts if c in args.classes]
@@ -217,13 +224,17 @@ def main() -> int:
         with pool_of(args.workers) as pool:
             run_all([t for _, t in todo], pool.executor, pool.slots, keep)
         executor = pool.description
-    summary = summarise(rows)
     meta = {"when": time.strftime("%Y-%m-%d %H:%M"), "commit": git_commit(), "command": command(), "settings": args.set,
             "executor": executor, "load_before": load_before, "load_after": load_average(),
             "wall_s": time.perf_counter() - t0}
-    (args.out / "stress.json").write_text(json.dumps({"meta": meta, "summary": summary}, indent=1) + "\n")
+    return _write(args.out, summarise(rows), meta)
+
+
+def _write(out: Path, summary: dict, meta: dict) -> int:
+    """stress.json and stress.md into ``out``; the table on stdout."""
+    (out / "stress.json").write_text(json.dumps({"meta": meta, "summary": summary}, indent=1) + "\n")
     text = markdown(summary, meta)
-    (args.out / "stress.md").write_text(text)
+    (out / "stress.md").write_text(text)
     print(text)
     return 0
 
