@@ -38,8 +38,8 @@ fuzz: $(STAMP)
 # The safety layer's stress campaign: unshipped layouts of every class at 1x, 2x and 3x the default disturbances,
 # then the shipped scenarios' start grids (long: outside `make test` and `make bench`).
 stress: $(STAMP)
-	$(BIN)/python bench/stress.py --layouts unshipped --seeds 3 --out bench/results/stress
-	$(BIN)/python bench/stress.py --layouts shipped --starts 3 --seeds 2 --out bench/results/stress_shipped
+	$(BIN)/python bench/stress.py --layouts unshipped --seeds 3 --out bench/results/stress/unshipped
+	$(BIN)/python bench/stress.py --layouts shipped --starts 3 --seeds 2 --out bench/results/stress/shipped
 
 clean:
 	rm -rf $(VENV) build *.egg-info
