@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from provenance import command, git_commit, load_average
-from stack.core.config import DisturbanceConfig, ModelError
+from stack.core.config import DisturbanceConfig, ModelError, SensorsConfig
 from stack.core.kinematics import trailer_axle
 from stack import pipeline
 from stack.control import OpenLoopReplay
@@ -38,8 +38,7 @@ from stack.sweep.spec import load_sweep
 ROOT = Path(__file__).resolve().parents[1]
 NOTHING = DisturbanceConfig(steer_bias=0.0, steer_noise=0.0, speed_scale_error=0.0, trailer_yaw_rate_noise=0.0,
                             process_noise_position=0.0, process_noise_yaw=0.0, initial_offset=0.0,
-                            initial_yaw_offset=0.0, measurement_noise_position=0.0, measurement_noise_yaw=0.0,
-                            model_error=ModelError(0.0, 0.0, 0.0, 0.0))
+                            initial_yaw_offset=0.0, model_error=ModelError(0.0, 0.0, 0.0, 0.0))
 
 
 def one_start(args) -> dict:
@@ -52,7 +51,7 @@ def one_start(args) -> dict:
     except PlanningFailed as e:
         return {**row, "plan_found": False, "reason": e.reason}
     pipeline.run_planner = lambda *a, **k: planned  # this worker's runs of this start share the plan
-    calm = run_scenario(dataclasses.replace(sc, disturbances=NOTHING), 0, [],
+    calm = run_scenario(dataclasses.replace(sc, disturbances=NOTHING, sensors=SensorsConfig.exact()), 0, [],
                         make_tracker=lambda ref, *a: OpenLoopReplay(ref))  # only the replay matters here
     plan, replay = calm.plan, calm.results["open_loop"]
     miss = trailer_axle(replay.x[-1], sc.vehicle) - trailer_axle(plan.x[-1], sc.vehicle)

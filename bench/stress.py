@@ -8,7 +8,8 @@ safety layer; outcomes per class and level with Wilson intervals, and the minimu
 and, for the scenarios with moving obstacles, its own start. ``--layouts unshipped`` (the default, where the
 targets are measured): the layouts of :mod:`walled_bays` (bays, narrow bays, 60 deg bays, alley docks and a kerbside
 gap, each with a wall or a parked car 0.2-0.4 m behind the goal), a kerbside gap with a long trailer, and an
-unshipped garage yard. A level multiplies every disturbance (:meth:`DisturbanceConfig.scaled`): biases, noise,
+unshipped garage yard. A level multiplies every disturbance (:meth:`DisturbanceConfig.scaled`, and the sensors' noise and bias,
+:meth:`SensorsConfig.scaled`): biases, noise,
 offsets and the model error. At 1x each run also goes without the safety layer, so that a stop in a run that
 would have reached the goal cleanly without it (a false stop) is counted.
 
@@ -94,6 +95,7 @@ def tasks(layouts: list[tuple[str, dict]], levels: list[float], seeds: int,
         for level in levels:
             for safety in ((True, False) if level == 1.0 else (True,)):
                 d = to_dict(dataclasses.replace(sc, disturbances=sc.disturbances.scaled(level),
+                                                sensors=sc.sensors.scaled(level),
                                                 safety=dataclasses.replace(sc.safety, enabled=safety)))
                 for seed in range(seeds):
                     meta = {"class": cls, "layout": layout, "level": level, "seed": seed, "safety": safety}

@@ -48,6 +48,9 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--strict", action="store_true",
                     help="exit 4 when the closed loop collides, jackknifes or its controller gives up, 6 when the "
                          "safety layer stopped it for good (stopped_safe)")
+    ap.add_argument("--calibration", metavar="FILE",
+                    help="start the tracker's geometry estimate from a stack-calibrate file (the plan keeps the "
+                         "scenario's vehicle)")
     ap.add_argument("--debug", action="store_true", help="show tracebacks")
     live = ap.add_argument_group("live viewing (the run's files are written as always; all on 127.0.0.1)")
     live.add_argument("--view", nargs="?", const=DEFAULT_VIEW_PORT, type=_port(1), metavar="PORT",
@@ -170,6 +173,9 @@ def run(args, interrupt: "_Interrupt") -> int:
         from stack.run_folder import run_into_folder
         from stack.scenario import load
         sc = load(args.scenario)
+        if args.calibration:
+            from stack import calibrate
+            sc = calibrate.with_calibration(sc, calibrate.read(args.calibration))
         folder = _make_folder(args.out, sc.name)
         print(f"run folder: {folder}")
         live = None

@@ -16,7 +16,7 @@ import numpy as np
 from stack.core.config import Goal, ReplanConfig, SimConfig
 from stack.core.goal import in_goal
 from stack.core.plan import Plan
-from stack.core.records import Controller, Diagnostics, Retargetable, RunResult, Sink, StepRecord
+from stack.core.records import GEOMETRY_COLUMNS, Controller, Diagnostics, Retargetable, RunResult, Sink, StepRecord
 from stack.core.kinematics import trailer_axle
 from stack.core.reference import Reference, next_leg, tracking_errors
 from stack.core.vehicle import VehicleParams
@@ -140,6 +140,14 @@ def _tick_input(real: Realisation, k: int) -> TickInput:
     return TickInput(real.steer_bias + real.steer_noise[k], real.speed_scale, rate)
 
 
+def _unbiased(measured: np.ndarray, hitch_bias: float) -> np.ndarray:
+    """The measurement with the observer's latest estimate of the hitch sensor's bias taken out (as the tracker
+    takes it out), for the safety layer, which watches the rig beside the tracker."""
+    out = np.array(measured, dtype=float)
+    out[3] += hitch_bias
+    return out
+
+
 def _pushed(state: PlantState, real: Realisation, k: int) -> PlantState:
     """The state after the one-off push, if it lands on tick ``k``."""
     if k != real.push_tick:
@@ -218,6 +226,7 @@ def run(label: str, setup: LoopSetup, controller: Controller, sinks: Iterable[Si
     state = PlantState(real.initial_state(reference.x[0], p), reference.initial_steer)
     rows: list[StepRecord] = []
     outcome, last_u, last_diag = "time_limit", np.array([0.0, state.steer]), None
+    hitch_bias = 0.0  # the observer's latest estimate of the hitch sensor's bias [rad]
     replans = _ReplanState(replanning if isinstance(controller, Retargetable) else None)
     k, leg = 0, 0  # leg: which leg of the plan the rig drives (:func:`stack.core.reference.next_leg`)
     waited, hit = 0.0, ""  # time spent waiting for moving obstacles extends the run by as much
@@ -229,10 +238,10 @@ def run(label: str, setup: LoopSetup, controller: Controller, sinks: Iterable[Si
                 break
             t = k * dt
             state = _pushed(state, real, k)
-            measured = state.x + real.measurement_noise[k]
+            measured = real.measure(state.x, k)
             new_plan, ending, verdict = None, None, None
             if safety is not None:
-                safety.observe(measured)
+                safety.observe(_unbiased(measured, hitch_bias))
             if safety is not None and safety.standing:
                 new_plan, ending, stopped_reason = _after_stop(safety, replans, t, measured, state.x, setup.goal, p)
             elif safety is None or not safety.stopping:
@@ -274,6 +283,7 @@ def run(label: str, setup: LoopSetup, controller: Controller, sinks: Iterable[Si
             state = plant.step(state, u, tick)
             state = PlantState(state.x + real.process_noise[k], state.steer)
             last_u, last_diag, k = u, diag, k + 1
+            hitch_bias = diag.geometry.hitch_bias if diag.geometry is not None else hitch_bias
     except KeyboardInterrupt:
         outcome = "interrupted"
     return _result(label, rows, outcome, replans.times, hit, tuple(safety.stops) if safety is not None else (),
@@ -294,4 +304,6 @@ def _result(label: str, rows: list[StepRecord], outcome: str, replan_times: list
         replan_times=np.asarray(replan_times, dtype=float), moving_clearance=col(lambda r: r.moving_clearance),
         yielding=np.array([r.diagnostics.yielding for r in rows], dtype=bool), hit=hit, stops=stops,
         stopped_reason=stopped_reason, safety_clearance=col(lambda r: r.safety_clearance),
-        stopping=np.array([r.stopping for r in rows], dtype=bool))
+        stopping=np.array([r.stopping for r in rows], dtype=bool),
+        geometry=np.array([r.diagnostics.geometry.row() if r.diagnostics.geometry is not None
+                           else np.full(len(GEOMETRY_COLUMNS), np.nan) for r in rows]).reshape(len(rows), -1))

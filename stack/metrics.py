@@ -11,7 +11,7 @@ from stack.core.config import Goal
 from stack.core.goal import goal_errors
 from stack.core.kinematics import trailer_axle
 from stack.core.plan import Plan, PlanStats, cusp_samples
-from stack.core.records import RunResult
+from stack.core.records import GEOMETRY_COLUMNS, RunResult
 from stack.core.reference import Reference, legs_driven, tracking_errors
 from stack.core.vehicle import VehicleParams
 from stack.core.world import FootprintChecker, World
@@ -227,6 +227,29 @@ def safety_metrics(result: RunResult) -> dict:
     if result.stopped_reason:
         out["stopped_reason"] = result.stopped_reason
     return out
+
+
+def geometry_metrics(result: RunResult, believed: VehicleParams, simulated: VehicleParams,
+                     hitch_bias: float = 0.0) -> dict | None:
+    """What the observer made of the rig's geometry by the run's end: the lengths believed (the scenario's), as
+    estimated with their standard deviations, and as simulated (``hitch_bias``: the simulated sensor's [rad]); None
+    when the run had no estimate."""
+    rows = result.geometry[np.isfinite(result.geometry).all(axis=1)] if result.geometry.size else result.geometry
+    if not len(rows):
+        return None
+    last = dict(zip(GEOMETRY_COLUMNS, (float(v) for v in rows[-1])))
+
+    def lengths(v: VehicleParams) -> dict:
+        return {"hitch_offset_m": float(v.hitch_offset), "trailer_wheelbase_m": float(v.trailer_wheelbase),
+                "axle_distance_m": float(v.hitch_offset + v.trailer_wheelbase)}
+
+    return {"believed": lengths(believed),
+            "estimated": {"hitch_offset_m": last["hitch_offset"], "trailer_wheelbase_m": last["trailer_wheelbase"],
+                          "axle_distance_m": last["hitch_offset"] + last["trailer_wheelbase"],
+                          "hitch_bias_deg": math.degrees(last["hitch_bias"])},
+            "sigma": {"hitch_offset_m": last["hitch_offset_std"], "trailer_wheelbase_m": last["trailer_wheelbase_std"],
+                      "axle_distance_m": last["axle_std"], "hitch_bias_deg": math.degrees(last["hitch_bias_std"])},
+            "simulated": {**lengths(simulated), "hitch_bias_deg": math.degrees(hitch_bias)}}
 
 
 def moving_metrics(result: RunResult) -> dict:

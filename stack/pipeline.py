@@ -25,7 +25,7 @@ from stack.core.reference import Reference
 from stack.core.rig import actual_vehicle
 from stack.core.vehicle import VehicleParams
 from stack.loop import LoopSetup, Replanning, run
-from stack.metrics import failed_plan_metrics, plan_metrics, result_metrics
+from stack.metrics import failed_plan_metrics, geometry_metrics, plan_metrics, result_metrics
 from stack.optim.compiled import CodeCache
 from stack.planning import PlannerCache, clearance_cap
 from stack.planning import plan as run_planner
@@ -110,7 +110,7 @@ def _loop_setup(sc: Scenario, world: MapContext, rig: VehicleParams, reference: 
     wait = sc.controller.cusp.max_wait
     horizon = reference.duration + sc.sim.settle_time + len(reference.cusps) * wait
     ticks = int(np.ceil(min(3.0 * horizon, sc.sim.time_limit) / period)) + 2
-    realisation = realise(sc.disturbances, ticks, period, np.random.SeedSequence(seed))
+    realisation = realise(sc.disturbances, ticks, period, np.random.SeedSequence(seed), sc.sensors)
     return LoopSetup(reference, plant, realisation, sc.goal, sc.sim, wait)
 
 
@@ -209,6 +209,9 @@ def run_scenario(sc: Scenario, seed: int, sinks: Iterable[Sink], progress: Calla
         metrics["runs"][label] = m
         for s in sinks:
             s.end_run(result, m)
+        geometry = geometry_metrics(result, vehicle, rig, sc.sensors.hitch_angle.bias) if closed else None
+        if geometry is not None:
+            metrics["geometry"] = geometry
         if result.outcome == "interrupted":
             return Outcome(metrics, plan, None, results, True, world, rig)
     return Outcome(metrics, plan, None, results, False, world, rig)

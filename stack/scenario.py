@@ -18,8 +18,8 @@ from typing import Any
 import numpy as np
 import yaml
 
-from stack.core.config import (ControllerConfig, DisturbanceConfig, Goal, PlannerConfig, SafetyConfig, SimConfig,
-                               StartPose)
+from stack.core.config import (MOVED_KEYS, ControllerConfig, DisturbanceConfig, Goal, PlannerConfig, SafetyConfig,
+                               SensorsConfig, SimConfig, StartPose)
 from stack.core.errors import ScenarioError
 from stack.core.footprint import trailer_polygon
 from stack.core.geometry import box_polygon, is_convex
@@ -162,6 +162,8 @@ class Scenario:
     """Plant settings."""
     safety: SafetyConfig = SafetyConfig()
     """The safety layer beside the tracker."""
+    sensors: SensorsConfig = SensorsConfig()
+    """What the rig measures and how well."""
     source: str = "<memory>"
     """Where it was read from."""
 
@@ -179,9 +181,9 @@ class Scenario:
 
 SECTIONS: dict[str, type] = {"vehicle": VehicleParams, "start": StartPose, "goal": Goal, "planner": PlannerConfig,
                              "controller": ControllerConfig, "disturbances": DisturbanceConfig, "sim": SimConfig,
-                             "safety": SafetyConfig}
+                             "safety": SafetyConfig, "sensors": SensorsConfig}
 TOP_KEYS = ("version", "name", "vehicle", "map", "start", "goal", "planner", "controller", "disturbances", "sim",
-            "safety")
+            "safety", "sensors")
 MAP_KEYS = ("bounds", "resolution", "obstacles", "moving")
 """The ``map`` keys of a map drawn from bounds and obstacles."""
 IMAGE_KEYS = ("image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh", "mode")
@@ -236,6 +238,8 @@ class _Reader:
                 self.fail(key, f"keys must be strings, got {k!r}")
             if k not in allowed:
                 where = f"{key}.{k}" if key else k
+                if where in MOVED_KEYS:
+                    self.fail(where, f"has moved to {MOVED_KEYS[where]}")
                 self.fail(where, f"unknown key{_suggest(k, allowed)}; allowed: {', '.join(allowed)}")
         return value
 

@@ -9,7 +9,8 @@ import numpy as np
 
 from stack.control import OpenLoopReplay
 from stack.control.demo import straight_reverse
-from stack.core.config import DisturbanceConfig, Goal, GoalTolerance, Push, SimConfig
+from stack.core.config import (DisturbanceConfig, Goal, GoalTolerance, HitchSensor, PoseSensor, Push, SensorsConfig,
+                               SimConfig)
 from stack.core.records import ControlOutput, Diagnostics
 from stack.core.vehicle import VehicleParams
 from stack.core.world import FootprintChecker, World
@@ -21,15 +22,16 @@ from stack.sinks.memory import MemorySink
 P = VehicleParams()
 NONE = DisturbanceConfig(steer_bias=0.0, steer_noise=0.0, speed_scale_error=0.0, trailer_yaw_rate_noise=0.0,
                          process_noise_position=0.0, process_noise_yaw=0.0, initial_offset=0.0,
-                         initial_yaw_offset=0.0, measurement_noise_position=0.0, measurement_noise_yaw=0.0)
+                         initial_yaw_offset=0.0)
 REF = straight_reverse(P, duration=5.0)  # trailer axle from (0, 0) to (-5, 0), heading +x
 GOAL = Goal(x=-5.0, y=0.0, yaw=0.0, tolerance=GoalTolerance(position=0.05, yaw=math.radians(1.0)))
 
 
-def setup(cfg: DisturbanceConfig = NONE, seed: int = 0, sim: SimConfig = SimConfig(settle_time=2.0)) -> LoopSetup:
+def setup(cfg: DisturbanceConfig = NONE, seed: int = 0, sim: SimConfig = SimConfig(settle_time=2.0),
+          sensors: SensorsConfig = SensorsConfig.exact()) -> LoopSetup:
     world = World.build((-20.0, -10.0, 10.0, 10.0), [], 0.1)
     plant = Plant(P, 0.1, 10, FootprintChecker.build(world, P))
-    return LoopSetup(REF, plant, realise(cfg, 100, 0.1, np.random.SeedSequence(seed)), GOAL, sim)
+    return LoopSetup(REF, plant, realise(cfg, 100, 0.1, np.random.SeedSequence(seed), sensors), GOAL, sim)
 
 
 def test_replaying_an_exact_plan_without_disturbances_ends_at_the_goal_when_the_plan_does():
@@ -47,12 +49,20 @@ def test_a_push_moves_the_rig_on_its_tick_and_the_replay_carries_the_offset():
 
 
 def test_sinks_see_every_tick_and_the_measurement_carries_its_noise():
-    cfg = dataclasses.replace(NONE, measurement_noise_position=0.01)
+    sensors = SensorsConfig(PoseSensor(position_noise=0.01, yaw_noise=0.0), HitchSensor(noise=0.0, bias=0.0))
     sink = MemorySink()
-    res = run("open_loop", setup(cfg, seed=3), OpenLoopReplay(REF), [sink])
+    res = run("open_loop", setup(seed=3, sensors=sensors), OpenLoopReplay(REF), [sink])
     assert len(sink.records) == len(res.t)
     noise = res.x_measured - res.x
     assert 0.005 < noise[:, :2].std() < 0.015 and np.all(noise[:, 2:] == 0.0)
+
+
+def test_the_hitch_sensor_bias_shows_in_the_measured_trailer_yaw_alone():
+    sensors = SensorsConfig(PoseSensor(0.0, 0.0), HitchSensor(noise=0.0, bias=math.radians(0.3)))
+    res = run("open_loop", setup(sensors=sensors), OpenLoopReplay(REF), [])
+    error = res.x_measured - res.x
+    np.testing.assert_allclose(error[:, :3], 0.0, atol=1e-12)
+    np.testing.assert_allclose(error[:, 3], -math.radians(0.3), atol=1e-12)  # measured hitch = true + bias
 
 
 class _Broken:
@@ -138,7 +148,7 @@ def test_a_controller_that_cannot_retarget_is_never_replanned_for():
 def test_the_run_gets_room_to_wait_at_each_cusp(out_and_back):
     """A tracker may hold its reference at a cusp for controller.cusp.max_wait: the run's tick budget allows it."""
     ref = out_and_back()
-    long_enough = realise(NONE, 400, 0.1, np.random.SeedSequence(0))
+    long_enough = realise(NONE, 400, 0.1, np.random.SeedSequence(0), SensorsConfig.exact())
     plain = dataclasses.replace(setup(), reference=ref, realisation=long_enough)
     waiting = dataclasses.replace(plain, cusp_wait=5.0)
     assert len(ref.cusps) == 1 and waiting.max_ticks(ref) < long_enough.ticks

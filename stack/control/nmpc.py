@@ -14,6 +14,7 @@ then a failed solve applies the shifted previous solution.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from typing import Callable
@@ -23,6 +24,7 @@ import numpy as np
 
 from stack.control.cusp_gate import CuspGate
 from stack.control.observer import ModelErrorObserver
+from stack.core.records import GeometryEstimate
 from stack.control.ocp import TrackingOcp, build_tracking_ocp
 from stack.control.moving_kernel import nearest_joined_into
 from stack.control.prediction import FAR, MovingPrediction, gaps_to_moving, slots_for
@@ -42,6 +44,9 @@ from stack.optim.exact_clearance import ExactTerms, StageTerms, TermCounts
 TWO_PI = 2.0 * np.pi
 LOOKAHEAD_STEP_S = 0.5
 """[s] How finely the moving-obstacle check samples its look-ahead beyond the horizon."""
+RIG_ROWS_TOLERANCE = 0.002
+"""[m] The plan's clearance rows, found once per reference state, are found again once the estimated lengths have
+moved this much since."""
 WAIT_LATER_S = 1.0
 """[s] A tracker that sees a moving obstacle coming drives on while the reference this much later would still be a
 clear place to wait (a margin for the rig's lag behind its reference)."""
@@ -76,7 +81,7 @@ class TrackerProblem:
     backend: Backend
     """Its solver."""
     step_model: ca.Function
-    """One control period of the rig model, ``(x, steer, v, steer_cmd, bias, gain) -> x+``."""
+    """One control period of the rig model, ``(x, steer, v, steer_cmd, bias, gain, lengths) -> x+``."""
     moving_slots: int = 0
     """How many predicted moving-obstacle discs the clearance rows keep clear of."""
 
@@ -94,7 +99,8 @@ def build_tracker_problem(vehicle: VehicleParams, cfg: ControllerConfig, *, clea
     ocp = build_tracking_ocp(vehicle, cfg, counts, moving_slots=moving_slots if use_clearance else 0)
     code = (code or CodeCache.default()) if cfg.compiled else None
     return TrackerProblem(vehicle, cfg, counts, ocp, make_backend(cfg, ocp, code),
-                          stage_model(vehicle, cfg.dt, cfg.substeps), moving_slots if use_clearance else 0)
+                          stage_model(vehicle, cfg.dt, cfg.substeps, geometry=True),
+                          moving_slots if use_clearance else 0)
 
 
 class NmpcTracker:
@@ -111,6 +117,8 @@ class NmpcTracker:
         ``moving``: obstacles the rows keep ``cfg.moving_clearance`` from, predicted as ``cfg.moving_prediction``
         says; while the reference ahead would come closer than that to them, the reference waits (see
         :meth:`step`). They need the clearance rows.
+        The observer's lengths (from ``cfg.observer``'s prior on) are parameters of the problem: a calibration or a
+        new estimate reuses the problem built for ``vehicle``.
         """
         use_clearance = cfg.clearance and obstacles is not None
         if moving and not use_clearance:
@@ -138,6 +146,10 @@ class NmpcTracker:
         self._terms = ExactTerms(obstacles, vehicle, problem.counts, cfg.clearance_sharpness) \
             if problem.counts is not None else None
         self._observer = ModelErrorObserver(vehicle, cfg.observer, cfg.substeps) if cfg.estimate_bias else None
+        self._rig = vehicle
+        """The rig as the tracker believes it now: ``vehicle`` with the observer's lengths."""
+        self._rig_of_rows = vehicle
+        """The rig the remembered plan rows were found for."""
         if initial_steer is None:
             initial_steer = reference.initial_steer
         self._steer = float(np.clip(initial_steer, -vehicle.max_steer, vehicle.max_steer))
@@ -153,6 +165,7 @@ class NmpcTracker:
         self._shift_maps: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._plan_clearance: dict[bytes, np.ndarray] = {}
         self._p_slices = {b.name: b.slice for b in self._ocp.params.blocks}
+        self._update_rig()
 
     @property
     def failures(self) -> int:
@@ -169,12 +182,52 @@ class NmpcTracker:
         """The delivered-per-commanded speed in use (1 without ``estimate_bias``)."""
         return self._observer.speed_gain if self._observer else 1.0
 
+    @property
+    def geometry(self) -> GeometryEstimate | None:
+        """The observer's estimate of the lengths and the hitch sensor (None without an observer)."""
+        return self._observer.geometry() if self._observer else None
+
+    @property
+    def rig(self) -> VehicleParams:
+        """The rig the tracker predicts with now: the vehicle it was built for, with the estimated lengths."""
+        return self._rig
+
+    def _update_rig(self) -> None:
+        """Take the observer's current lengths into the numeric models (the problem takes them as parameters)."""
+        if self._observer is None:
+            return
+        self._rig = self._observer.geometry().vehicle(self._vehicle)
+        if self._terms is not None:
+            self._terms = dataclasses.replace(self._terms, vehicle=self._rig)
+        moved = abs(self._rig.hitch_offset - self._rig_of_rows.hitch_offset) + \
+            abs(self._rig.trailer_wheelbase - self._rig_of_rows.trailer_wheelbase)
+        if moved > RIG_ROWS_TOLERANCE:
+            self._plan_clearance.clear()
+            self._rig_of_rows = self._rig
+
+    def _lengths(self) -> np.ndarray:
+        """The lengths the problem predicts with now: (hitch offset, trailer wheelbase) [m]."""
+        return np.array([self._rig.hitch_offset, self._rig.trailer_wheelbase])
+
+    def _axle_uncertainty(self) -> float | None:
+        """How far the true trailer axle may lie from the one the vehicle's lengths put it at [m]: the estimate's
+        shift of the straight rig's axle distance plus two of its standard deviations (None without estimates)."""
+        g = self.geometry
+        if g is None or not self._cfg.observer.estimate_geometry:
+            return None
+        v = self._vehicle
+        return abs(g.hitch_offset + g.trailer_wheelbase - v.hitch_offset - v.trailer_wheelbase) + 2.0 * g.axle_std
+
     def step(self, t: float, measured: np.ndarray) -> ControlOutput:
-        """Solve for the command to apply from ``t``; on failure apply the shifted previous solution."""
-        y = np.asarray(measured, dtype=float).reshape(4)
-        valid = bool(np.isfinite(y).all())
+        """Solve for the command to apply from ``t``; on failure apply the shifted previous solution.
+
+        ``measured`` is the raw measurement (the hitch sensor's bias in its trailer yaw); the observer takes the
+        estimated bias out before the tracker uses it."""
+        raw = np.asarray(measured, dtype=float).reshape(4)
+        valid = bool(np.isfinite(raw).all())
+        y = self._observer.corrected(raw) if valid and self._observer is not None else raw
         if valid:
-            tau, until = self._gate.advance(t, trailer_axle(y, self._vehicle),
+            tau, until = self._gate.advance(t, trailer_axle(y, self._rig),
                                             0.0 if self._u_prev is None else float(self._u_prev[0]))
         else:
             tau, until = self._gate.advance(t, np.full(2, np.inf), 0.0)
@@ -184,8 +237,10 @@ class NmpcTracker:
         else:
             yielding, moving = False, None
         if valid:
-            y = align_yaws(y, x_ref[0])
-            self._observe(t, y)
+            raw = align_yaws(raw, x_ref[0])
+            self._observe(t, raw)
+            y = self._observer.corrected(raw) if self._observer is not None else raw
+            self._update_rig()
         w0, lam_x0, lam_g0 = self._warm_start(t, y if valid else None, x_ref, u_ref)
         t0 = self._clock()
         if valid:
@@ -208,12 +263,13 @@ class NmpcTracker:
         u = np.array([0.0, self._steer]) if abort else self._command(self._w)
         if abort:
             status = f"gave up after {self._failures_in_row} failed solves in a row ({status})"
-        self._remember(t, y if valid else None, u)
+        self._remember(t, raw if valid else None, u)
         lay = self._ocp.layout
         slack = float(self._w[lay.s].max()) if lay.s.size else 0.0
         diag = Diagnostics(solve_ms=solve_ms, iterations=int(iterations), status=status, failed=not ok,
                            predicted=self._w[lay.z[:, :4]].copy(), reference=np.array(x_ref),
-                           bias_estimate=self.bias_estimate, abort=abort, clearance_slack=slack, yielding=yielding)
+                           bias_estimate=self.bias_estimate, abort=abort, clearance_slack=slack, yielding=yielding,
+                           geometry=self.geometry, geometry_uncertainty=self._axle_uncertainty())
         return ControlOutput(u, diag)
 
     def _yield(self, t: float, tau: float, until: float, x_ref: np.ndarray, u_ref: np.ndarray):
@@ -237,16 +293,16 @@ class NmpcTracker:
         horizon = discs[1:cfg.horizon + 1]
         ahead = x_ref if not beyond.size else np.concatenate(
             (x_ref, self._reference.state_at(np.minimum(tau + beyond, until))))
-        on = float(gaps_to_moving(ahead, discs, self._vehicle).min())
+        on = float(gaps_to_moving(ahead, discs, self._rig).min())
         if on >= 0.0:
             return x_ref, u_ref, False, horizon
         # Not yet while the rig could still wait clear of them a little further on: it waits at the last place
         # that is clear, not wherever it first sees the conflict coming.
         later = self._reference.state_at(min(tau + WAIT_LATER_S, until))
-        if float(gaps_to_moving(np.broadcast_to(later, ahead.shape), discs, self._vehicle).min()) >= 0.0:
+        if float(gaps_to_moving(np.broadcast_to(later, ahead.shape), discs, self._rig).min()) >= 0.0:
             return x_ref, u_ref, False, horizon
         x_stay, u_stay = self._reference.window(tau, cfg.horizon, cfg.dt, tau)
-        if float(gaps_to_moving(np.broadcast_to(x_stay[:1], ahead.shape), discs, self._vehicle).min()) <= on:
+        if float(gaps_to_moving(np.broadcast_to(x_stay[:1], ahead.shape), discs, self._rig).min()) <= on:
             return x_ref, u_ref, False, horizon
         self._gate.delay(cfg.dt)
         return x_stay, u_stay, True, horizon
@@ -302,6 +358,8 @@ class NmpcTracker:
         p[sl["steer0"]] = self._steer
         p[sl["bias"]] = self.bias_estimate
         p[sl["gain"]] = self.speed_gain_estimate
+        p[sl["lengths"]] = self._lengths()
+        p[sl["plan_lengths"]] = self._reference.lengths
         p[sl["x_ref"]] = np.ravel(x_ref)
         p[sl["u_ref"]] = np.ravel(u_ref)
         if self._terms is not None:
@@ -325,7 +383,7 @@ class NmpcTracker:
         rows' values at the guess ``w`` (``static[N, 2]``: the static terms there), as
         :func:`stack.control.ocp._moving_function` forms them."""
         states = w[self._ocp.layout.z[1:, :4]]
-        gaps = gaps_to_moving(states, discs, self._vehicle)
+        gaps = gaps_to_moving(states, discs, self._rig)
         kept, rows = np.empty((len(states), 2, self._problem_slots, 3)), np.empty((len(states), 2))
         nearest_joined_into(gaps, np.ascontiguousarray(discs), np.ascontiguousarray(static),
                             self._cfg.clearance_sharpness, FAR, kept, rows)
@@ -363,7 +421,7 @@ class NmpcTracker:
         x = np.array(x_start, dtype=float)
         w[lay.z[0]] = np.concatenate((x, [steer[0]]))
         for k in range(self._cfg.horizon):
-            x = self._step_model(x, steer[k], v[k], steer[k + 1], bias, gain)[0]
+            x = self._step_model(x, steer[k], v[k], steer[k + 1], bias, gain, self._lengths())[0]
             w[lay.z[k + 1]] = np.concatenate((x, [steer[k + 1]]))
         return w
 
@@ -430,7 +488,7 @@ class NmpcTracker:
                 z, u = w[lay.z[j]], w[lay.u[j]]
                 u[1] = 0.0
                 w[lay.u[j]] = u
-                x_next = self._step_model(z[:4], z[4], u[0], z[4], bias, gain)[0]
+                x_next = self._step_model(z[:4], z[4], u[0], z[4], bias, gain, self._lengths())[0]
                 w[lay.z[j + 1]] = np.concatenate((x_next, [z[4]]))
         return w, lam_x, lam_g
 

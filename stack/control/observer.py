@@ -1,15 +1,25 @@
-"""Offset-free tracking: a Kalman filter on constant model errors, from one-step prediction innovations.
+"""Offset-free tracking and the rig's own geometry: a Kalman filter on constant model errors, from one-step
+prediction innovations.
 
 Each tick the model predicts the measured state from the previous measurement and the command that was
-applied in between; the innovation (measured minus predicted) is explained by two slowly drifting
-parameters, the steering bias ``b`` (delivered steer = command + b) and the speed scale error ``s``
-(delivered speed = command * (1 + s)). Estimating ``s`` beside ``b`` matters: a speed error changes the
-yaw rate in proportion to the steer, which a bias-only filter would read as a bias that changes sign
-along an S-curve. Because consecutive innovations share a measurement, their noise largely telescopes
-away in the filtered estimate, so the nominal noise model below is conservative.
+applied in between; the innovation (measured minus predicted) is explained by slowly drifting parameters:
+
+- the steering bias ``b`` (delivered steer = command + b) and the speed scale error ``s`` (delivered speed =
+  command * (1 + s)). Estimating ``s`` beside ``b`` matters: a speed error changes the yaw rate in proportion
+  to the steer, which a bias-only filter would read as a bias that changes sign along an S-curve;
+- with ``estimate_geometry``, the errors of the believed hitch offset ``dL_H`` and trailer wheelbase ``dL_T``,
+  and the hitch-angle sensor's bias ``h`` (measured hitch = true hitch + h). The trailer's yaw rate is
+  ``v / L_T (sin(phi) - L_H / L cos(phi) tan(delta))``: straight driving shows ``h`` (a measured hitch angle
+  that does not close), a steady turn the combination that sets where the trailer axle sits, and the
+  transients into and out of turns separate the two lengths.
+
+Because consecutive innovations share a measurement, their noise largely telescopes away in the filtered
+estimate, so the nominal noise model below is conservative.
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import casadi as ca
 import numpy as np
@@ -17,54 +27,132 @@ import numpy as np
 from stack.core.angles import wrap_angle
 from stack.core.config import ObserverConfig
 from stack.core.kinematics import casadi_math
+from stack.core.records import GeometryEstimate
 from stack.core.rig import advance
 from stack.core.vehicle import VehicleParams
 
+BIAS, SPEED, HITCH_OFFSET, TRAILER_WHEELBASE, HITCH_BIAS = range(5)
+"""Positions in the parameter vector ``theta``."""
+N_THETA = 5
+
 
 class ModelErrorObserver:
-    """Kalman filter on theta = (steer bias, speed scale error), fed by one-step prediction innovations."""
+    """Extended Kalman filter on the rig state and theta = (steer bias, speed scale error, dL_H, dL_T, hitch-sensor
+    bias); the last three stay at 0 without ``params.estimate_geometry``.
+
+    The rig state is filtered with the parameters rather than differenced out of consecutive measurements: a
+    geometry error shows as a yaw drift of a few hundredths of a degree per tick, under 0.2 deg of noise, and only
+    a filter that carries the state lets that drift add up over the manoeuvre (one-step innovations gained about
+    nothing on the lengths over a parallel park, measured).
+    """
 
     def __init__(self, vehicle: VehicleParams, params: ObserverConfig = ObserverConfig(), substeps: int = 2) -> None:
+        """``vehicle``: the believed rig, the one the estimates are errors of; they start where ``params`` says (its
+        ``initial_*``: the vehicle's lengths within a tape measure's 5 cm, or a calibration's result)."""
         self.params = params
-        x, u = ca.SX.sym("x", 4), ca.SX.sym("u", 2)
-        steer, theta, h = ca.SX.sym("steer"), ca.SX.sym("theta", 2), ca.SX.sym("h")
+        self._vehicle = vehicle
+        z, u = ca.SX.sym("z", 4 + N_THETA), ca.SX.sym("u", 2)
+        steer, h = ca.SX.sym("steer"), ca.SX.sym("h")
+        theta = z[4:]
+        rig = dataclasses.replace(vehicle, hitch_offset=vehicle.hitch_offset + theta[HITCH_OFFSET],
+                                  trailer_wheelbase=vehicle.trailer_wheelbase + theta[TRAILER_WHEELBASE])
         # The one rig model as the tracker predicts with it; the period is symbolic for irregular ticks.
-        x_next, _ = advance(tuple(x[i] for i in range(4)), steer, u[0], u[1], h, substeps, vehicle, casadi_math(),
-                            speed_gain=1.0 + theta[1], wheel_offset=theta[0])
-        x_next = ca.vertcat(*x_next)
-        self._predict = ca.Function("predict", [x, steer, u, theta, h], [x_next, ca.jacobian(x_next, theta)])
-        self.theta = np.zeros(2)
-        self.cov = np.diag([params.initial_bias_std**2, params.initial_speed_scale_std**2])
-        if not params.estimate_speed_scale:
-            self.cov[1, 1] = 0.0
+        x_next, _ = advance(tuple(z[i] for i in range(4)), steer, u[0], u[1], h, substeps, rig, casadi_math(),
+                            speed_gain=1.0 + theta[SPEED], wheel_offset=theta[BIAS])
+        z_next = ca.vertcat(*x_next, theta)
+        self._predict = ca.Function("predict", [z, steer, u, h], [z_next, ca.jacobian(z_next, z)])
+        self._on = np.array([True, params.estimate_speed_scale] + [params.estimate_geometry] * 3)
+        self._theta_cov0 = np.diag(np.where(self._on, [params.initial_bias_std ** 2,
+                                                       params.initial_speed_scale_std ** 2,
+                                                       params.initial_hitch_offset_std ** 2,
+                                                       params.initial_trailer_wheelbase_std ** 2,
+                                                       params.initial_hitch_bias_std ** 2], 0.0))
+        self._limits = np.array([params.max_bias, params.max_speed_scale, params.max_length_error,
+                                 params.max_length_error, params.max_hitch_bias])
+        self._r = np.array([params.position_noise, params.position_noise, params.yaw_noise, params.hitch_noise]) ** 2
+        # Measurement (x, y, psi1, measured hitch) of the state z: the hitch reads psi1 - psi2 plus its bias.
+        self._h = np.zeros((4, 4 + N_THETA))
+        self._h[0, 0] = self._h[1, 1] = self._h[2, 2] = self._h[3, 2] = 1.0
+        self._h[3, 3] = -1.0
+        self._h[3, 4 + HITCH_BIAS] = 1.0
+        self.z = np.zeros(4 + N_THETA)
+        if params.estimate_geometry:
+            self.z[4 + HITCH_OFFSET] = params.initial_hitch_offset_error
+            self.z[4 + TRAILER_WHEELBASE] = params.initial_trailer_wheelbase_error
+            self.z[4 + HITCH_BIAS] = params.initial_hitch_bias
+        self.cov = np.zeros((4 + N_THETA, 4 + N_THETA))
+        self.cov[4:, 4:] = self._theta_cov0
+        self._last: np.ndarray | None = None
+
+    @property
+    def theta(self) -> np.ndarray:
+        """The parameter estimates, in the order of :data:`BIAS` ... :data:`HITCH_BIAS`."""
+        return self.z[4:]
 
     @property
     def bias(self) -> float:
         """Current steering-bias estimate [rad]."""
-        return float(self.theta[0])
+        return float(self.theta[BIAS])
 
     @property
     def speed_gain(self) -> float:
         """Current delivered-per-commanded speed estimate, 1 + s."""
-        return float(1.0 + self.theta[1])
+        return float(1.0 + self.theta[SPEED])
+
+    @property
+    def hitch_bias(self) -> float:
+        """Current hitch-sensor bias estimate [rad] (measured minus true)."""
+        return float(self.theta[HITCH_BIAS])
+
+    def geometry(self) -> GeometryEstimate:
+        """The lengths and the hitch sensor as estimated now, with their standard deviations."""
+        c, v, i, j = self.cov, self._vehicle, 4 + HITCH_OFFSET, 4 + TRAILER_WHEELBASE
+        sd = np.sqrt(np.maximum(np.diag(c), 0.0))
+        axle = float(np.sqrt(max(c[i, i] + c[j, j] + 2.0 * c[i, j], 0.0)))
+        return GeometryEstimate(v.hitch_offset + float(self.theta[HITCH_OFFSET]),
+                                v.trailer_wheelbase + float(self.theta[TRAILER_WHEELBASE]), self.hitch_bias,
+                                float(sd[i]), float(sd[j]), float(sd[4 + HITCH_BIAS]), axle)
+
+    def corrected(self, y: np.ndarray) -> np.ndarray:
+        """A measurement with the estimated hitch-sensor bias taken out: the trailer yaw as the rig has it."""
+        out = np.array(y, dtype=float)
+        out[3] += self.theta[HITCH_BIAS]
+        return out
+
+    def _measurement(self, y: np.ndarray) -> np.ndarray:
+        return np.array([y[0], y[1], y[2], y[2] - y[3]])
+
+    def _restart(self, y: np.ndarray) -> None:
+        """The rig state from the measurement ``y`` alone; the parameters and their covariance carry over."""
+        self.z[:4] = self.corrected(y)
+        self.cov[:4, :] = 0.0
+        self.cov[:, :4] = 0.0
+        self.cov[:4, :4] = np.diag(self._r[:3].tolist() + [self._r[2] + self._r[3]])
 
     def update(self, y_prev: np.ndarray, steer_prev: float, u_prev: np.ndarray, y: np.ndarray, h: float) -> None:
-        """Fold in one tick: ``y_prev`` measured with the actuator at ``steer_prev``, ``u_prev`` for ``h`` s, then ``y``."""
+        """Fold in one tick: ``y_prev`` measured with the actuator at ``steer_prev``, ``u_prev`` for ``h`` s, then ``y``
+        (raw measurements, the hitch sensor's bias still in them). When ``y_prev`` is not the measurement the last
+        update ended on (a gap: ticks this filter did not see), the rig state starts again from ``y_prev``."""
         if h <= 0.0 or not (np.all(np.isfinite(y_prev)) and np.all(np.isfinite(y)) and np.all(np.isfinite(u_prev))):
             return
+        if self._last is None or not np.array_equal(self._last[:2], np.asarray(y_prev)[:2]):
+            self._restart(y_prev)
         pr = self.params
-        pred, jac = self._predict(y_prev, steer_prev, u_prev, self.theta, h)
-        pred, jac = np.asarray(pred).ravel(), np.asarray(jac)
-        e = y - pred
+        self.z[2:4] = np.asarray(y_prev)[2:4] + wrap_angle(self.z[2:4] - np.asarray(y_prev)[2:4])
+        z_pred, jac = self._predict(self.z, steer_prev, u_prev, h)
+        z_pred, jac = np.asarray(z_pred).ravel(), np.asarray(jac)
+        drift = np.array([pr.bias_drift, pr.speed_scale_drift, pr.length_drift, pr.length_drift,
+                          pr.hitch_bias_drift])
+        q = np.diag(np.concatenate(([pr.process_position ** 2] * 2 + [pr.process_yaw ** 2] * 2,
+                                    np.where(self._on, drift ** 2 * h, 0.0))))
+        cov = jac @ self.cov @ jac.T + q
+        e = self._measurement(y) - self._h @ z_pred
         e[2:] = wrap_angle(e[2:])
-        q = np.diag([pr.bias_drift**2 * h, (pr.speed_scale_drift**2 * h) if pr.estimate_speed_scale else 0.0])
-        meas = 2.0 * np.array([pr.position_noise, pr.position_noise, pr.yaw_noise, pr.yaw_noise]) ** 2
-        proc = np.array([pr.process_position, pr.process_position, pr.process_yaw, pr.process_yaw]) ** 2
-        cov = self.cov + q
-        s = jac @ cov @ jac.T + np.diag(meas + proc)
-        gain = cov @ jac.T @ np.linalg.inv(s)
-        self.theta = self.theta + gain @ e
-        self.cov = (np.eye(2) - gain @ jac) @ cov
-        self.cov = 0.5 * (self.cov + self.cov.T)
-        self.theta = np.array([np.clip(self.theta[0], -pr.max_bias, pr.max_bias),
-                               np.clip(self.theta[1], -pr.max_speed_scale, pr.max_speed_scale)])
+        s = self._h @ cov @ self._h.T + np.diag(self._r)
+        gain = cov @ self._h.T @ np.linalg.inv(s)
+        gain[4:] *= self._on[:, None]
+        self.z = z_pred + gain @ e
+        self.z[4:] = np.clip(self.z[4:], -self._limits, self._limits)
+        i_kh = np.eye(4 + N_THETA) - gain @ self._h
+        self.cov = i_kh @ cov @ i_kh.T + gain @ np.diag(self._r) @ gain.T  # Joseph form: stays positive definite
+        self._last = np.array(y, dtype=float)

@@ -161,6 +161,8 @@ class ObserverConfig:
 
     position_noise: float = param(0.01, "measurement noise on positions, std [m]", lo=0.0, lo_open=True, hi=1.0)
     yaw_noise: float = param(0.2, "measurement noise on yaw angles, std", deg=True, lo=0.0, lo_open=True, hi=10.0)
+    hitch_noise: float = param(0.2, "measurement noise on the hitch angle, std", deg=True, lo=0.0, lo_open=True,
+                               hi=10.0)
     process_position: float = param(0.003, "unmodelled position change per tick, std [m]", lo=0.0, hi=1.0)
     process_yaw: float = param(0.1, "unmodelled yaw change per tick (slip, yaw noise), std", deg=True, lo=0.0,
                                hi=10.0)
@@ -170,9 +172,31 @@ class ObserverConfig:
                                      hi=1.0)
     initial_bias_std: float = param(3.0, "prior std of the bias", deg=True, lo=0.0, hi=30.0)
     initial_speed_scale_std: float = param(0.1, "prior std of the speed scale error", lo=0.0, hi=1.0)
+    initial_hitch_offset_std: float = param(0.05, "prior std of the believed hitch offset [m]: what a tape measure "
+                                                  "leaves (the axle line is hidden under the car)", lo=0.0, hi=1.0)
+    initial_trailer_wheelbase_std: float = param(0.05, "prior std of the believed trailer wheelbase [m]", lo=0.0,
+                                                 hi=1.0)
+    initial_hitch_offset_error: float = param(0.0, "where the hitch offset's estimate starts, minus vehicle's [m] (a "
+                                                   "calibration's result; stack-run --calibration sets it)",
+                                              lo=-1.0, hi=1.0)
+    initial_trailer_wheelbase_error: float = param(0.0, "where the trailer wheelbase's estimate starts, minus "
+                                                        "vehicle's [m]", lo=-1.0, hi=1.0)
+    initial_hitch_bias: float = param(0.0, "where the hitch sensor's bias estimate starts", deg=True, lo=-10.0,
+                                      hi=10.0)
     max_bias: float = param(10.0, "the bias estimate is clamped to +- this", deg=True, lo=0.0, hi=45.0)
     max_speed_scale: float = param(0.3, "the speed scale estimate is clamped to +- this", lo=0.0, hi=0.9)
     estimate_speed_scale: bool = param(True, "also estimate the speed scale error (otherwise it stays 0)")
+    estimate_geometry: bool = param(True, "also estimate the hitch offset, the trailer wheelbase (from "
+                                          "vehicle.uncertainty) and the hitch sensor's bias")
+    length_drift: float = param(0.0005, "random-walk intensity of the length estimates [m/sqrt(s)]: room for what "
+                                        "the model leaves out (a lagging actuator)", lo=0.0, hi=1.0)
+    hitch_bias_drift: float = param(0.01, "random-walk intensity of the hitch-sensor bias [deg/sqrt(s)]", deg=True,
+                                    lo=0.0, hi=10.0)
+    initial_hitch_bias_std: float = param(0.5, "prior std of the hitch sensor's bias", deg=True, lo=0.0, hi=10.0)
+    max_length_error: float = param(0.5, "each length's estimate stays within this of the believed one [m]",
+                                    lo=0.0, hi=5.0)
+    max_hitch_bias: float = param(5.0, "the hitch-sensor bias estimate is clamped to +- this", deg=True, lo=0.0,
+                                  hi=30.0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -247,7 +271,9 @@ class ControllerConfig:
     clearance_margin: float = param(0.05, "soft minimum clearance of both bodies' exact footprints [m]",
                                     lo=0.0, hi=2.0)
     w_clearance: float = param(1000.0, "penalty on clearance-slack violation [1/m]", lo=0.0, hi=1e9)
-    estimate_bias: bool = param(False, "estimate a constant steering bias for offset-free tracking")
+    estimate_bias: bool = param(True, "run the model-error observer: a constant steering bias and the speed scale "
+                                      "for offset-free tracking, and (observer.estimate_geometry) the rig's lengths and "
+                                      "its hitch sensor's bias")
     substeps: int = param(2, "RK4 steps per period of the prediction model", lo=1, hi=100)
     clearance: bool = param(True, "soft clearance rows of both bodies' exact footprints")
     clearance_sharpness: float = param(200.0, "soft-min sharpness over a body's exact clearance terms [1/m] (reads "
@@ -321,8 +347,6 @@ class DisturbanceConfig:
     initial_offset: float = param(0.2, "start displaced sideways from the planned start [m]", lo=-5.0, hi=5.0)
     initial_yaw_offset: float = param(3.0, "start rotated from the planned start (both bodies)", deg=True,
                                       lo=-45.0, hi=45.0)
-    measurement_noise_position: float = param(0.01, "measurement noise on positions, std [m]", lo=0.0, hi=1.0)
-    measurement_noise_yaw: float = param(0.2, "measurement noise on yaw angles, std", deg=True, lo=0.0, hi=10.0)
     push: Push = param(Push(), "a one-off push")
     model_error: ModelError = param(ModelError(), "the simulated rig's geometry and steering differ from the model")
 
@@ -330,6 +354,47 @@ class DisturbanceConfig:
         """Every disturbance ``factor`` times as large: biases, noise, offsets, the push and the model error (a
         stress level: 2 is "every default doubled")."""
         return _scaled(self, factor)
+
+
+@dataclass(frozen=True, slots=True)
+class PoseSensor:
+    """The car's pose as the rig's localisation gives it every tick (GNSS and odometry fused)."""
+
+    position_noise: float = param(0.01, "noise on the rear axle's position, std [m]", lo=0.0, hi=1.0)
+    yaw_noise: float = param(0.2, "noise on the car's yaw, std", deg=True, lo=0.0, hi=10.0)
+
+
+@dataclass(frozen=True, slots=True)
+class HitchSensor:
+    """The hitch-angle sensor (an encoder at the ball, or a camera on the drawbar); the trailer's yaw is the car's
+    less the hitch angle it reads."""
+
+    noise: float = param(0.2, "noise on the hitch angle, std", deg=True, lo=0.0, hi=10.0)
+    bias: float = param(0.3, "constant offset of the reading, measured minus true (a sensor mounted a little off)",
+                        deg=True, lo=-10.0, hi=10.0)
+
+
+@dataclass(frozen=True, slots=True)
+class SensorsConfig:
+    """What the rig measures and how well: the observer and the tracker see these measurements only."""
+
+    car_pose: PoseSensor = param(PoseSensor(), "the car's pose")
+    hitch_angle: HitchSensor = param(HitchSensor(), "the hitch angle")
+
+    def scaled(self, factor: float) -> "SensorsConfig":
+        """Every noise and bias ``factor`` times as large (a stress level)."""
+        return _scaled(self, factor)
+
+    @staticmethod
+    def exact() -> "SensorsConfig":
+        """Sensors without noise or bias: the measurement is the true state."""
+        return SensorsConfig(PoseSensor(0.0, 0.0), HitchSensor(0.0, 0.0))
+
+
+MOVED_KEYS = {"disturbances.measurement_noise_position": "sensors.car_pose.position_noise",
+              "disturbances.measurement_noise_yaw_deg": "sensors.car_pose.yaw_noise_deg (and "
+                                                        "sensors.hitch_angle.noise_deg for the trailer)"}
+"""Keys that have moved: the reader names the new place."""
 
 
 @dataclass(frozen=True, slots=True)

@@ -2,10 +2,43 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Protocol, runtime_checkable
 
 import numpy as np
+
+from stack.core.vehicle import VehicleParams
+
+
+@dataclass(frozen=True, slots=True)
+class GeometryEstimate:
+    """The observer's belief of the rig's lengths and its hitch sensor, each with its standard deviation."""
+
+    hitch_offset: float
+    """L_H [m]."""
+    trailer_wheelbase: float
+    """L_T [m]."""
+    hitch_bias: float
+    """Measured minus true hitch angle [rad]."""
+    hitch_offset_std: float
+    trailer_wheelbase_std: float
+    hitch_bias_std: float
+    axle_std: float
+    """Standard deviation of ``L_H + L_T``, the straight rig's rear-axle-to-trailer-axle distance [m] (the two
+    lengths' errors are correlated, so this is not the root sum of their squares)."""
+
+    def vehicle(self, believed: VehicleParams) -> VehicleParams:
+        """``believed`` with the estimated lengths."""
+        return replace(believed, hitch_offset=self.hitch_offset, trailer_wheelbase=self.trailer_wheelbase)
+
+    def row(self) -> np.ndarray:
+        """The estimate as a row of :data:`GEOMETRY_COLUMNS`."""
+        return np.array([getattr(self, c) for c in GEOMETRY_COLUMNS])
+
+
+GEOMETRY_COLUMNS = ("hitch_offset", "trailer_wheelbase", "hitch_bias", "hitch_offset_std", "trailer_wheelbase_std",
+                    "hitch_bias_std", "axle_std")
+"""A geometry estimate's fields as the columns of :attr:`RunResult.geometry` [m, m, rad, m, m, rad, m]."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -32,6 +65,8 @@ class Diagnostics:
     """The largest amount by which the predicted horizon misses its clearance margin [m] (0: it keeps it)."""
     yielding: bool = False
     """True when the reference waited this tick for a moving obstacle in its way."""
+    geometry: GeometryEstimate | None = None
+    """The observer's estimate of the rig's lengths and hitch sensor this tick (None without one)."""
     geometry_uncertainty: float | None = None
     """How far the true trailer axle may lie from the believed one along the trailer [m], an observer's estimate
     (None without one: the safety layer then widens by its prior, ``safety.length_uncertainty``)."""
@@ -166,6 +201,8 @@ class RunResult:
     """``[N]`` the safety layer's least swept clearance per tick [m] (inf unsupervised; empty from older callers)."""
     stopping: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     """``[N]`` whether the safety layer commanded each tick."""
+    geometry: np.ndarray = field(default_factory=lambda: np.zeros((0, len(GEOMETRY_COLUMNS))))
+    """``[N, 7]`` the observer's estimate per tick, columns :data:`GEOMETRY_COLUMNS` (NaN where it has none)."""
 
 
 class Sink(Protocol):

@@ -35,6 +35,8 @@ class Reference:
     """``[C]`` the times [s] at which the rig arrives at each change of gear."""
     cusp_xy: np.ndarray
     """``[C, 2]`` the trailer axle's planned position at each change of gear."""
+    lengths: tuple[float, float] = (0.0, 0.0)
+    """The hitch offset and trailer wheelbase the plan was made with [m]: where its trailer axle is meant to be."""
 
     @staticmethod
     def from_samples(t: np.ndarray, x: np.ndarray, u: np.ndarray, p: VehicleParams,
@@ -54,7 +56,7 @@ class Reference:
         for a in arrays + legs:
             a.setflags(write=False)
         steer = float(u[0, 1]) if initial_steer is None else float(initial_steer)
-        return Reference(*arrays, steer, *legs)
+        return Reference(*arrays, steer, *legs, (float(p.hitch_offset), float(p.trailer_wheelbase)))
 
     @staticmethod
     def of_plan(plan, p: VehicleParams, t0: float = 0.0) -> "Reference":

@@ -5,6 +5,8 @@ The clearance rows of both optimisers are in :mod:`stack.optim.exact_clearance`.
 
 from __future__ import annotations
 
+import dataclasses
+
 import casadi as ca
 import numpy as np
 
@@ -13,19 +15,30 @@ from stack.core.rig import advance
 from stack.core.vehicle import VehicleParams
 
 
-def stage_model(p: VehicleParams, dt: float, substeps: int) -> ca.Function:
+def stage_model(p: VehicleParams, dt: float, substeps: int, *, geometry: bool = False) -> ca.Function:
     """One period of the one rig model: ``F(x[4], steer, v, steer_cmd, bias, gain) -> x+``.
 
     The actuator ramps from ``steer`` to ``steer_cmd`` over the period, exactly as the plant applies a command
     inside its limits (the callers bound the command instead of clipping it); ``bias`` adds to the wheel angle
-    and ``gain`` scales the speed.
+    and ``gain`` scales the speed. With ``geometry`` the lengths are a further input ``lengths[2]`` = (hitch offset,
+    trailer wheelbase) instead of ``p``'s: an estimate of them changes no code (:func:`with_lengths`).
     """
     x = ca.SX.sym("x", 4)
     steer, v, cmd, bias, gain = (ca.SX.sym(n) for n in ("steer", "v", "steer_cmd", "bias", "gain"))
-    x_next, _ = advance(tuple(x[i] for i in range(4)), steer, v, cmd, dt, substeps, p, casadi_math(),
+    lengths = ca.SX.sym("lengths", 2)
+    rig = with_lengths(p, lengths) if geometry else p
+    x_next, _ = advance(tuple(x[i] for i in range(4)), steer, v, cmd, dt, substeps, rig, casadi_math(),
                         speed_gain=gain, wheel_offset=bias, limits=False)
-    return ca.Function("F", [x, steer, v, cmd, bias, gain], [ca.vertcat(*x_next)],
-                       ["x", "steer", "v", "steer_cmd", "bias", "gain"], ["x_next"])
+    inputs, names = [x, steer, v, cmd, bias, gain], ["x", "steer", "v", "steer_cmd", "bias", "gain"]
+    if geometry:
+        inputs, names = inputs + [lengths], names + ["lengths"]
+    return ca.Function("F", inputs, [ca.vertcat(*x_next)], names, ["x_next"])
+
+
+def with_lengths(p: VehicleParams, lengths) -> VehicleParams:
+    """``p`` with its hitch offset and trailer wheelbase from ``lengths[2]`` (CasADi symbols or numbers): the model's
+    lines only do arithmetic with them, so the same code builds a graph with the lengths as inputs."""
+    return dataclasses.replace(p, hitch_offset=lengths[0], trailer_wheelbase=lengths[1])
 
 
 def plant_function(p: VehicleParams, dt: float, substeps: int, steer_lag: float = 0.0) -> ca.Function:

@@ -34,7 +34,7 @@ from stack.core.kinematics import NUMPY_MATH, casadi_math, trailer_axle_xy
 from stack.core.obstacle_index import ObstacleIndex
 from stack.core.obstacle_kernels import soft_rows_into
 from stack.core.vehicle import VehicleParams
-from stack.optim.blocks import soft_min, soft_min_np
+from stack.optim.blocks import soft_min, soft_min_np, with_lengths
 
 FEATURES = 1
 """Obstacles per corner: the nearest. A corner in a nook (a bay's end wall and its side) sees one of them, and the
@@ -142,7 +142,8 @@ def _clamped_soft_min(values: list, shift, sharpness: float):
     return shift - ca.log(sum(ca.exp(ca.fmin(-sharpness * (v - shift), EXPONENT_CAP)) for v in values)) / sharpness
 
 
-def rows_function(p: VehicleParams, counts: TermCounts, sharpness: float, shifted: bool = False) -> ca.Function:
+def rows_function(p: VehicleParams, counts: TermCounts, sharpness: float, shifted: bool = False,
+                  geometry: bool = False) -> ca.Function:
     """``(x[4], corners[3, 8 F], points[2, 2 K]) -> [2]``: each body's soft-min clearance [m] at the rig state
     ``x`` from its terms (see the module docstring).
 
@@ -150,17 +151,22 @@ def rows_function(p: VehicleParams, counts: TermCounts, sharpness: float, shifte
     :attr:`StageTerms.least` at the guess) instead of the terms' own minimum. The tracker's problem is inlined
     stage by stage into generated code, where the minimum's chain of comparisons and its derivatives grew the
     code by half (measured); its iterates stay near its guess, where the shift keeps the exponentials in range.
+    ``geometry``: the lengths (hitch offset, trailer wheelbase) are a last input ``lengths[2]`` instead of ``p``'s.
     """
     x = ca.SX.sym("x", 4)
     corners, points = ca.SX.sym("corners", 3, counts.corner_slots), ca.SX.sym("points", 2, counts.point_slots)
-    car, trailer = body_terms(x[0], x[1], x[2], x[3], corners, points, p, counts, casadi_math())
+    lengths = ca.SX.sym("lengths", 2)
+    rig = with_lengths(p, lengths) if geometry else p
+    car, trailer = body_terms(x[0], x[1], x[2], x[3], corners, points, rig, counts, casadi_math())
+    extra, extra_names = ([lengths], ["lengths"]) if geometry else ([], [])
     if shifted:
         shift = ca.SX.sym("shift", 2)
         rows = ca.vertcat(_clamped_soft_min(car, shift[0], sharpness), _clamped_soft_min(trailer, shift[1], sharpness))
-        return ca.Function("body_clearance", [x, corners, points, shift], [rows],
-                           ["x", "corners", "points", "shift"], ["clearance"])
+        return ca.Function("body_clearance", [x, corners, points, shift] + extra, [rows],
+                           ["x", "corners", "points", "shift"] + extra_names, ["clearance"])
     rows = ca.vertcat(stable_soft_min(car, sharpness), stable_soft_min(trailer, sharpness))
-    return ca.Function("body_clearance", [x, corners, points], [rows], ["x", "corners", "points"], ["clearance"])
+    return ca.Function("body_clearance", [x, corners, points] + extra, [rows], ["x", "corners", "points"] + extra_names,
+                       ["clearance"])
 
 
 @dataclass(frozen=True, slots=True)

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stack.core.config import DisturbanceConfig
+from stack.core.config import DisturbanceConfig, SensorsConfig
 from stack.core.kinematics import state_from_trailer, trailer_axle
 from stack.core.vehicle import VehicleParams
 
@@ -30,7 +30,7 @@ class Realisation:
     process_noise: np.ndarray
     """``[K, 4]`` random-walk increments added to the true state after each tick."""
     measurement_noise: np.ndarray
-    """``[K, 4]`` noise added to the true state to form the measurement."""
+    """``[K, 4]`` noise on the measured (x_r, y_r, psi1, hitch angle)."""
     push_tick: int
     """Tick at whose start the push is applied; -1 for none."""
     push: np.ndarray
@@ -39,6 +39,16 @@ class Realisation:
     """Sideways displacement of the start [m]."""
     initial_yaw_offset: float
     """Rotation of both bodies at the start [rad]."""
+    hitch_bias: float = 0.0
+    """The hitch sensor's constant offset, measured minus true [rad]."""
+
+    def measure(self, x: np.ndarray, k: int) -> np.ndarray:
+        """What the sensors give at tick ``k`` of the true state ``x``: the car's pose, and the trailer's yaw as
+        the car's measured yaw less the measured hitch angle (bias and noise in it)."""
+        n = self.measurement_noise[k]
+        psi1 = x[2] + n[2]
+        hitch = x[2] - x[3] + self.hitch_bias + n[3]
+        return np.array([x[0] + n[0], x[1] + n[1], psi1, psi1 - hitch])
 
     @property
     def ticks(self) -> int:
@@ -59,15 +69,17 @@ STREAMS = ("steer_noise", "trailer_yaw_rate_noise", "process_noise", "measuremen
 """The random kinds, each drawn from its own child of the run's seed, in this order of ``SeedSequence.spawn``."""
 
 
-def realise(cfg: DisturbanceConfig, ticks: int, control_period: float, seed: np.random.SeedSequence) -> Realisation:
-    """Draw every random disturbance for ``ticks`` ticks.
+def realise(cfg: DisturbanceConfig, ticks: int, control_period: float, seed: np.random.SeedSequence,
+            sensors: SensorsConfig = SensorsConfig()) -> Realisation:
+    """Draw every random disturbance and measurement noise for ``ticks`` ticks.
 
     Each kind has its own generator spawned from ``seed``, so switching one kind off (or changing its
     spread) leaves every other kind's samples as they were for the same seed.
     """
     rngs = dict(zip(STREAMS, (np.random.default_rng(s) for s in seed.spawn(len(STREAMS)))))
     std_process = np.array([cfg.process_noise_position] * 2 + [cfg.process_noise_yaw] * 2)
-    std_measure = np.array([cfg.measurement_noise_position] * 2 + [cfg.measurement_noise_yaw] * 2)
+    pose, hitch = sensors.car_pose, sensors.hitch_angle
+    std_measure = np.array([pose.position_noise] * 2 + [pose.yaw_noise, hitch.noise])
     steer_noise = rngs["steer_noise"].normal(0.0, 1.0, ticks) * cfg.steer_noise
     yaw_rate = rngs["trailer_yaw_rate_noise"].normal(0.0, 1.0, ticks) * cfg.trailer_yaw_rate_noise
     process = rngs["process_noise"].normal(0.0, 1.0, (ticks, 4)) * std_process
@@ -78,4 +90,4 @@ def realise(cfg: DisturbanceConfig, ticks: int, control_period: float, seed: np.
         a.setflags(write=False)
     return Realisation(cfg.steer_bias, 1.0 + cfg.speed_scale_error, *arrays, push_tick,
                        np.array([cfg.push.dx, cfg.push.dy, cfg.push.dyaw]), cfg.initial_offset,
-                       cfg.initial_yaw_offset)
+                       cfg.initial_yaw_offset, hitch.bias)

@@ -34,6 +34,8 @@ content at 0, so two recordings of the same run are identical)::
                                       bias estimate, predicted horizon and reference window
     /<run>/safety                     trailer_stack.SafetyStop at each tick the safety layer began a stop: its
                                       swept clearance, its reason and where the trailer was
+    /<run>/geometry                   trailer_stack.Geometry per tick with an observer: the estimated lengths and
+                                      hitch-sensor bias, each with its standard deviation
 
 Metadata records: ``scenario`` (name, seed, runs, resolved YAML), ``goal`` and ``vehicle`` (JSON of the
 dataclasses, so the log alone suffices to recompute goal errors), ``run/<run>`` when a run ends (outcome, ticks,
@@ -57,7 +59,7 @@ from mcap.writer import CompressionType, Writer
 from stack.core.angles import wrap_angle
 from stack.core.footprint import car_polygon, trailer_polygon
 from stack.core.kinematics import hitch_point, trailer_axle
-from stack.core.records import RunContext, RunResult, StepRecord
+from stack.core.records import GEOMETRY_COLUMNS, RunContext, RunResult, StepRecord
 from stack.sinks.files import json_ready
 
 SCHEMA_PREFIX = "trailer_stack."
@@ -84,6 +86,10 @@ CUSTOM_SCHEMAS = (
                "yielding: the reference waited for a moving obstacle.",
      _TICK + (("solve_ms", "num"), ("iterations", "int"), ("status", "str"), ("failed", "bool"),
               ("bias_estimate", "num"), ("predicted", "rows"), ("reference", "rows"), ("yielding", "bool"))),
+    ("Geometry", "The observer's estimate at the tick: the hitch offset and the trailer wheelbase [m], the hitch sensor's "
+                 "bias (measured minus true) [rad], each one's standard deviation, and that of the straight rig's "
+                 "axle distance L_H + L_T [m]. Only ticks with an estimate.",
+     _TICK + tuple((c, "num") for c in GEOMETRY_COLUMNS)),
     ("SafetyStop", "A stop the safety layer began at this tick: the least clearance its sweep of the believed "
                    "bodies found [m], how far ahead along the car's rear-axle travel [m], why in words, and where "
                    "the trailer axle was.",
@@ -343,6 +349,9 @@ class McapSink:
             "failed": bool(d.failed), "bias_estimate": _f(d.bias_estimate),
             "predicted": [] if d.predicted is None else _rows(d.predicted),
             "reference": [] if d.reference is None else _rows(d.reference), "yielding": bool(d.yielding)}, run)
+        if d.geometry is not None:
+            self._publish(f"/{run}/geometry", SCHEMA_PREFIX + "Geometry", t,
+                          {**tick, **{c: _f(v) for c, v in zip(GEOMETRY_COLUMNS, d.geometry.row())}}, run)
         stamp = _stamp(t)
         for body, ox, oy, yaw in (("car", x[0], x[1], x[2]), ("trailer", tr[0], tr[1], x[3])):
             pose = _pose(ox, oy, 0.0, yaw)

@@ -49,7 +49,7 @@ import rerun.blueprint as rrb
 from stack.core.angles import wrap_angle
 from stack.core.footprint import car_polygon, trailer_polygon
 from stack.core.kinematics import hitch_point, trailer_axle
-from stack.core.records import RunContext, RunResult, StepRecord
+from stack.core.records import GEOMETRY_COLUMNS, RunContext, RunResult, StepRecord
 from stack.sinks.files import json_ready
 from stack.sinks.live_base import one_line
 
@@ -62,7 +62,11 @@ DEFAULT_RUNS = ("open_loop", "closed_loop")
 
 # (panel entity, panel title) in the order they stack in the blueprint.
 PANELS = (("tracking", "tracking errors"), ("steer_speed", "steering & speed"), ("hitch", "hitch angle"),
-          ("solve_time", "solve time"))
+          ("solve_time", "solve time"), ("geometry", "geometry estimate (minus believed)"))
+GEOMETRY_SIGNALS = (("axle_distance_cm", "L_H + L_T [cm]"), ("axle_distance_low_cm", "L_H + L_T - sigma [cm]"),
+                    ("axle_distance_high_cm", "L_H + L_T + sigma [cm]"), ("hitch_offset_cm", "L_H [cm]"),
+                    ("trailer_wheelbase_cm", "L_T [cm]"), ("hitch_bias_deg", "hitch sensor bias [deg]"))
+"""The observer's estimate as plotted, each against the believed rig (the bias against none)."""
 
 # (panel, signal, legend suffix): the scalar series of each run, computed by :func:`series_columns`.
 SIGNALS = (("tracking", "e_ct", "cross-track [m]"), ("tracking", "e_yaw_deg", "yaw error [deg]"),
@@ -246,6 +250,7 @@ class RerunSink:
         self._sent[run] = 0
         self._send_series(run, result.t, series_columns(result.x, result.u_applied, result.e_ct, result.e_yaw,
                                                         result.solve_ms))
+        self._send_estimate(run, result.t, result.geometry)
         self._rec.log(f"/metrics/{run}", rr.TextDocument(
             json.dumps(json_ready({"outcome": result.outcome, **metrics}), indent=2), media_type=rr.MediaType.TEXT),
             static=True)
@@ -427,6 +432,27 @@ class RerunSink:
                 lengths = [0 if s is None else 1 for s in states]
                 cols = rr.LineStrips2D.columns(strips=strips if strips else np.zeros((0, 2, 2)))
                 rec.send_columns(f"{base}/{entity}", indexes=index, columns=cols.partition(lengths=lengths))
+
+    def _send_estimate(self, run: str, t: np.ndarray, geometry: np.ndarray) -> None:
+        """The observer's estimate of ``run`` per tick (``geometry[N, 7]``, :data:`GEOMETRY_COLUMNS`), where it has one:
+        the lengths against the believed ones, the axle distance within one sigma, and the hitch sensor's bias."""
+        ok = np.isfinite(geometry).all(axis=1) if geometry.size else np.zeros(0, dtype=bool)
+        if not ok.any():
+            return
+        g, b = dict(zip(GEOMETRY_COLUMNS, np.asarray(geometry, dtype=float)[ok].T)), self._believed
+        axle = 100.0 * (g["hitch_offset"] + g["trailer_wheelbase"] - b.hitch_offset - b.trailer_wheelbase)
+        values = {"axle_distance_cm": axle, "axle_distance_low_cm": axle - 100.0 * g["axle_std"],
+                  "axle_distance_high_cm": axle + 100.0 * g["axle_std"],
+                  "hitch_offset_cm": 100.0 * (g["hitch_offset"] - b.hitch_offset),
+                  "trailer_wheelbase_cm": 100.0 * (g["trailer_wheelbase"] - b.trailer_wheelbase),
+                  "hitch_bias_deg": np.degrees(g["hitch_bias"])}
+        index = [rr.TimeColumn(TIMELINE, duration=np.asarray(t, dtype=float)[ok])]
+        colour = dict(RUN_COLOURS).get(run, OTHER_RUN_COLOUR)
+        for i, (signal, legend) in enumerate(GEOMETRY_SIGNALS):
+            path = f"/plots/geometry/{run}/{signal}"
+            self._rec.log(path, rr.SeriesLines(names=[f"{run} {legend}"], colors=[_tint(colour, 0.15 * i)],
+                                               widths=[2.0 if i == 0 else 1.0]), static=True)
+            self._rec.send_columns(path, indexes=index, columns=rr.Scalars.columns(scalars=values[signal]))
 
     def _send_series(self, run: str, t: np.ndarray, columns: dict[str, np.ndarray]) -> None:
         if len(t) == 0:

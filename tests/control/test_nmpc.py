@@ -9,7 +9,7 @@ import pytest
 
 from stack.control import NmpcTracker
 from stack.control.demo import reverse_s_curve, straight_reverse
-from stack.core.config import ControllerConfig
+from stack.core.config import ControllerConfig, ObserverConfig
 from stack.core.geometry import box_polygon
 from stack.core.obstacle_index import ObstacleIndex
 from stack.core.vehicle import VehicleParams
@@ -173,7 +173,8 @@ def test_the_parameters_clearance_terms_and_slacks_are_those_of_the_exact_terms_
 
     from stack.optim.exact_clearance import ExactTerms, TermCounts
 
-    cfg = ControllerConfig(solver="rti", horizon=12, compiled=False, estimate_bias=True)
+    cfg = ControllerConfig(solver="rti", horizon=12, compiled=False, estimate_bias=True,
+                           observer=ObserverConfig(estimate_geometry=False))
     ctrl = NmpcTracker(straight, P, cfg, walled)
     terms = ExactTerms(walled, P, TermCounts(points=cfg.clearance_points), cfg.clearance_sharpness)
     ocp, lay = ctrl._ocp, ctrl._ocp.layout
@@ -193,7 +194,9 @@ def test_the_parameters_clearance_terms_and_slacks_are_those_of_the_exact_terms_
         rows = here.rows - cfg.clearance_margin + relax
         want_p = ocp.params.pack(x0=y, steer0=p[ocp.params["steer0"].slice][0], bias=ctrl.bias_estimate,
                                  gain=ctrl.speed_gain_estimate, x_ref=x_ref, u_ref=u_ref, corners=here.corners,
-                                 points=here.points, shift=here.least, relax=relax)
+                                 points=here.points, shift=here.least, relax=relax,
+                                 lengths=[ctrl.rig.hitch_offset, ctrl.rig.trailer_wheelbase],
+                                 plan_lengths=straight.lengths)
         np.testing.assert_allclose(p, want_p, rtol=0, atol=1e-11)
         np.testing.assert_allclose(w0[lay.z[0, :4]], y, rtol=0, atol=1e-12)
         # The slacks lifted from the terms are those a full evaluation of the rows asks for.

@@ -1,3 +1,4 @@
+import dataclasses
 import numpy as np
 import pytest
 
@@ -33,6 +34,17 @@ def test_the_stage_model_is_the_rig_model_integrated_the_same_way(states):
     np.testing.assert_allclose(np.asarray(F(states[0], 0.1, -1.0, 0.15, 0.05, 1.1)).ravel(), expected, atol=1e-12)
 
 
+def test_the_stage_model_takes_the_lengths_as_inputs_and_compiles_nothing_for_a_new_rig(states):
+    """With ``geometry`` the lengths are inputs: one function predicts any rig's lengths exactly."""
+    p = VehicleParams()
+    F = stage_model(p, 0.1, 2, geometry=True)
+    for lengths in ([1.159, 2.693], [0.4, 5.5], [-0.3, 3.0]):
+        rig = dataclasses.replace(p, hitch_offset=lengths[0], trailer_wheelbase=lengths[1])
+        expected, _ = advance_np(states[1], 0.1, np.array([-1.0, 0.15]), 0.1, 2, rig)
+        got = np.asarray(F(states[1], 0.1, -1.0, 0.15, 0.0, 1.0, lengths)).ravel()
+        np.testing.assert_allclose(got, expected, atol=1e-12)
+
+
 @pytest.mark.parametrize("substeps", [2, 10])
 def test_with_every_disturbance_off_the_ocp_predicts_the_plants_next_state_to_1e9(states, substeps):
     """The OCP's first stage, fed what the plant did, satisfies its continuity rows to 1e-9."""
@@ -52,7 +64,8 @@ def test_with_every_disturbance_off_the_ocp_predicts_the_plants_next_state_to_1e
         w[lay.z[0]] = [*x, steer]
         w[lay.u[0]] = [v, rate]
         w[lay.z[1]] = [*nxt.x, nxt.steer]
-        p_vec = ocp.params.pack(x0=x, steer0=steer, bias=0.0, gain=1.0, x_ref=0.0, u_ref=0.0)
+        p_vec = ocp.params.pack(x0=x, steer0=steer, bias=0.0, gain=1.0, x_ref=0.0, u_ref=0.0,
+                                lengths=[p.hitch_offset, p.trailer_wheelbase], plan_lengths=0.0)
         gap = np.asarray(g(w, p_vec)).ravel()[lay.g_dyn[:2]]
         assert np.abs(gap).max() < 1e-9
 

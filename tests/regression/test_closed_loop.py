@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from stack.core.config import DisturbanceConfig, ModelError
+from stack.core.config import DisturbanceConfig, ModelError, SensorsConfig
 from stack.pipeline import run_scenario
 from stack.scenario import load
 
@@ -94,9 +94,8 @@ def test_without_disturbances_the_replay_hits_the_moving_obstacle_the_tracker_wa
     sc = load(path)
     none = DisturbanceConfig(steer_bias=0.0, steer_noise=0.0, speed_scale_error=0.0, trailer_yaw_rate_noise=0.0,
                              process_noise_position=0.0, process_noise_yaw=0.0, initial_offset=0.0,
-                             initial_yaw_offset=0.0, measurement_noise_position=0.0, measurement_noise_yaw=0.0,
-                             model_error=ModelError(0.0, 0.0, 0.0, 0.0))
-    out = run_scenario(dataclasses.replace(sc, disturbances=none), 0, [])
+                             initial_yaw_offset=0.0, model_error=ModelError(0.0, 0.0, 0.0, 0.0))
+    out = run_scenario(dataclasses.replace(sc, disturbances=none, sensors=SensorsConfig.exact()), 0, [])
     ol, cl = out.metrics["runs"]["open_loop"], out.metrics["runs"]["closed_loop"]
     names = {m.name for m in sc.map.moving}
     assert ol["outcome"] == "collision" and ol["hit"] in names, ol
@@ -111,9 +110,8 @@ def test_a_steering_bias_alone_defeats_the_replay_but_not_the_tracker():
     sc = load(ROOT / "scenarios" / "parallel.yaml")
     only_bias = DisturbanceConfig(steer_bias=math.radians(1.5), steer_noise=0.0, speed_scale_error=0.0,
                                   trailer_yaw_rate_noise=0.0, process_noise_position=0.0, process_noise_yaw=0.0,
-                                  initial_offset=0.0, initial_yaw_offset=0.0, measurement_noise_position=0.0,
-                                  measurement_noise_yaw=0.0, model_error=ModelError(0.0, 0.0, 0.0, 0.0))
-    out = run_scenario(dataclasses.replace(sc, disturbances=only_bias), 0, [])
+                                  initial_offset=0.0, initial_yaw_offset=0.0, model_error=ModelError(0.0, 0.0, 0.0, 0.0))
+    out = run_scenario(dataclasses.replace(sc, disturbances=only_bias, sensors=SensorsConfig.exact()), 0, [])
     ol, cl = out.metrics["runs"]["open_loop"], out.metrics["runs"]["closed_loop"]
     assert ol["jackknife"] or ol["collision"] or ol["max_cross_track_m"] > 0.5, ol
     assert cl["reached_goal"] and not cl["collision"] and not cl["jackknife"]

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stack.core.config import DisturbanceConfig, ModelError
+from stack.core.config import DisturbanceConfig, ModelError, SensorsConfig
 from stack.core.kinematics import trailer_axle
 from stack.pipeline import run_scenario
 from stack.scenario import load
@@ -23,8 +23,7 @@ ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = sorted((ROOT / "scenarios").glob("*.yaml"))
 NOTHING = DisturbanceConfig(steer_bias=0.0, steer_noise=0.0, speed_scale_error=0.0, trailer_yaw_rate_noise=0.0,
                             process_noise_position=0.0, process_noise_yaw=0.0, initial_offset=0.0,
-                            initial_yaw_offset=0.0, measurement_noise_position=0.0, measurement_noise_yaw=0.0,
-                            model_error=ModelError(0.0, 0.0, 0.0, 0.0))
+                            initial_yaw_offset=0.0, model_error=ModelError(0.0, 0.0, 0.0, 0.0))
 
 
 @pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
@@ -32,7 +31,7 @@ def test_the_replay_of_the_plan_ends_where_the_plan_ends_when_nothing_disturbs_i
     sc = load(path)
     # Moving obstacles are no disturbance of the plan's drivability (the planner does not see them): without them
     # here; tests/regression/test_closed_loop.py has the replay meet them.
-    sc = dataclasses.replace(sc, disturbances=NOTHING, map=dataclasses.replace(sc.map, moving=()))
+    sc = dataclasses.replace(sc, disturbances=NOTHING, sensors=SensorsConfig.exact(), map=dataclasses.replace(sc.map, moving=()))
     out = run_scenario(sc, 0, [])
     plan = out.plan
     assert plan is not None and plan.refine is not None and plan.refine.refined, plan.refine

@@ -12,7 +12,7 @@ import pytest
 
 from stack.control import OpenLoopReplay
 from stack.control.demo import straight_reverse
-from stack.core.config import DisturbanceConfig, Goal, GoalTolerance, ReplanConfig, SafetyConfig, SimConfig
+from stack.core.config import DisturbanceConfig, Goal, GoalTolerance, ReplanConfig, SafetyConfig, SensorsConfig, SimConfig
 from stack.core.kinematics import state_from_trailer
 from stack.core.vehicle import VehicleParams
 from stack.core.world import FootprintChecker, World
@@ -29,7 +29,7 @@ from stack.sinks.memory import MemorySink
 P = VehicleParams()
 NONE = DisturbanceConfig(steer_bias=0.0, steer_noise=0.0, speed_scale_error=0.0, trailer_yaw_rate_noise=0.0,
                          process_noise_position=0.0, process_noise_yaw=0.0, initial_offset=0.0,
-                         initial_yaw_offset=0.0, measurement_noise_position=0.0, measurement_noise_yaw=0.0)
+                         initial_yaw_offset=0.0)
 REF = straight_reverse(P, duration=5.0)  # trailer axle from (0, 0) to (-5, 0), heading +x, in reverse
 GOAL = Goal(x=-5.0, y=0.0, yaw=0.0, tolerance=GoalTolerance(position=0.05, yaw=math.radians(1.0)))
 WALL_X = -4.5
@@ -45,7 +45,7 @@ def world(wall_x: float = WALL_X) -> World:
 
 def setup(w: World, cfg: DisturbanceConfig = NONE) -> LoopSetup:
     plant = Plant(P, 0.1, 10, FootprintChecker.build(w, P))
-    return LoopSetup(REF, plant, realise(cfg, 200, 0.1, np.random.SeedSequence(0)), GOAL, SimConfig(settle_time=2.0))
+    return LoopSetup(REF, plant, realise(cfg, 200, 0.1, np.random.SeedSequence(0), SensorsConfig.exact()), GOAL, SimConfig(settle_time=2.0))
 
 
 def layer(w: World, cfg: SafetyConfig = CFG) -> SafetyLayer:

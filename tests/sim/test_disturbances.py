@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from stack.core.config import DisturbanceConfig, Push
+from stack.core.config import DisturbanceConfig, HitchSensor, PoseSensor, Push, SensorsConfig
 from stack.core.kinematics import state_from_trailer, trailer_axle
 from stack.core.vehicle import VehicleParams
 from stack.sim.disturbances import realise
@@ -16,7 +16,7 @@ from stack.sim.disturbances import realise
 P = VehicleParams()
 NONE = DisturbanceConfig(steer_bias=0.0, steer_noise=0.0, speed_scale_error=0.0, trailer_yaw_rate_noise=0.0,
                          process_noise_position=0.0, process_noise_yaw=0.0, initial_offset=0.0,
-                         initial_yaw_offset=0.0, measurement_noise_position=0.0, measurement_noise_yaw=0.0)
+                         initial_yaw_offset=0.0)
 ARRAYS = ("steer_noise", "yaw_rate_noise", "process_noise", "measurement_noise")
 
 
@@ -29,7 +29,7 @@ def test_the_same_seed_gives_the_same_realisation_and_another_seed_another():
 
 
 def test_with_everything_off_nothing_happens():
-    r = realise(NONE, 50, 0.1, np.random.SeedSequence(0))
+    r = realise(NONE, 50, 0.1, np.random.SeedSequence(0), SensorsConfig.exact())
     for name in ARRAYS:
         assert not np.any(getattr(r, name))
     assert r.steer_bias == 0.0 and r.speed_scale == 1.0 and r.push_tick == -1
@@ -39,9 +39,12 @@ def test_with_everything_off_nothing_happens():
 
 @pytest.mark.parametrize("name,key,std", [("steer_noise", "steer_noise", 0.01),
                                           ("yaw_rate_noise", "trailer_yaw_rate_noise", 0.02),
-                                          ("measurement_noise", "measurement_noise_position", 0.03)])
+                                          ("measurement_noise", "position_noise", 0.03)])
 def test_each_noise_has_its_configured_spread(name, key, std):
-    r = realise(dataclasses.replace(NONE, **{key: std}), 20000, 0.1, np.random.SeedSequence(1))
+    if key == "position_noise":
+        r = realise(NONE, 20000, 0.1, np.random.SeedSequence(1), SensorsConfig(PoseSensor(std, 0.0)))
+    else:
+        r = realise(dataclasses.replace(NONE, **{key: std}), 20000, 0.1, np.random.SeedSequence(1))
     values = np.asarray(getattr(r, name))
     if values.ndim == 2:
         values = values[:, :2]  # position columns
@@ -72,7 +75,10 @@ def test_switching_one_kind_off_leaves_every_other_stream_as_it_was(key):
     """Each kind has its own child generator: zeroing one must not shift the others (it used to)."""
     cfg = DisturbanceConfig()
     full = realise(cfg, 300, 0.1, np.random.SeedSequence(11))
-    cut = realise(dataclasses.replace(cfg, **{key: 0.0}), 300, 0.1, np.random.SeedSequence(11))
+    if key == "measurement_noise_position":
+        cut = realise(cfg, 300, 0.1, np.random.SeedSequence(11), SensorsConfig(PoseSensor(0.0, math.radians(0.2))))
+    else:
+        cut = realise(dataclasses.replace(cfg, **{key: 0.0}), 300, 0.1, np.random.SeedSequence(11))
     changed = {"steer_noise": "steer_noise", "trailer_yaw_rate_noise": "yaw_rate_noise",
                "process_noise_position": "process_noise", "measurement_noise_position": "measurement_noise"}[key]
     for name in ARRAYS:
@@ -81,6 +87,17 @@ def test_switching_one_kind_off_leaves_every_other_stream_as_it_was(key):
             assert not np.array_equal(a, b)
         else:
             np.testing.assert_array_equal(a, b)
+
+
+def test_the_measurement_reads_the_car_pose_and_the_hitch_angle_with_its_bias():
+    sensors = SensorsConfig(PoseSensor(0.0, 0.0), HitchSensor(noise=0.0, bias=math.radians(0.5)))
+    r = realise(NONE, 10, 0.1, np.random.SeedSequence(0), sensors)
+    x = np.array([1.0, 2.0, 0.3, 0.1])
+    np.testing.assert_allclose(r.measure(x, 3), [1.0, 2.0, 0.3, 0.1 - math.radians(0.5)], atol=1e-15)
+    noisy = realise(NONE, 20000, 0.1, np.random.SeedSequence(2), SensorsConfig(PoseSensor(0.0, 0.0),
+                                                                              HitchSensor(math.radians(0.2), 0.0)))
+    hitch = np.array([x[2] - noisy.measure(x, k)[3] for k in range(20000)]) - (x[2] - x[3])
+    assert hitch.std() == pytest.approx(math.radians(0.2), rel=0.03)
 
 
 def test_a_longer_run_draws_the_same_first_ticks():

@@ -18,7 +18,7 @@ import pytest
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
-from stack.core.config import ControllerConfig, DisturbanceConfig, ModelError, PlannerConfig, SimConfig, StartPose
+from stack.core.config import ControllerConfig, DisturbanceConfig, ModelError, PlannerConfig, SensorsConfig, SimConfig, StartPose
 from stack.core.goal import goal_errors
 from stack.core.kinematics import trailer_axle
 from stack.core.reference import Reference, tracking_errors
@@ -387,11 +387,10 @@ def test_a_moving_obstacle_runs_distances_waits_and_what_the_replay_hit_are_reco
     sc = load(Path(__file__).resolve().parents[2] / "scenarios" / "aisle_crossing.yaml")
     none = DisturbanceConfig(steer_bias=0.0, steer_noise=0.0, speed_scale_error=0.0, trailer_yaw_rate_noise=0.0,
                              process_noise_position=0.0, process_noise_yaw=0.0, initial_offset=0.0,
-                             initial_yaw_offset=0.0, measurement_noise_position=0.0, measurement_noise_yaw=0.0,
-                             model_error=NO_MODEL_ERROR)
+                             initial_yaw_offset=0.0, model_error=NO_MODEL_ERROR)
     folder = tmp_path / "run"
     folder.mkdir()
-    run_into_folder(folder, dataclasses.replace(sc, disturbances=none), 0)
+    run_into_folder(folder, dataclasses.replace(sc, disturbances=none, sensors=SensorsConfig.exact()), 0)
     recorded = json.loads((folder / "metrics.json").read_text())["runs"]
     assert main(["--json", str(folder)]) == 0
     rows = {r["run"]: r for r in json.loads(capsys.readouterr().out)}

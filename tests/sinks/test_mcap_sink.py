@@ -295,3 +295,20 @@ def test_a_safety_stop_is_one_message_at_its_tick_and_the_run_reads_back_with_it
     np.testing.assert_array_equal(np.nan_to_num(logged["closed_loop"].safety_clearance, nan=np.inf),
                                   result.safety_clearance)
     assert logged["open_loop"].stops == ()
+
+
+def test_the_geometry_estimate_is_one_message_per_tick_that_has_one(tmp_path, session, drive):
+    from stack.core.records import GEOMETRY_COLUMNS, GeometryEstimate
+
+    records = session.records["closed_loop"]
+    estimates = [GeometryEstimate(1.159 + 0.001 * i, 2.693, 0.002, 0.05, 0.05, 0.008, 0.07 - 0.001 * i)
+                 for i in range(len(records))]
+    estimated = [dataclasses.replace(r, diagnostics=dataclasses.replace(r.diagnostics, geometry=g))
+                 for r, g in zip(records, estimates)]
+    path = tmp_path / "recording.mcap"
+    drive([McapSink(path)], dataclasses.replace(session, records={**session.records, "closed_loop": estimated}))
+    docs = messages(path, "/closed_loop/geometry")
+    assert [d["k"] for d in docs] == [r.k for r in records]
+    for doc, g in zip(docs, estimates):
+        assert [doc[c] for c in GEOMETRY_COLUMNS] == list(g.row())
+    assert not messages(path, "/open_loop/geometry")  # the replay has no observer

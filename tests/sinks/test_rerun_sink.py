@@ -246,3 +246,27 @@ def test_a_safety_stop_is_marked_where_the_trailer_was_and_logged_with_its_reaso
     _, lines = column(path, "/safety/closed_loop", "TextLog:text")
     assert lines == [[f"safety stop at {stop.t:.1f} s: {stop.reason}"]]
     assert chunks(path, "/world/open_loop/safety_stop", False) == []
+
+
+def test_the_geometry_estimate_is_plotted_against_the_believed_rig_within_its_sigma(tmp_path, session, drive):
+    import dataclasses
+
+    from stack.core.records import GEOMETRY_COLUMNS
+
+    result = session.results["closed_loop"]
+    n, b = len(result.t), session.context.vehicle
+    geometry = np.full((n, len(GEOMETRY_COLUMNS)), np.nan)
+    geometry[2:] = [b.hitch_offset + 0.03, b.trailer_wheelbase + 0.01, np.radians(0.2), 0.04, 0.04, 0.003, 0.05]
+    estimated = dataclasses.replace(session, results={**session.results,
+                                                      "closed_loop": dataclasses.replace(result, geometry=geometry)})
+    path = tmp_path / "recording.rrd"
+    drive([RerunSink(path, "synthetic-geometry-test", batch_ticks=4)], estimated)
+    assert rerun_cli("rrd", "verify", str(path)).returncode == 0
+    times, axle = column(path, "/plots/geometry/closed_loop/axle_distance_cm", "Scalars:scalars")
+    np.testing.assert_allclose(times, result.t[2:], atol=1e-9)
+    np.testing.assert_allclose(np.ravel(axle), 4.0, atol=1e-9)
+    _, high = column(path, "/plots/geometry/closed_loop/axle_distance_high_cm", "Scalars:scalars")
+    np.testing.assert_allclose(np.ravel(high), 9.0, atol=1e-9)
+    _, bias = column(path, "/plots/geometry/closed_loop/hitch_bias_deg", "Scalars:scalars")
+    np.testing.assert_allclose(np.ravel(bias), 0.2, atol=1e-9)
+    assert chunks(path, "/plots/geometry/open_loop/axle_distance_cm", False) == []
