@@ -30,6 +30,7 @@ import numpy as np
 from stack.control.observer import ModelErrorObserver
 from stack.core.errors import ScenarioError
 from stack.core.kinematics import trailer_axle
+from stack.core.records import GeometryEstimate
 from stack.core.rig import actual_vehicle
 from stack.core.vehicle import VehicleParams
 from stack.optim.blocks import plant_function
@@ -58,16 +59,10 @@ class Pattern:
 
 @dataclass(frozen=True, slots=True)
 class Calibration:
-    """A calibration's result: the lengths and the hitch sensor's bias with their standard deviations."""
+    """A calibration's result: the estimate of the lengths and the hitch sensor's bias, and the drive it came from."""
 
-    hitch_offset: float
-    trailer_wheelbase: float
-    hitch_bias: float
-    """[rad], measured minus true."""
-    hitch_offset_std: float
-    trailer_wheelbase_std: float
-    hitch_bias_std: float
-    """[rad]"""
+    estimate: GeometryEstimate
+    """The lengths [m] and the sensor's bias [rad] with their standard deviations."""
     length: float = 0.0
     """The drive's distance [m] (0: not known)."""
     duration: float = 0.0
@@ -135,21 +130,19 @@ def drive(sc: Scenario, seed: int = 0) -> CalibrationDrive:
         z = np.asarray(advance(z, u, real.speed_scale, real.steer_bias + real.steer_noise[k], rate)).ravel()
         z[:4] += real.process_noise[k]
         y_prev = y
-    g = observer.geometry()
-    cal = Calibration(g.hitch_offset, g.trailer_wheelbase, g.hitch_bias, g.hitch_offset_std, g.trailer_wheelbase_std,
-                      g.hitch_bias_std, pat.length, pat.duration)
+    cal = Calibration(observer.geometry(), pat.length, pat.duration)
     return CalibrationDrive(cal, pat, dt * np.arange(len(pat.u)), np.array(xs), np.array(rows), rig,
                             sc.sensors.hitch_angle.bias)
 
 
 def to_yaml_dict(cal: Calibration, scenario: str, seed: int) -> dict[str, Any]:
     """The calibration file's content: the estimates under ``vehicle``, their sigmas, the sensor's bias."""
+    g = cal.estimate
     return {"version": FORMAT,
-            "vehicle": {"hitch_offset": round(cal.hitch_offset, 5), "trailer_wheelbase": round(cal.trailer_wheelbase, 5)},
-            "sigma": {"hitch_offset": round(cal.hitch_offset_std, 5),
-                      "trailer_wheelbase": round(cal.trailer_wheelbase_std, 5),
-                      "hitch_bias_deg": round(math.degrees(cal.hitch_bias_std), 5)},
-            "hitch_bias_deg": round(math.degrees(cal.hitch_bias), 5),
+            "vehicle": {"hitch_offset": round(g.hitch_offset, 5), "trailer_wheelbase": round(g.trailer_wheelbase, 5)},
+            "sigma": {"hitch_offset": round(g.hitch_offset_std, 5), "trailer_wheelbase": round(g.trailer_wheelbase_std, 5),
+                      "axle_distance": round(g.axle_std, 5), "hitch_bias_deg": round(math.degrees(g.hitch_bias_std), 5)},
+            "hitch_bias_deg": round(math.degrees(g.hitch_bias), 5),
             "drive": {"scenario": scenario, "seed": seed, "length_m": round(cal.length, 1),
                       "duration_s": round(cal.duration, 1)}}
 
@@ -176,23 +169,29 @@ def read(path: str | Path) -> Calibration:
         return float(value)
 
     drive_info = data.get("drive") if isinstance(data.get("drive"), dict) else {}
-    return Calibration(number("vehicle", "hitch_offset"), number("vehicle", "trailer_wheelbase", True),
-                       math.radians(number(None, "hitch_bias_deg")), number("sigma", "hitch_offset", True),
-                       number("sigma", "trailer_wheelbase", True), math.radians(number("sigma", "hitch_bias_deg", True)),
-                       float(drive_info.get("length_m", 0.0) or 0.0), float(drive_info.get("duration_s", 0.0) or 0.0))
+    lh, lt = number("vehicle", "hitch_offset"), number("vehicle", "trailer_wheelbase", True)
+    bias = math.radians(number(None, "hitch_bias_deg"))
+    lh_std, lt_std = number("sigma", "hitch_offset", True), number("sigma", "trailer_wheelbase", True)
+    sigma = data.get("sigma") if isinstance(data.get("sigma"), dict) else {}
+    # The two lengths' errors are correlated; a file without their sum's sigma gets the uncorrelated bound.
+    axle = number("sigma", "axle_distance", True) if "axle_distance" in sigma else math.hypot(lh_std, lt_std)
+    estimate = GeometryEstimate(lh, lt, bias, lh_std, lt_std, math.radians(number("sigma", "hitch_bias_deg", True)),
+                                axle)
+    return Calibration(estimate, float(drive_info.get("length_m", 0.0) or 0.0),
+                       float(drive_info.get("duration_s", 0.0) or 0.0))
 
 
 def with_calibration(sc: Scenario, cal: Calibration) -> Scenario:
     """``sc`` whose observer starts from ``cal``: the believed vehicle (what the plan is made for) stays, the tracker's
     estimate starts at the calibrated lengths and sensor bias with the calibration's sigmas (geometry estimation
     and the observer switched on)."""
-    v, ctl = sc.vehicle, sc.controller
+    v, ctl, g = sc.vehicle, sc.controller, cal.estimate
     observer = dataclasses.replace(ctl.observer, estimate_geometry=True,
-                                   initial_hitch_offset_error=cal.hitch_offset - v.hitch_offset,
-                                   initial_trailer_wheelbase_error=cal.trailer_wheelbase - v.trailer_wheelbase,
-                                   initial_hitch_bias=cal.hitch_bias, initial_hitch_offset_std=cal.hitch_offset_std,
-                                   initial_trailer_wheelbase_std=cal.trailer_wheelbase_std,
-                                   initial_hitch_bias_std=cal.hitch_bias_std)
+                                   initial_hitch_offset_error=g.hitch_offset - v.hitch_offset,
+                                   initial_trailer_wheelbase_error=g.trailer_wheelbase - v.trailer_wheelbase,
+                                   initial_hitch_bias=g.hitch_bias, initial_hitch_offset_std=g.hitch_offset_std,
+                                   initial_trailer_wheelbase_std=g.trailer_wheelbase_std,
+                                   initial_hitch_bias_std=g.hitch_bias_std)
     return dataclasses.replace(sc, controller=dataclasses.replace(ctl, estimate_bias=True, observer=observer))
 
 

@@ -40,7 +40,7 @@ def run(args) -> int:
         raise ScenarioError(str(out), "", "is a directory; --out names the calibration file to write")
     print(f"calibration drive of {sc.name} (seed {args.seed}): forward in open space ...", flush=True)
     d = drive(sc, args.seed)
-    cal, pat, rig = d.calibration, d.pattern, d.simulated
+    cal, pat, rig = d.calibration.estimate, d.pattern, d.simulated
     print(f"drove {pat.length:.0f} m in {pat.duration:.0f} s: straights and turns of {pat.radius:.1f} m radius, "
           f"both ways round, twice")
     rows = (("hitch offset", cal.hitch_offset, cal.hitch_offset_std, rig.hitch_offset, "m", 1.0),
@@ -50,7 +50,7 @@ def run(args) -> int:
         print(f"  {name:18s} {value * scale:8.4f} +- {sigma * scale:.4f} {unit}   (simulated {true * scale:.4f}, "
               f"error {(value - true) * scale:+.4f})")
     out.parent.mkdir(parents=True, exist_ok=True)
-    text = yaml.safe_dump(to_yaml_dict(cal, sc.name, args.seed), sort_keys=False)
+    text = yaml.safe_dump(to_yaml_dict(d.calibration, sc.name, args.seed), sort_keys=False)
     out.write_text(f"# stack-calibrate {args.scenario} --seed {args.seed}\n{text}", encoding="utf-8")
     picture = out.with_suffix(".png")
     _draw(d, picture)
@@ -80,7 +80,7 @@ def _draw(d, path: Path) -> None:
     top.set(xlabel="x [m]", ylabel="y [m]", title=f"calibration drive: {d.pattern.length:.0f} m forward in "
                                                  f"{d.pattern.duration:.0f} s")
     top.legend(loc="best", fontsize=8)
-    c = d.calibration
+    c = d.calibration.estimate
     panels = (("hitch_offset", "hitch_offset_std", d.simulated.hitch_offset, "hitch offset L_H [m]", 1.0),
               ("trailer_wheelbase", "trailer_wheelbase_std", d.simulated.trailer_wheelbase,
                "trailer wheelbase L_T [m]", 1.0),

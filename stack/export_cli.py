@@ -31,7 +31,7 @@ from stack.core.moving import moving_clearances, touched
 from stack.core.records import RunResult
 from stack.core.rig import actual_vehicle
 from stack.core.vehicle import VehicleParams
-from stack.metrics import PlanSegment, result_metrics, tick_errors
+from stack.metrics import PlanSegment, geometry_metrics, result_metrics, tick_errors
 from stack.scenario import Scenario, ScenarioError, parse
 from stack.sinks.files import json_ready
 from stack.sinks.mcap_read import PLAN_TOPIC, LogFormatError, LoggedRun, LoggedSession, read_session
@@ -108,6 +108,10 @@ def session_rows(session: LoggedSession) -> list[dict]:
         row = {"path": str(session.path), "scenario": session.scenario_name, "seed": session.seed,
                "run": run.result.run, "outcome": run.result.outcome, "ticks": len(run.result.t)}
         row.update(logged_run_metrics(session, run, scenario))
+        geometry = geometry_metrics(run.result, session.vehicle, simulated_rig(session, scenario),
+                                    scenario.sensors.hitch_angle.bias)
+        if geometry is not None:
+            row.update({f"geometry_{part}": values for part, values in geometry.items()})
         rows.append(row)
     return rows
 

@@ -11,6 +11,7 @@ import yaml
 
 from stack import calibrate
 from stack.core.errors import ScenarioError
+from stack.core.records import GeometryEstimate
 from stack.core.rig import actual_vehicle
 from stack.scenario import load
 
@@ -28,13 +29,14 @@ def test_the_drive_finds_the_simulated_lengths_within_its_sigma(scenario, seed):
     """With the default disturbances and model error (hitch +5 cm, trailer wheelbase +3 cm, a 0.3 deg hitch sensor
     bias). Measured over ten seeds: L_H + L_T 0.9 cm RMS, each length 1.3-1.8 cm, every error within 2 sigma."""
     d = calibrate.drive(scenario, seed)
-    cal, true = d.calibration, actual_vehicle(scenario.vehicle, scenario.disturbances.model_error)
+    cal, true = d.calibration.estimate, actual_vehicle(scenario.vehicle, scenario.disturbances.model_error)
     assert abs(cal.hitch_offset - true.hitch_offset) <= 2.5 * cal.hitch_offset_std
     assert abs(cal.trailer_wheelbase - true.trailer_wheelbase) <= 2.5 * cal.trailer_wheelbase_std
     assert abs(cal.hitch_bias - scenario.sensors.hitch_angle.bias) <= 2.5 * cal.hitch_bias_std
     assert abs(cal.hitch_offset + cal.trailer_wheelbase - true.hitch_offset - true.trailer_wheelbase) < 0.03
     assert cal.hitch_offset_std < 0.03 and cal.trailer_wheelbase_std < 0.03  # from the 5 cm prior
-    assert 100.0 < cal.length < 200.0 and cal.duration == pytest.approx(cal.length / 1.5, rel=0.02)
+    drove = d.calibration
+    assert 100.0 < drove.length < 200.0 and drove.duration == pytest.approx(drove.length / 1.5, rel=0.02)
 
 
 def test_the_pattern_scales_with_the_rig_and_keeps_inside_the_actuator(scenario):
@@ -49,17 +51,20 @@ def test_the_pattern_scales_with_the_rig_and_keeps_inside_the_actuator(scenario)
 
 
 def test_the_file_round_trips_and_starts_the_observer_there(tmp_path, scenario):
-    cal = calibrate.Calibration(1.2, 2.72, math.radians(0.25), 0.011, 0.012, math.radians(0.05), 146.0, 97.0)
+    cal = calibrate.Calibration(GeometryEstimate(1.2, 2.72, math.radians(0.25), 0.011, 0.012, math.radians(0.05), 0.009),
+                                146.0, 97.0)
     path = tmp_path / "cal.yaml"
     path.write_text(yaml.safe_dump(calibrate.to_yaml_dict(cal, "parallel", 3)))
     back = calibrate.read(path)
-    assert dataclasses.astuple(back) == pytest.approx(dataclasses.astuple(cal), abs=1e-5)
+    assert dataclasses.astuple(back.estimate) == pytest.approx(dataclasses.astuple(cal.estimate), abs=1e-5)
+    assert (back.length, back.duration) == (146.0, 97.0)
     sc = calibrate.with_calibration(scenario, back)
     obs = sc.controller.observer
     assert sc.controller.estimate_bias and obs.estimate_geometry
     assert scenario.vehicle.hitch_offset + obs.initial_hitch_offset_error == pytest.approx(1.2)
     assert scenario.vehicle.trailer_wheelbase + obs.initial_trailer_wheelbase_error == pytest.approx(2.72)
-    assert obs.initial_hitch_offset_std == pytest.approx(0.011) and obs.initial_hitch_bias == pytest.approx(cal.hitch_bias)
+    assert obs.initial_hitch_offset_std == pytest.approx(0.011)
+    assert obs.initial_hitch_bias == pytest.approx(cal.estimate.hitch_bias)
     assert sc.vehicle == scenario.vehicle  # the plan is still made for the scenario's vehicle
 
 
@@ -84,7 +89,7 @@ def test_stack_calibrate_writes_the_file_and_its_picture_and_stack_run_reads_it(
     assert done.returncode == 0, done.stderr
     assert "drove " in done.stdout and " m in " in done.stdout
     assert out.with_suffix(".png").stat().st_size > 10_000
-    cal = calibrate.read(out)
+    cal = calibrate.read(out).estimate
     assert 1.1 < cal.hitch_offset < 1.3
     bad = subprocess.run([sys.executable, "-m", "stack.cli", str(PARALLEL), "--calibration", str(tmp_path / "none.yaml"),
                           "--out", str(tmp_path / "run")], capture_output=True, text=True, timeout=300)

@@ -291,3 +291,23 @@ def test_a_coupling_over_the_car_is_read_and_its_body_must_clear_the_bumper():
         parse({**base, "vehicle": {"hitch_offset": -0.3}})  # 2.0 m of trailer front reaches the bumper
     with pytest.raises(ScenarioError, match=r"vehicle\.hitch_offset: a coupling ahead of the rear axle"):
         parse({**base, "vehicle": {"hitch_offset": -3.0, "trailer_wheelbase": 8.0}})
+
+
+@pytest.mark.parametrize("key,where", [("measurement_noise_position", "sensors.car_pose.position_noise"),
+                                       ("measurement_noise_yaw_deg", "sensors.car_pose.yaw_noise_deg")])
+def test_a_moved_measurement_noise_key_names_its_new_place(key, where):
+    data = yaml.safe_load((DATA / "minimal.yaml").read_text())
+    data["disturbances"] = {key: 0.02}
+    with pytest.raises(ScenarioError) as err:
+        parse(data, "mem.yaml")
+    assert err.value.key == f"disturbances.{key}" and where in err.value.message
+
+
+def test_the_sensors_are_read_in_file_units():
+    data = yaml.safe_load((DATA / "minimal.yaml").read_text())
+    data["sensors"] = {"car_pose": {"position_noise": 0.02, "yaw_noise_deg": 0.1},
+                       "hitch_angle": {"noise_deg": 0.5, "bias_deg": -0.4}}
+    s = parse(data, "mem.yaml").sensors
+    assert (s.car_pose.position_noise, s.car_pose.yaw_noise) == (0.02, pytest.approx(math.radians(0.1)))
+    assert (s.hitch_angle.noise, s.hitch_angle.bias) == (pytest.approx(math.radians(0.5)),
+                                                        pytest.approx(math.radians(-0.4)))

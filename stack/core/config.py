@@ -186,8 +186,8 @@ class ObserverConfig:
     max_bias: float = param(10.0, "the bias estimate is clamped to +- this", deg=True, lo=0.0, hi=45.0)
     max_speed_scale: float = param(0.3, "the speed scale estimate is clamped to +- this", lo=0.0, hi=0.9)
     estimate_speed_scale: bool = param(True, "also estimate the speed scale error (otherwise it stays 0)")
-    estimate_geometry: bool = param(True, "also estimate the hitch offset, the trailer wheelbase (from "
-                                          "vehicle.uncertainty) and the hitch sensor's bias")
+    estimate_geometry: bool = param(True, "also estimate the hitch offset, the trailer wheelbase and the hitch "
+                                          "sensor's bias, from the initial_* priors on")
     length_drift: float = param(0.0005, "random-walk intensity of the length estimates [m/sqrt(s)]: room for what "
                                         "the model leaves out (a lagging actuator)", lo=0.0, hi=1.0)
     hitch_bias_drift: float = param(0.01, "random-walk intensity of the hitch-sensor bias [deg/sqrt(s)]", deg=True,

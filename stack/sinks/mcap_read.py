@@ -18,13 +18,15 @@ from mcap.reader import make_reader
 from zstandard import ZstdError
 
 from stack.core.config import Goal, GoalTolerance
-from stack.core.records import RunResult, Stop
+from stack.core.records import GEOMETRY_COLUMNS, RunResult, Stop
 from stack.core.vehicle import VehicleParams
 from stack.sinks.mcap_sink import SCHEMA_PREFIX
 
 PLAN_TOPIC = "/plan/states"
 """Where the writer logs the plan's arrays (one message)."""
 SAFETY = "safety"
+GEOMETRY = "geometry"
+"""``/<run>/geometry``: the observer's estimate, one message per tick that has one."""
 """``/<run>/safety``: where the writer logs each stop of the safety layer (one message per stop)."""
 REPLAN = "replan"
 """``/<run>/replan``: where the writer logs each plan a run adopted mid-run (one message per replan)."""
@@ -166,6 +168,11 @@ def _run(label: str, messages: dict[str, list[dict]], end: dict | None, path: Pa
                        stopped_reason=(end or {}).get("stopped_reason", ""),
                        safety_clearance=col(errors, "safety_clearance") if errors and "safety_clearance" in errors[0]
                        else np.full(n, np.inf))
+    geometry = np.full((n, len(GEOMETRY_COLUMNS)), np.nan)
+    for m in messages.get(f"/{label}/{GEOMETRY}", []):
+        if int(m["k"]) < n:
+            geometry[int(m["k"])] = [_num(m[c]) for c in GEOMETRY_COLUMNS]
+    result = dataclasses.replace(result, geometry=geometry)
     recorded = json.loads(end["metrics_json"]) if end and "metrics_json" in end else None
     return LoggedRun(result=result, x_reference=states(ref), finished=end is not None, recorded_metrics=recorded,
                      replans=replans)
@@ -200,7 +207,7 @@ def _read(path: Path, validate_crcs: bool) -> LoggedSession:
         scenario = meta["scenario"]
         labels = tuple(json.loads(scenario["runs"]))
         topics = [f"/{label}/{name}" for label in labels for name in ("state", "input", "reference", "errors",
-                                                                       "solver", REPLAN, SAFETY)] + [PLAN_TOPIC]
+                                                                       "solver", REPLAN, SAFETY, GEOMETRY)] + [PLAN_TOPIC]
         messages: dict[str, list[dict]] = {}
         for schema, channel, message in reader.iter_messages(topics=topics, log_time_order=False):
             if schema is None or not schema.name.startswith(SCHEMA_PREFIX):

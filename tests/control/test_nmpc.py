@@ -43,7 +43,7 @@ def test_lateral_offset_on_a_straight_reverse_dies_out(straight, solver, run_loo
 
 
 def test_a_steering_bias_without_estimation_stays_bounded(s_curve, run_loop, Disturbance):
-    ctrl = NmpcTracker(s_curve, P, ControllerConfig(solver="rti"))
+    ctrl = NmpcTracker(s_curve, P, ControllerConfig(solver="rti", estimate_bias=False))
     run = run_loop(ctrl, s_curve, P, Disturbance(steer_bias=BIAS, speed_scale=0.05), duration=12.0, seed=1)
     # Measured 0.03 m worst case after the first seconds; 0.08 m leaves a margin of more than 2x.
     assert np.abs(run.e_ct[30:]).max() < 0.08
@@ -95,13 +95,13 @@ def test_clearance_constraints_halve_how_far_an_unmodelled_slip_pushes_the_trail
         straight, run_loop, Disturbance):
     # A wall only the trailer passes (x in [-15, -8]), its face 0.15 m beside the planned trailer side; a
     # constant 0.03 rad/s trailer yaw-rate disturbance (lateral slip) that the model does not know drifts the
-    # trailer towards it.
+    # trailer towards it (the observer is off: it would learn part of the drift as a bias).
     world = World.build((-20, -6, 8, 6), [box_polygon(-11.5, -2.15, 7.0, 2.0, 0.0)], 0.1)
     checker = FootprintChecker.build(world, P)
     assert checker.clearance(straight.x).min() == pytest.approx(0.15, abs=1e-9)
     clearance = {}
     for name, obstacles in (("none", None), ("exact", ObstacleIndex.build(world))):
-        ctrl = NmpcTracker(straight, P, ControllerConfig(solver="ipopt"), obstacles)
+        ctrl = NmpcTracker(straight, P, ControllerConfig(solver="ipopt", estimate_bias=False), obstacles)
         run = run_loop(ctrl, straight, P, Disturbance(trailer_yaw_rate=0.03), duration=10.0)
         assert not run.failed.any()
         clearance[name] = float(checker.clearance(run.x).min())

@@ -26,6 +26,26 @@
 #                    0.030 / 0.040 / 0.038 m, max 0.200 / 0.200 / 0.203 m, final <= 0.080 m / 0.61 deg, min
 #                    clearance >= 1.16 m; replay jackknifes, ratio 8.2 / 7.2 / 7.0 (rti within 0.1 mm of these);
 #                    3-4 s a run
+# Re-measured 2026-12-22 (stop 33) when the measurement became the sensors' (issue 27: the car's pose and a hitch-angle
+# sensor with a constant 0.3 deg bias, the trailer's yaw the car's less the measured hitch) and the tracker's
+# observer went on by default (steer bias, speed scale, both lengths and the sensor's bias), with the same runs
+# (/tmp script: run_scenario(load(scenario), seed, []) for seeds 0 / 1 / 2):
+#   parallel         RMS 0.084 / 0.075 / 0.073 m, settled 0.058 / 0.038 / 0.030 m, max 0.203 m, final <= 0.078 m /
+#                    0.39 deg, min clearance >= 0.305 m, ratio 7.4 / 7.6 / 9.4
+#   perpendicular    RMS 0.066 / 0.063 / 0.062 m, settled 0.032 / 0.027 / 0.016 m, final <= 0.084 m / 0.29 deg,
+#                    min clearance >= 1.067 m, ratio 8.5 / 8.1 / 7.9 (car_park the same)
+#   bay_narrow_lane  RMS 0.068 / 0.066 / 0.064 m, settled 0.033 / 0.029 / 0.015 m, final <= 0.087 m / 1.06 deg,
+#                    min clearance >= 0.317 m, ratio 7.5 / 7.1 / 7.3 (garage the same, min clearance 0.193 m)
+#   three_point      RMS 0.118 / 0.131 / 0.123 m, settled 0.073 / 0.087 / 0.079 m, max 0.339 / 0.393 / 0.361 m,
+#                    final <= 0.055 m / 0.51 deg, min clearance >= 0.108 m, ratio 9.7 / 8.3 / 8.2
+#   aisle_crossing   RMS 0.069 / 0.057 / 0.056 m, settled 0.048 / 0.021 / 0.011 m, final <= 0.080 m / 0.55 deg,
+#                    min clearance >= 1.084 m, ratio 8.1 / 9.1 / 8.7
+#   passing_car      RMS 0.058 / 0.062 / 0.058 m, settled 0.020 / 0.032 / 0.017 m, final <= 0.064 m / 0.66 deg,
+#                    min clearance >= 1.058 m, ratio 9.6 / 8.0 / 8.3
+# Every threshold still holds but aisle_crossing's settled RMS in seed 0: 0.048 m against 0.038 (0.053 m with the
+# observer off: the sensor's 0.3 deg bias, which that run's short reverse leaves unlearnt, +0.02 deg estimated, puts
+# the trailer a few centimetres to the side). Its threshold is the measured 0.048 m plus the file's 20 % margin;
+# the others stay as they were. A calibration drive (stack-calibrate) learns the bias: see bench/results/geometry.md.
 # Before model error and refinement (stop 8) parallel / perpendicular had RMS <= 0.063 / 0.060 m: the model
 # error (the tracker computes its trailer's position with a hitch offset 5 cm off) and the refined plans' start
 # from rest (the initial offset decays with distance travelled, and a plan that accelerates from rest covers less
@@ -84,7 +104,7 @@ scenarios:
     ratio_open_over_closed_min: 5.0
   aisle_crossing:
     rms_cross_track_max_m: 0.075
-    rms_cross_track_settled_max_m: 0.038
+    rms_cross_track_settled_max_m: 0.058  # 0.038 until the sensors of stop 33: see the header
     max_cross_track_max_m: 0.233
     ratio_open_over_closed_min: 6.2
   passing_car:

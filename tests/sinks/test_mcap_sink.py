@@ -312,3 +312,6 @@ def test_the_geometry_estimate_is_one_message_per_tick_that_has_one(tmp_path, se
     for doc, g in zip(docs, estimates):
         assert [doc[c] for c in GEOMETRY_COLUMNS] == list(g.row())
     assert not messages(path, "/open_loop/geometry")  # the replay has no observer
+    logged = {r.result.run: r.result for r in read_session(path).runs}
+    np.testing.assert_array_equal(logged["closed_loop"].geometry, np.array([g.row() for g in estimates]))
+    assert np.isnan(logged["open_loop"].geometry).all()

@@ -70,7 +70,8 @@ def test_recording_and_blueprint_are_embedded(rrd):
             views[b.column("ViewBlueprint:display_name").to_pylist()[0][0]] = \
                 b.column("ViewBlueprint:class_identifier").to_pylist()[0][0]
     assert views == {"top-down (y up)": "2D", "tracking errors": "TimeSeries", "steering & speed": "TimeSeries",
-                     "hitch angle": "TimeSeries", "solve time": "TimeSeries"}
+                     "hitch angle": "TimeSeries", "solve time": "TimeSeries",
+                     "geometry estimate (minus believed)": "TimeSeries"}
     # store() reads the footer's manifest: it fails on a file whose footer was never written.
     assert "/world/closed_loop/car" in reader.store().summary()
 
