@@ -11,6 +11,7 @@ bays, alley docks, kerbside gaps, a long-trailer kerbside) at their default dist
    - ``believed``: no observer, the tracker believes the scenario's vehicle (what the stack did before);
    - ``online``: the default, the observer estimating the lengths and the sensor bias during the manoeuvre;
    - ``calibrated``: the observer started from a calibration drive (its own seed);
+   - ``trailer_pose``: online, with a GNSS receiver on the trailer (10 Hz, 2 cm, 0.5 deg), no calibration;
    - ``large``/``large_calibrated``: the model error raised to 15 cm on both lengths (signs alternating by seed).
 
    Per mode: outcomes, the final position and yaw errors' median and p99, the settled cross-track RMS median.
@@ -43,7 +44,7 @@ from stack.sweep.expand import Run, run_key, set_path
 from stress import unshipped
 
 ROOT = Path(__file__).resolve().parents[1]
-MODES = ("believed", "online", "calibrated", "large", "large_calibrated")
+MODES = ("believed", "online", "calibrated", "trailer_pose", "large", "large_calibrated")
 
 
 def _mode(sc, mode: str, seed: int):
@@ -52,6 +53,9 @@ def _mode(sc, mode: str, seed: int):
         sign = 1.0 if seed % 2 == 0 else -1.0
         me = dataclasses.replace(sc.disturbances.model_error, hitch_offset=0.15 * sign, trailer_wheelbase=-0.15 * sign)
         sc = dataclasses.replace(sc, disturbances=dataclasses.replace(sc.disturbances, model_error=me))
+    if mode == "trailer_pose":
+        gnss = dataclasses.replace(sc.sensors.trailer_pose, rate=10.0)
+        return dataclasses.replace(sc, sensors=dataclasses.replace(sc.sensors, trailer_pose=gnss))
     if mode == "believed":
         return dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, estimate_bias=False))
     if mode.endswith("calibrated"):

@@ -22,25 +22,21 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from stack.control.observer import ModelErrorObserver
-from stack.core.errors import ScenarioError
 from stack.core.kinematics import trailer_axle
 from stack.core.records import GeometryEstimate
 from stack.core.rig import actual_vehicle
 from stack.core.vehicle import VehicleParams
 from stack.optim.blocks import plant_function
-from stack.scenario import Scenario, read_yaml_file
+from stack.calibration_file import Calibration, observer_from, read, to_yaml_dict
+from stack.scenario import Scenario
 from stack.sim.disturbances import realise
 
 ROUNDS = 2
 """Times the pattern is driven (each: straight, a left turn, straight, a right turn, straight)."""
-FORMAT = 1
-"""The calibration file's format version."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -55,18 +51,6 @@ class Pattern:
     """[s]"""
     radius: float
     """The turns' radius [m]."""
-
-
-@dataclass(frozen=True, slots=True)
-class Calibration:
-    """A calibration's result: the estimate of the lengths and the hitch sensor's bias, and the drive it came from."""
-
-    estimate: GeometryEstimate
-    """The lengths [m] and the sensor's bias [rad] with their standard deviations."""
-    length: float = 0.0
-    """The drive's distance [m] (0: not known)."""
-    duration: float = 0.0
-    """The drive's duration [s]."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -135,64 +119,12 @@ def drive(sc: Scenario, seed: int = 0) -> CalibrationDrive:
                             sc.sensors.hitch_angle.bias)
 
 
-def to_yaml_dict(cal: Calibration, scenario: str, seed: int) -> dict[str, Any]:
-    """The calibration file's content: the estimates under ``vehicle``, their sigmas, the sensor's bias."""
-    g = cal.estimate
-    return {"version": FORMAT,
-            "vehicle": {"hitch_offset": round(g.hitch_offset, 5), "trailer_wheelbase": round(g.trailer_wheelbase, 5)},
-            "sigma": {"hitch_offset": round(g.hitch_offset_std, 5), "trailer_wheelbase": round(g.trailer_wheelbase_std, 5),
-                      "axle_distance": round(g.axle_std, 5), "hitch_bias_deg": round(math.degrees(g.hitch_bias_std), 5)},
-            "hitch_bias_deg": round(math.degrees(g.hitch_bias), 5),
-            "drive": {"scenario": scenario, "seed": seed, "length_m": round(cal.length, 1),
-                      "duration_s": round(cal.duration, 1)}}
-
-
-def read(path: str | Path) -> Calibration:
-    """A calibration file written by ``stack-calibrate``; a :class:`ScenarioError` naming the file and the key when it
-    is not one."""
-    src = str(path)
-    data = read_yaml_file(path, ScenarioError, "calibration")
-    if not isinstance(data, dict):
-        raise ScenarioError(src, "", "expected a mapping with vehicle, sigma and hitch_bias_deg (stack-calibrate "
-                                     "writes one)")
-    if data.get("version", FORMAT) != FORMAT:
-        raise ScenarioError(src, "version", f"this stack reads calibration format {FORMAT}, got {data['version']!r}")
-
-    def number(section: str | None, key: str, positive: bool = False) -> float:
-        where = f"{section}.{key}" if section else key
-        holder = data.get(section) if section else data
-        value = holder.get(key) if isinstance(holder, dict) else None
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise ScenarioError(src, where, f"expected a number, got {value!r}; write the file with stack-calibrate")
-        if positive and value <= 0.0:
-            raise ScenarioError(src, where, f"a standard deviation must be > 0, got {value}")
-        return float(value)
-
-    drive_info = data.get("drive") if isinstance(data.get("drive"), dict) else {}
-    lh, lt = number("vehicle", "hitch_offset"), number("vehicle", "trailer_wheelbase", True)
-    bias = math.radians(number(None, "hitch_bias_deg"))
-    lh_std, lt_std = number("sigma", "hitch_offset", True), number("sigma", "trailer_wheelbase", True)
-    sigma = data.get("sigma") if isinstance(data.get("sigma"), dict) else {}
-    # The two lengths' errors are correlated; a file without their sum's sigma gets the uncorrelated bound.
-    axle = number("sigma", "axle_distance", True) if "axle_distance" in sigma else math.hypot(lh_std, lt_std)
-    estimate = GeometryEstimate(lh, lt, bias, lh_std, lt_std, math.radians(number("sigma", "hitch_bias_deg", True)),
-                                axle)
-    return Calibration(estimate, float(drive_info.get("length_m", 0.0) or 0.0),
-                       float(drive_info.get("duration_s", 0.0) or 0.0))
-
-
 def with_calibration(sc: Scenario, cal: Calibration) -> Scenario:
-    """``sc`` whose observer starts from ``cal``: the believed vehicle (what the plan is made for) stays, the tracker's
-    estimate starts at the calibrated lengths and sensor bias with the calibration's sigmas (geometry estimation
-    and the observer switched on)."""
-    v, ctl, g = sc.vehicle, sc.controller, cal.estimate
-    observer = dataclasses.replace(ctl.observer, estimate_geometry=True,
-                                   initial_hitch_offset_error=g.hitch_offset - v.hitch_offset,
-                                   initial_trailer_wheelbase_error=g.trailer_wheelbase - v.trailer_wheelbase,
-                                   initial_hitch_bias=g.hitch_bias, initial_hitch_offset_std=g.hitch_offset_std,
-                                   initial_trailer_wheelbase_std=g.trailer_wheelbase_std,
-                                   initial_hitch_bias_std=g.hitch_bias_std)
-    return dataclasses.replace(sc, controller=dataclasses.replace(ctl, estimate_bias=True, observer=observer))
+    """``sc`` whose observer starts from ``cal`` (:func:`stack.calibration_file.observer_from`, and the observer on):
+    the believed vehicle, what the plan is made for, stays."""
+    ctl = sc.controller
+    return dataclasses.replace(sc, controller=dataclasses.replace(
+        ctl, estimate_bias=True, observer=observer_from(cal, sc.vehicle, ctl.observer)))
 
 
 def trailer_path(d: CalibrationDrive) -> np.ndarray:

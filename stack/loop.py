@@ -16,7 +16,8 @@ import numpy as np
 from stack.core.config import Goal, ReplanConfig, SimConfig
 from stack.core.goal import in_goal
 from stack.core.plan import Plan
-from stack.core.records import GEOMETRY_COLUMNS, Controller, Diagnostics, Retargetable, RunResult, Sink, StepRecord
+from stack.core.records import (GEOMETRY_COLUMNS, Controller, Diagnostics, Retargetable, RunResult, Sink, StepRecord,
+                                TrailerObserving)
 from stack.core.kinematics import trailer_axle
 from stack.core.reference import Reference, next_leg, tracking_errors
 from stack.core.vehicle import VehicleParams
@@ -227,6 +228,7 @@ def run(label: str, setup: LoopSetup, controller: Controller, sinks: Iterable[Si
     rows: list[StepRecord] = []
     outcome, last_u, last_diag = "time_limit", np.array([0.0, state.steer]), None
     hitch_bias = 0.0  # the observer's latest estimate of the hitch sensor's bias [rad]
+    gnss = isinstance(controller, TrailerObserving)
     replans = _ReplanState(replanning if isinstance(controller, Retargetable) else None)
     k, leg = 0, 0  # leg: which leg of the plan the rig drives (:func:`stack.core.reference.next_leg`)
     waited, hit = 0.0, ""  # time spent waiting for moving obstacles extends the run by as much
@@ -239,6 +241,9 @@ def run(label: str, setup: LoopSetup, controller: Controller, sinks: Iterable[Si
             t = k * dt
             state = _pushed(state, real, k)
             measured = real.measure(state.x, k)
+            fix = real.trailer_fix(state.x, p, k) if gnss else None
+            if fix is not None:
+                controller.observe_trailer(t, fix)
             new_plan, ending, verdict = None, None, None
             if safety is not None:
                 safety.observe(_unbiased(measured, hitch_bias))

@@ -34,9 +34,10 @@ from stack.core.rigs import PRESETS
 from stack.core.vehicle import VehicleParams
 from stack.core.world import FootprintChecker, World
 from stack.map_image import MapImageError, read_channels
+from stack.calibration_file import observer_from, read as read_calibration
+from stack.yaml_files import read_yaml_file
 
 FORMAT_VERSION = 1
-MAX_FILE_BYTES = 1_000_000
 MAP_RESOLUTION = (0.01, 1.0)
 """Allowed occupancy-grid cell sizes [m]."""
 MAX_COORDINATE = 1e5
@@ -190,25 +191,6 @@ IMAGE_KEYS = ("image", "resolution", "origin", "negate", "occupied_thresh", "fre
 """ROS map_server's map keys, with nav2's meaning (``map: {ros_yaml: FILE}`` reads them from FILE)."""
 
 
-class _NoAliasLoader(yaml.SafeLoader):
-    """Safe YAML without anchors and aliases, which are never needed here and allow "billion laughs" files."""
-
-    def compose_node(self, parent, index):  # noqa: D401 - PyYAML hook
-        if self.check_event(yaml.AliasEvent):
-            event = self.peek_event()
-            raise yaml.YAMLError(f"line {event.start_mark.line + 1}: YAML aliases (*{event.anchor}) are not allowed")
-        return super().compose_node(parent, index)
-
-    def construct_mapping(self, node, deep=False):  # noqa: D401 - PyYAML hook
-        seen = set()
-        for key_node, _ in node.value:
-            key = key_node.value
-            if key in seen:
-                raise yaml.YAMLError(f"line {key_node.start_mark.line + 1}: duplicate key '{key}'")
-            seen.add(key)
-        return super().construct_mapping(node, deep)
-
-
 def _suggest(key: str, allowed) -> str:
     close = difflib.get_close_matches(key, list(allowed), n=1)
     return f" (did you mean '{close[0]}'?)" if close else ""
@@ -224,6 +206,8 @@ class _Reader:
         self.source = source
         self.base_dir = base_dir
         """Where relative paths in the file start (the file's folder; None: the working directory)."""
+        self.calibration: Path | None = None
+        """``vehicle.calibration``, the calibration file the observer starts from, once read."""
 
     def fail(self, key: str, message: str):
         raise self.error(self.source, key, message)
@@ -268,7 +252,9 @@ class _Reader:
     def vehicle(self, value: Any) -> VehicleParams:
         """The ``vehicle`` section: a preset's rig (``preset: NAME``) or the defaults, with the explicit keys over it."""
         keys = tuple(file_key(f) for f in dataclasses.fields(VehicleParams))
-        data = dict(self.mapping(value, "vehicle", keys + ("preset",)))
+        data = dict(self.mapping(value, "vehicle", keys + ("preset", "calibration")))
+        if "calibration" in data:
+            self.calibration = self.path(data.pop("calibration"), "vehicle.calibration")
         if "preset" not in data:
             return self.dataclass(VehicleParams, data, "vehicle")
         name = data.pop("preset")
@@ -570,37 +556,14 @@ def parse(data: Any, source: str = "<memory>", default_name: str = "scenario",
         r.fail("name", f"expected a plain name usable as a folder name, got {name!r}")
     sections = {k: r.vehicle(data.get(k)) if k == "vehicle" else r.dataclass(cls, data.get(k), k)
                 for k, cls in SECTIONS.items()}
+    if r.calibration is not None:
+        cal = read_calibration(r.calibration)
+        ctl = sections["controller"]
+        sections["controller"] = dataclasses.replace(ctl, estimate_bias=True,
+                                                     observer=observer_from(cal, sections["vehicle"], ctl.observer))
     sc = Scenario(name=name, map=r.map(data["map"]), source=source, **sections)
     _check_geometry(r, sc)
     return sc
-
-
-def _yaml_message(e: yaml.YAMLError) -> str:
-    """One line: what PyYAML found and where."""
-    mark = getattr(e, "problem_mark", None)
-    problem = getattr(e, "problem", None)
-    if mark is not None and problem:
-        return f"{problem} at line {mark.line + 1}, column {mark.column + 1}"
-    return str(e).splitlines()[0] if str(e) else type(e).__name__
-
-
-def read_yaml_file(path: str | Path, error: type[ScenarioError], what: str) -> Any:
-    """The parsed YAML document of ``path``, or ``error`` naming the file: missing, a folder, too large, not
-    UTF-8 or not YAML (aliases and duplicate keys refused). ``what`` names the kind of file in the messages."""
-    path = Path(path)
-    src = str(path)
-    if not path.exists():
-        raise error(src, "", "no such file")
-    if path.is_dir():
-        raise error(src, "", f"is a directory; give a {what} .yaml file")
-    if path.stat().st_size > MAX_FILE_BYTES:
-        raise error(src, "", f"larger than {MAX_FILE_BYTES} bytes; not a {what} file")
-    try:
-        return yaml.load(path.read_text(encoding="utf-8"), Loader=_NoAliasLoader)  # noqa: S506 - a SafeLoader
-    except UnicodeDecodeError:
-        raise error(src, "", "is not UTF-8 text") from None
-    except yaml.YAMLError as e:
-        raise error(src, "", f"is not valid YAML: {_yaml_message(e)}") from None
 
 
 def load(path: str | Path) -> Scenario:

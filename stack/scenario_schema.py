@@ -226,11 +226,14 @@ def build_schema() -> dict:
             cls = SECTIONS[key]
             _add_def(cls, defs)
             props[key] = {"$ref": _DEF_PREFIX + cls.__name__}
-            if key == "vehicle":  # the reader's one key that is no field: the rig the other keys override
+            if key == "vehicle":  # the reader's keys that are no field: the rig the other keys override, a calibration
                 defs[cls.__name__]["properties"] = {"preset": {
                     "type": "string", "enum": list(PRESETS),
                     "description": "a rig preset (docs/scenarios.md, 'Rig presets'); explicit keys override its "
                                    "values, and the defaults below are those without one"},
+                    "calibration": {"type": "string", "minLength": 1,
+                                    "description": "a stack-calibrate file, relative to the scenario file: the "
+                                                   "observer starts from its lengths and sensor bias"},
                     **defs[cls.__name__]["properties"]}
         elif key == "version":
             props[key] = {"const": FORMAT_VERSION, "description": "scenario format version", "default": FORMAT_VERSION}

@@ -94,3 +94,24 @@ def test_stack_calibrate_writes_the_file_and_its_picture_and_stack_run_reads_it(
     bad = subprocess.run([sys.executable, "-m", "stack.cli", str(PARALLEL), "--calibration", str(tmp_path / "none.yaml"),
                           "--out", str(tmp_path / "run")], capture_output=True, text=True, timeout=300)
     assert bad.returncode == 2 and "none.yaml" in bad.stderr and "no such file" in bad.stderr
+
+
+def test_a_scenarios_vehicle_calibration_starts_the_observer_there_relative_to_the_scenario_file(tmp_path, scenario):
+    from stack.scenario import dump
+
+    cal = calibrate.Calibration(GeometryEstimate(1.2, 2.72, math.radians(0.25), 0.011, 0.012, math.radians(0.05), 0.009))
+    (tmp_path / "rig").mkdir()
+    (tmp_path / "rig" / "cal.yaml").write_text(yaml.safe_dump(calibrate.to_yaml_dict(cal, "parallel", 3)))
+    data = yaml.safe_load(PARALLEL.read_text())
+    data["vehicle"] = {**(data.get("vehicle") or {}), "calibration": "rig/cal.yaml"}
+    (tmp_path / "scenario.yaml").write_text(yaml.safe_dump(data))
+    sc = load(tmp_path / "scenario.yaml")
+    assert sc.controller == calibrate.with_calibration(scenario, cal).controller
+    assert sc.vehicle == scenario.vehicle
+    (tmp_path / "resolved.yaml").write_text(dump(sc))
+    assert load(tmp_path / "resolved.yaml").controller == sc.controller  # the resolved file keeps it
+    data["vehicle"]["calibration"] = "rig/missing.yaml"
+    (tmp_path / "scenario.yaml").write_text(yaml.safe_dump(data))
+    with pytest.raises(ScenarioError) as e:
+        load(tmp_path / "scenario.yaml")
+    assert "missing.yaml" in str(e.value) and "no such file" in str(e.value)

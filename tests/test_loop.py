@@ -186,3 +186,30 @@ def test_waiting_too_long_for_moving_obstacles_replans_around_where_they_stand()
     (footprint,) = calls[0]
     np.testing.assert_allclose(footprint, walker.polygon_at(1.0))
     assert res.yielding.all() and np.isfinite(res.moving_clearance).all()
+
+
+class _Fixed:
+    """A replay that keeps the trailer fixes it is given."""
+
+    def __init__(self, reference):
+        self.inner, self.fixes = OpenLoopReplay(reference), []
+
+    def step(self, t, measured):
+        return self.inner.step(t, measured)
+
+    def observe_trailer(self, t, fix):
+        self.fixes.append((t, np.array(fix)))
+
+
+def test_a_controller_that_takes_trailer_fixes_gets_them_at_the_sensors_rate_before_its_step():
+    from stack.core.config import TrailerPoseSensor
+    from stack.core.kinematics import trailer_axle
+
+    sensors = SensorsConfig(PoseSensor(0.0, 0.0), HitchSensor(0.0, 0.0), TrailerPoseSensor(2.0, 0.0, 0.0))
+    ctrl = _Fixed(REF)
+    res = run("closed_loop", setup(sensors=sensors), ctrl, [])
+    times = [t for t, _ in ctrl.fixes]
+    np.testing.assert_allclose(times, res.t[::5][:len(times)], atol=1e-9)  # 2 Hz at 0.1 s ticks
+    assert len(times) == len(res.t[::5])
+    for (t, fix), x in zip(ctrl.fixes, res.x[::5]):
+        np.testing.assert_allclose(fix, [*trailer_axle(x, P), x[3]], atol=1e-12)

@@ -64,7 +64,7 @@ def test_schema_covers_every_top_level_key_and_section():
     assert schema["additionalProperties"] is False
     for section, cls in SECTIONS.items():
         d = schema["$defs"][cls.__name__]
-        extra = {"preset"} if section == "vehicle" else set()  # the reader's one key that is no field
+        extra = {"preset", "calibration"} if section == "vehicle" else set()  # the reader's keys that are no field
         assert set(d["properties"]) == {file_key(f) for f in dataclasses.fields(cls)} | extra, section
     assert schema["$defs"]["VehicleParams"]["properties"]["preset"]["enum"] == list(PRESETS)
 

@@ -165,6 +165,7 @@ class NmpcTracker:
         self._shift_maps: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._plan_clearance: dict[bytes, np.ndarray] = {}
         self._p_slices = {b.name: b.slice for b in self._ocp.params.blocks}
+        self._fix: tuple[float, np.ndarray] | None = None
         self._update_rig()
 
     @property
@@ -319,6 +320,11 @@ class NmpcTracker:
         self._lam_x = np.zeros(self._ocp.layout.n_w)
         self._lam_g = np.zeros(self._ocp.layout.n_g)
 
+    def observe_trailer(self, t: float, fix: np.ndarray) -> None:
+        """A trailer GNSS fix ``(x_t, y_t, psi2)`` taken at ``t``: the observer folds it in with that tick's
+        measurement (without an observer it is not used)."""
+        self._fix = (t, np.asarray(fix, dtype=float))
+
     def _observe(self, t: float, y: np.ndarray) -> None:
         """Feed the observer the last tick: the previous measurement, the actuator then, the command, and ``y``.
 
@@ -328,6 +334,9 @@ class NmpcTracker:
             return
         if self._observer and self._y_prev is not None and self._t_prev is not None:
             self._observer.update(align_yaws(self._y_prev, y), self._steer_prev, self._u_prev, y, t - self._t_prev)
+            if self._fix is not None and abs(self._fix[0] - t) < 1e-9:
+                self._observer.trailer_fix(self._fix[1])
+        self._fix = None
 
     def _remember(self, t: float, y: np.ndarray | None, u: np.ndarray) -> None:
         """What the next step needs of this one: time, measurement, the actuator angle now and the command."""

@@ -29,6 +29,7 @@ from stack.core.config import ObserverConfig
 from stack.core.kinematics import casadi_math
 from stack.core.records import GeometryEstimate
 from stack.core.rig import advance
+from stack.optim.buffered import BufferedFunction
 from stack.core.vehicle import VehicleParams
 
 BIAS, SPEED, HITCH_OFFSET, TRAILER_WHEELBASE, HITCH_BIAS = range(5)
@@ -51,30 +52,17 @@ class ModelErrorObserver:
         ``initial_*``: the vehicle's lengths within a tape measure's 5 cm, or a calibration's result)."""
         self.params = params
         self._vehicle = vehicle
-        z, u = ca.SX.sym("z", 4 + N_THETA), ca.SX.sym("u", 2)
-        steer, h = ca.SX.sym("steer"), ca.SX.sym("h")
-        theta = z[4:]
-        rig = dataclasses.replace(vehicle, hitch_offset=vehicle.hitch_offset + theta[HITCH_OFFSET],
-                                  trailer_wheelbase=vehicle.trailer_wheelbase + theta[TRAILER_WHEELBASE])
-        # The one rig model as the tracker predicts with it; the period is symbolic for irregular ticks.
-        x_next, _ = advance(tuple(z[i] for i in range(4)), steer, u[0], u[1], h, substeps, rig, casadi_math(),
-                            speed_gain=1.0 + theta[SPEED], wheel_offset=theta[BIAS])
-        z_next = ca.vertcat(*x_next, theta)
-        self._predict = ca.Function("predict", [z, steer, u, h], [z_next, ca.jacobian(z_next, z)])
         self._on = np.array([True, params.estimate_speed_scale] + [params.estimate_geometry] * 3)
         self._theta_cov0 = np.diag(np.where(self._on, [params.initial_bias_std ** 2,
                                                        params.initial_speed_scale_std ** 2,
                                                        params.initial_hitch_offset_std ** 2,
                                                        params.initial_trailer_wheelbase_std ** 2,
                                                        params.initial_hitch_bias_std ** 2], 0.0))
-        self._limits = np.array([params.max_bias, params.max_speed_scale, params.max_length_error,
-                                 params.max_length_error, params.max_hitch_bias])
         self._r = np.array([params.position_noise, params.position_noise, params.yaw_noise, params.hitch_noise]) ** 2
-        # Measurement (x, y, psi1, measured hitch) of the state z: the hitch reads psi1 - psi2 plus its bias.
-        self._h = np.zeros((4, 4 + N_THETA))
-        self._h[0, 0] = self._h[1, 1] = self._h[2, 2] = self._h[3, 2] = 1.0
-        self._h[3, 3] = -1.0
-        self._h[3, 4 + HITCH_BIAS] = 1.0
+        # One filter step (prediction, gain, update, the Joseph covariance) as one CasADi function through its
+        # buffer: the same lines in numpy cost 0.27 ms a tick (measured), most of it numpy's per-call overhead.
+        self._step = BufferedFunction(_filter_step(vehicle, params, substeps, self._on, self._r))
+        self._fix_step = BufferedFunction(_fix_step(vehicle, params, self._on))
         self.z = np.zeros(4 + N_THETA)
         if params.estimate_geometry:
             self.z[4 + HITCH_OFFSET] = params.initial_hitch_offset_error
@@ -129,6 +117,18 @@ class ModelErrorObserver:
         self.cov[:, :4] = 0.0
         self.cov[:4, :4] = np.diag(self._r[:3].tolist() + [self._r[2] + self._r[3]])
 
+    def trailer_fix(self, fix: np.ndarray) -> None:
+        """Fold in a trailer GNSS fix ``(x_t, y_t, psi2)`` taken with the measurement the last :meth:`update` ended on
+        (nothing before the first update: the filter has no rig state yet)."""
+        if self._last is None or not np.all(np.isfinite(fix)):
+            return
+        fix = np.array(fix, dtype=float)
+        fix[2] = self.z[3] + wrap_angle(fix[2] - self.z[3])
+        z, cov = self._fix_step(self.z, self.cov, fix)
+        self.z = z.ravel()
+        cov = cov.reshape(4 + N_THETA, 4 + N_THETA)
+        self.cov = 0.5 * (cov + cov.T)
+
     def update(self, y_prev: np.ndarray, steer_prev: float, u_prev: np.ndarray, y: np.ndarray, h: float) -> None:
         """Fold in one tick: ``y_prev`` measured with the actuator at ``steer_prev``, ``u_prev`` for ``h`` s, then ``y``
         (raw measurements, the hitch sensor's bias still in them). When ``y_prev`` is not the measurement the last
@@ -137,22 +137,69 @@ class ModelErrorObserver:
             return
         if self._last is None or not np.array_equal(self._last[:2], np.asarray(y_prev)[:2]):
             self._restart(y_prev)
-        pr = self.params
         self.z[2:4] = np.asarray(y_prev)[2:4] + wrap_angle(self.z[2:4] - np.asarray(y_prev)[2:4])
-        z_pred, jac = self._predict(self.z, steer_prev, u_prev, h)
-        z_pred, jac = np.asarray(z_pred).ravel(), np.asarray(jac)
-        drift = np.array([pr.bias_drift, pr.speed_scale_drift, pr.length_drift, pr.length_drift,
-                          pr.hitch_bias_drift])
-        q = np.diag(np.concatenate(([pr.process_position ** 2] * 2 + [pr.process_yaw ** 2] * 2,
-                                    np.where(self._on, drift ** 2 * h, 0.0))))
-        cov = jac @ self.cov @ jac.T + q
-        e = self._measurement(y) - self._h @ z_pred
-        e[2:] = wrap_angle(e[2:])
-        s = self._h @ cov @ self._h.T + np.diag(self._r)
-        gain = cov @ self._h.T @ np.linalg.inv(s)
-        gain[4:] *= self._on[:, None]
-        self.z = z_pred + gain @ e
-        self.z[4:] = np.clip(self.z[4:], -self._limits, self._limits)
-        i_kh = np.eye(4 + N_THETA) - gain @ self._h
-        self.cov = i_kh @ cov @ i_kh.T + gain @ np.diag(self._r) @ gain.T  # Joseph form: stays positive definite
+        z, cov = self._step(self.z, self.cov, steer_prev, u_prev, h, y)
+        self.z = z.ravel()
+        cov = cov.reshape(4 + N_THETA, 4 + N_THETA)
+        self.cov = 0.5 * (cov + cov.T)
         self._last = np.array(y, dtype=float)
+
+
+def _filter_step(vehicle: VehicleParams, params: ObserverConfig, substeps: int, on: np.ndarray,
+                 r: np.ndarray) -> ca.Function:
+    """``(z[9], P[9, 9], steer, u[2], h, y[4]) -> (z+, P+)``: one extended-Kalman step of :class:`ModelErrorObserver`.
+
+    The prediction is the one rig model over ``h`` from the actuator angle ``steer`` under the command ``u``, the
+    parameters constant but for their random walks; the measurement is (x, y, psi1, the measured hitch angle, which
+    reads psi1 - psi2 plus the sensor's bias) with noise ``r``; the parameters ``on`` marks estimated (the others
+    keep their value and no covariance); the estimates stay within their limits.
+    """
+    n = 4 + N_THETA
+    z, cov, u = ca.SX.sym("z", n), ca.SX.sym("P", n, n), ca.SX.sym("u", 2)
+    steer, h, y = ca.SX.sym("steer"), ca.SX.sym("h"), ca.SX.sym("y", 4)
+    theta = z[4:]
+    rig = dataclasses.replace(vehicle, hitch_offset=vehicle.hitch_offset + theta[HITCH_OFFSET],
+                              trailer_wheelbase=vehicle.trailer_wheelbase + theta[TRAILER_WHEELBASE])
+    # The one rig model as the tracker predicts with it; the period is symbolic for irregular ticks.
+    x_next, _ = advance(tuple(z[i] for i in range(4)), steer, u[0], u[1], h, substeps, rig, casadi_math(),
+                        speed_gain=1.0 + theta[SPEED], wheel_offset=theta[BIAS])
+    z_pred = ca.vertcat(*x_next, theta)
+    jac = ca.jacobian(z_pred, z)
+    pr = params
+    drift = np.where(on, [pr.bias_drift, pr.speed_scale_drift, pr.length_drift, pr.length_drift,
+                          pr.hitch_bias_drift], 0.0) ** 2
+    q = ca.diag(ca.vertcat(*([pr.process_position ** 2] * 2 + [pr.process_yaw ** 2] * 2), ca.DM(drift) * h))
+    p_pred = jac @ cov @ jac.T + q
+    meas = np.zeros((4, n))
+    meas[0, 0] = meas[1, 1] = meas[2, 2] = meas[3, 2] = 1.0
+    meas[3, 3] = -1.0
+    meas[3, 4 + HITCH_BIAS] = 1.0
+    hm, rm = ca.DM(meas), ca.DM(np.diag(r))
+    e = ca.vertcat(y[0], y[1], y[2], y[2] - y[3]) - hm @ z_pred
+    e = ca.vertcat(e[0], e[1], ca.atan2(ca.sin(e[2]), ca.cos(e[2])), ca.atan2(ca.sin(e[3]), ca.cos(e[3])))
+    s = hm @ p_pred @ hm.T + rm
+    gain = ca.DM(np.diag(np.concatenate(([1.0] * 4, on.astype(float))))) @ ca.solve(s, hm @ p_pred).T
+    z_new = z_pred + gain @ e
+    limits = np.array([pr.max_bias, pr.max_speed_scale, pr.max_length_error, pr.max_length_error, pr.max_hitch_bias])
+    z_new = ca.vertcat(z_new[:4], ca.fmin(ca.fmax(z_new[4:], -limits), limits))
+    i_kh = ca.DM.eye(n) - gain @ hm
+    p_new = i_kh @ p_pred @ i_kh.T + gain @ rm @ gain.T  # Joseph form: stays positive definite
+    return ca.Function("observer_step", [z, cov, steer, u, h, y], [z_new, p_new])
+
+
+def _fix_step(vehicle: VehicleParams, params: ObserverConfig, on: np.ndarray) -> ca.Function:
+    """``(z[9], P[9, 9], fix[3]) -> (z+, P+)``: the update of :class:`ModelErrorObserver` by a trailer GNSS fix, the
+    trailer axle's position (where the estimated lengths put it from the car's pose) and the trailer's yaw."""
+    n = 4 + N_THETA
+    z, cov, fix = ca.SX.sym("z", n), ca.SX.sym("P", n, n), ca.SX.sym("fix", 3)
+    lh = vehicle.hitch_offset + z[4 + HITCH_OFFSET]
+    lt = vehicle.trailer_wheelbase + z[4 + TRAILER_WHEELBASE]
+    predicted = ca.vertcat(z[0] - lh * ca.cos(z[2]) - lt * ca.cos(z[3]), z[1] - lh * ca.sin(z[2]) - lt * ca.sin(z[3]),
+                           z[3])
+    hm = ca.jacobian(predicted, z)
+    rm = ca.DM(np.diag(np.array([params.trailer_position_noise] * 2 + [params.trailer_yaw_noise]) ** 2))
+    s = hm @ cov @ hm.T + rm
+    gain = ca.DM(np.diag(np.concatenate(([1.0] * 4, on.astype(float))))) @ ca.solve(s, hm @ cov).T
+    z_new = z + gain @ (fix - predicted)
+    i_kh = ca.DM.eye(n) - gain @ hm
+    return ca.Function("observer_fix", [z, cov, fix], [z_new, i_kh @ cov @ i_kh.T + gain @ rm @ gain.T])

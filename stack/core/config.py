@@ -163,6 +163,10 @@ class ObserverConfig:
     yaw_noise: float = param(0.2, "measurement noise on yaw angles, std", deg=True, lo=0.0, lo_open=True, hi=10.0)
     hitch_noise: float = param(0.2, "measurement noise on the hitch angle, std", deg=True, lo=0.0, lo_open=True,
                                hi=10.0)
+    trailer_position_noise: float = param(0.02, "noise of a trailer GNSS fix's position, std [m] (with "
+                                                "sensors.trailer_pose)", lo=0.0, lo_open=True, hi=1.0)
+    trailer_yaw_noise: float = param(0.5, "noise of a trailer GNSS fix's heading, std", deg=True, lo=0.0,
+                                     lo_open=True, hi=10.0)
     process_position: float = param(0.003, "unmodelled position change per tick, std [m]", lo=0.0, hi=1.0)
     process_yaw: float = param(0.1, "unmodelled yaw change per tick (slip, yaw noise), std", deg=True, lo=0.0,
                                hi=10.0)
@@ -375,11 +379,23 @@ class HitchSensor:
 
 
 @dataclass(frozen=True, slots=True)
+class TrailerPoseSensor:
+    """A GNSS receiver on the trailer (dual antenna: position and heading), over its axle's centre, as implements
+    carry one in agriculture. Absent by default (``rate`` 0)."""
+
+    rate: float = param(0.0, "fixes per second (0: no such sensor); one every round(1 / (rate * dt)) ticks", lo=0.0,
+                        hi=100.0)
+    position_noise: float = param(0.02, "noise on the trailer axle's position, std [m]", lo=0.0, hi=1.0)
+    yaw_noise: float = param(0.5, "noise on the trailer's heading, std", deg=True, lo=0.0, hi=10.0)
+
+
+@dataclass(frozen=True, slots=True)
 class SensorsConfig:
     """What the rig measures and how well: the observer and the tracker see these measurements only."""
 
     car_pose: PoseSensor = param(PoseSensor(), "the car's pose")
     hitch_angle: HitchSensor = param(HitchSensor(), "the hitch angle")
+    trailer_pose: TrailerPoseSensor = param(TrailerPoseSensor(), "a GNSS receiver on the trailer (absent: rate 0)")
 
     def scaled(self, factor: float) -> "SensorsConfig":
         """Every noise and bias ``factor`` times as large (a stress level)."""
@@ -388,7 +404,7 @@ class SensorsConfig:
     @staticmethod
     def exact() -> "SensorsConfig":
         """Sensors without noise or bias: the measurement is the true state."""
-        return SensorsConfig(PoseSensor(0.0, 0.0), HitchSensor(0.0, 0.0))
+        return SensorsConfig(PoseSensor(0.0, 0.0), HitchSensor(0.0, 0.0), TrailerPoseSensor(0.0, 0.0, 0.0))
 
 
 MOVED_KEYS = {"disturbances.measurement_noise_position": "sensors.car_pose.position_noise",

@@ -99,6 +99,15 @@ class Retargetable(Controller, Protocol):
         ...
 
 
+@runtime_checkable
+class TrailerObserving(Controller, Protocol):
+    """A controller that takes trailer pose fixes (a GNSS receiver on the trailer) beside its measurements."""
+
+    def observe_trailer(self, t: float, fix) -> None:
+        """The fix ``(x_t, y_t, psi2)`` (numpy ``[3]``) taken at ``t``, before the step of the same tick."""
+        ...
+
+
 @dataclass(frozen=True, slots=True)
 class Stop:
     """One stop the safety layer (stack.safety) made."""

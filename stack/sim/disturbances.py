@@ -41,6 +41,18 @@ class Realisation:
     """Rotation of both bodies at the start [rad]."""
     hitch_bias: float = 0.0
     """The hitch sensor's constant offset, measured minus true [rad]."""
+    trailer_noise: np.ndarray | None = None
+    """``[K, 3]`` noise on the trailer GNSS fixes (x_t, y_t, psi2); None without the sensor."""
+    trailer_every: int = 0
+    """A trailer fix every this many ticks, from tick 0 (0: none)."""
+
+    def trailer_fix(self, x: np.ndarray, p: VehicleParams, k: int) -> np.ndarray | None:
+        """The trailer GNSS fix ``(x_t, y_t, psi2)`` at tick ``k`` of the true state ``x`` of the rig ``p`` (the
+        simulated one), or None when the sensor gives none at that tick."""
+        if self.trailer_every <= 0 or self.trailer_noise is None or k % self.trailer_every:
+            return None
+        t = trailer_axle(np.asarray(x, dtype=float), p)
+        return np.array([t[0], t[1], x[3]]) + self.trailer_noise[k]
 
     def measure(self, x: np.ndarray, k: int) -> np.ndarray:
         """What the sensors give at tick ``k`` of the true state ``x``: the car's pose, and the trailer's yaw as
@@ -65,7 +77,7 @@ class Realisation:
         return state_from_trailer(x_t, y_t, psi2 + self.initial_yaw_offset, hitch, p)
 
 
-STREAMS = ("steer_noise", "trailer_yaw_rate_noise", "process_noise", "measurement_noise")
+STREAMS = ("steer_noise", "trailer_yaw_rate_noise", "process_noise", "measurement_noise", "trailer_pose_noise")
 """The random kinds, each drawn from its own child of the run's seed, in this order of ``SeedSequence.spawn``."""
 
 
@@ -84,10 +96,16 @@ def realise(cfg: DisturbanceConfig, ticks: int, control_period: float, seed: np.
     yaw_rate = rngs["trailer_yaw_rate_noise"].normal(0.0, 1.0, ticks) * cfg.trailer_yaw_rate_noise
     process = rngs["process_noise"].normal(0.0, 1.0, (ticks, 4)) * std_process
     measure = rngs["measurement_noise"].normal(0.0, 1.0, (ticks, 4)) * std_measure
+    gnss = sensors.trailer_pose
+    every = max(1, int(round(1.0 / (gnss.rate * control_period)))) if gnss.rate > 0.0 else 0
+    trailer = rngs["trailer_pose_noise"].normal(0.0, 1.0, (ticks, 3)) * np.array([gnss.position_noise] * 2 +
+                                                                                 [gnss.yaw_noise]) if every else None
+    if trailer is not None:
+        trailer.setflags(write=False)
     push_tick = int(round(cfg.push.time / control_period)) if cfg.push.time >= 0 else -1
     arrays = (steer_noise, yaw_rate, process, measure)
     for a in arrays:
         a.setflags(write=False)
     return Realisation(cfg.steer_bias, 1.0 + cfg.speed_scale_error, *arrays, push_tick,
                        np.array([cfg.push.dx, cfg.push.dy, cfg.push.dyaw]), cfg.initial_offset,
-                       cfg.initial_yaw_offset, hitch.bias)
+                       cfg.initial_yaw_offset, hitch.bias, trailer, every)

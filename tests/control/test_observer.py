@@ -102,3 +102,39 @@ def test_a_gap_restarts_the_rig_state_from_the_measurement_and_keeps_the_paramet
     np.testing.assert_allclose(obs.z[:2], far[:2], atol=0.02)  # not dragged from the old state
     np.testing.assert_allclose(obs.theta[:2], before[:2], atol=math.radians(0.05))
     assert np.all(np.diag(obs.cov[4:, 4:]) <= 1.2 * np.diag(cov))  # a tick of drift, not the prior again
+
+
+def test_trailer_gnss_fixes_pin_the_axle_distance_down_where_the_drive_alone_cannot():
+    """A short drive says little about the lengths; fixes of the trailer axle's position tie them to the car's
+    pose every tick. Measured: the axle distance's sigma 4.0 cm without fixes, 0.23 cm with them."""
+    u = _pattern(straight=5.0, turn=5.0)
+    sigma = {}
+    for fixes in (False, True):
+        obs = ModelErrorObserver(BELIEVED, ObserverConfig())
+        rng = np.random.default_rng(5)
+        advance = plant_function(TRUE, DT, 10)
+        z, y_prev = np.zeros(5), None
+        for k in range(len(u)):
+            x = z[:4]
+            y = x + np.concatenate((rng.normal(0, 0.01, 2), rng.normal(0, math.radians(0.2), 2)))
+            if y_prev is not None:
+                obs.update(y_prev, float(u[k - 2, 1]) if k >= 2 else 0.0, u[k - 1], y, DT)
+                if fixes:
+                    t = (x[0] - TRUE.hitch_offset * math.cos(x[2]) - TRUE.trailer_wheelbase * math.cos(x[3]),
+                         x[1] - TRUE.hitch_offset * math.sin(x[2]) - TRUE.trailer_wheelbase * math.sin(x[3]))
+                    obs.trailer_fix(np.array([t[0] + rng.normal(0, 0.02), t[1] + rng.normal(0, 0.02),
+                                              x[3] + rng.normal(0, math.radians(0.5))]))
+            z = np.asarray(advance(z, u[k], 1.0, 0.0, np.zeros(4))).ravel()
+            y_prev = y
+        g = obs.geometry()
+        sigma[fixes] = g.axle_std
+        error = g.hitch_offset + g.trailer_wheelbase - TRUE.hitch_offset - TRUE.trailer_wheelbase
+        assert abs(error) <= 2.5 * g.axle_std
+    assert sigma[True] < 0.01 and sigma[True] < 0.4 * sigma[False], sigma
+
+
+def test_a_fix_before_the_first_update_is_ignored():
+    obs = ModelErrorObserver(BELIEVED, ObserverConfig())
+    before = obs.z.copy()
+    obs.trailer_fix(np.array([1.0, 2.0, 0.3]))
+    np.testing.assert_array_equal(obs.z, before)

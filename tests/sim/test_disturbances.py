@@ -105,3 +105,22 @@ def test_a_longer_run_draws_the_same_first_ticks():
     b = realise(DisturbanceConfig(), 80, 0.1, np.random.SeedSequence(3))
     for name in ARRAYS:
         np.testing.assert_array_equal(np.asarray(getattr(a, name)), np.asarray(getattr(b, name))[:50])
+
+
+def test_a_trailer_gnss_fixes_at_its_rate_where_the_true_trailer_axle_is():
+    from stack.core.config import TrailerPoseSensor
+    from stack.core.vehicle import VehicleParams
+
+    p = VehicleParams()
+    exact = SensorsConfig(PoseSensor(0.0, 0.0), HitchSensor(0.0, 0.0), TrailerPoseSensor(rate=5.0, position_noise=0.0,
+                                                                                         yaw_noise=0.0))
+    r = realise(NONE, 40, 0.1, np.random.SeedSequence(0), exact)
+    x = np.array([1.0, 2.0, 0.3, 0.1])
+    assert r.trailer_every == 2
+    np.testing.assert_allclose(r.trailer_fix(x, p, 4), [*trailer_axle(x, p), 0.1], atol=1e-12)
+    assert r.trailer_fix(x, p, 5) is None
+    assert realise(NONE, 40, 0.1, np.random.SeedSequence(0)).trailer_fix(x, p, 4) is None  # absent by default
+    noisy = realise(NONE, 20000, 0.1, np.random.SeedSequence(4),
+                    SensorsConfig(trailer_pose=TrailerPoseSensor(rate=10.0, position_noise=0.02)))
+    fixes = np.array([noisy.trailer_fix(x, p, k) for k in range(20000)])
+    assert (fixes[:, 0] - trailer_axle(x, p)[0]).std() == pytest.approx(0.02, rel=0.03)
