@@ -186,7 +186,7 @@ def run(args, interrupt: "_Interrupt") -> int:
             for line in live.addresses:
                 print(line, flush=True)
         out = run_into_folder(folder, sc, args.seed, progress=lambda s: print(f"  {s} ...", flush=True),
-                              stop=interrupt, live=live, sink_process=sink_process)
+                              stop=interrupt, live=live, sink_process=sink_process, background_compile=True)
         code = _report(out, args, interrupt, folder, started)
         if live is not None and live.serving and code != EXIT_INTERRUPTED:
             _linger(args.linger, interrupt)

@@ -155,7 +155,7 @@ def _replanning(sc: Scenario, world: MapContext, vehicle: VehicleParams, clock,
 def run_scenario(sc: Scenario, seed: int, sinks: Iterable[Sink], progress: Callable[[str], None] = lambda s: None,
                  clock: Callable[[], float] = time.perf_counter, stop: Callable[[], bool] = lambda: False,
                  make_tracker: TrackerFactory | None = None, planner_cache: PlannerCache | None = None,
-                 preparer: Preparer | None = None) -> Outcome:
+                 preparer: Preparer | None = None, background_compile: bool = False) -> Outcome:
     """Plan and run both controllers; sinks get everything. Sinks are NOT closed here (the caller does).
 
     ``stop`` is polled every tick of the runs (see :func:`stack.loop.run`); ``make_tracker`` builds the
@@ -163,9 +163,11 @@ def run_scenario(sc: Scenario, seed: int, sinks: Iterable[Sink], progress: Calla
     ``planner_cache`` keeps the planner's built kernels and solvers (a sweep worker passes its own; default a
     fresh one whose compile notices go to ``progress``). ``preparer`` gives the map and plan, where the
     planning would be (default :func:`prepare`; a sweep worker's may hand back an earlier run's).
+    ``background_compile``: code this machine has not compiled yet is compiled in a detached process while this run
+    goes on interpreted (``stack-run``: a first run shows its result without waiting for the compiler).
     """
     # One cache for the run's compiled code, so a missing compiler is said once, not once per user.
-    code = CodeCache.default(progress)
+    code = CodeCache.default(progress, background=background_compile)
     make_tracker = make_tracker or functools.partial(default_tracker, code=code)
     sinks = list(sinks)
     vehicle = sc.vehicle

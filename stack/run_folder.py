@@ -54,7 +54,8 @@ def run_into_folder(folder: Path, sc: Scenario, seed: int, *, progress: Callable
                     stop: Callable[[], bool] = lambda: False,
                     make_tracker: TrackerFactory | None = None,
                     planner_cache: PlannerCache | None = None, live: "LiveSession | None" = None,
-                    preparer: Preparer | None = None, sink_process: SinkProcess | None = None) -> Outcome | None:
+                    preparer: Preparer | None = None, sink_process: SinkProcess | None = None,
+                    background_compile: bool = False) -> Outcome | None:
     """Run ``sc`` with every sink writing into the existing, empty ``folder``; None when interrupted in planning.
 
     A KeyboardInterrupt before the tick loop polls ``stop`` (planning, set-up) ends the run with None; the
@@ -64,7 +65,7 @@ def run_into_folder(folder: Path, sc: Scenario, seed: int, *, progress: Callable
     same); the caller closes it. ``preparer`` gives the map and plan (:data:`stack.pipeline.Preparer`). With
     ``sink_process`` (started with :data:`stack.sinks.sink_process.FOLDER_SINKS`, not yet opened) the sinks
     live there, except with ``live``, whose servers are in this process: it is then left unopened, for its
-    owner to end.
+    owner to end. ``background_compile``: see :func:`stack.pipeline.run_scenario`.
     """
     write_text(folder / "scenario.resolved.yaml", dump(sc))
     sink_args = dict(folder=folder, scenario_name=sc.name, seed=seed, started=_dt.datetime.now(),
@@ -84,7 +85,7 @@ def run_into_folder(folder: Path, sc: Scenario, seed: int, *, progress: Callable
     interrupted_again = False
     try:
         out = run_scenario(sc, seed, sinks, progress=progress, stop=stop, make_tracker=make_tracker,
-                           planner_cache=planner_cache, preparer=preparer)
+                           planner_cache=planner_cache, preparer=preparer, background_compile=background_compile)
     except KeyboardInterrupt:
         out = None
     except Exception as e:

@@ -167,6 +167,10 @@ class ObserverConfig:
                                                 "sensors.trailer_pose)", lo=0.0, lo_open=True, hi=1.0)
     trailer_yaw_noise: float = param(0.5, "noise of a trailer GNSS fix's heading, std", deg=True, lo=0.0,
                                      lo_open=True, hi=10.0)
+    steer_lag: float = param(0.1, "the steering actuator's first-order lag as the observer models it [s]: what a "
+                                  "power-steering actuator does (0: it reaches each command within the period, as "
+                                  "the tracker's own model has it)", lo=0.0, hi=5.0)
+    steer_noise: float = param(0.2, "unmodelled steering actuator change per tick, std", deg=True, lo=0.0, hi=10.0)
     process_position: float = param(0.003, "unmodelled position change per tick, std [m]", lo=0.0, hi=1.0)
     process_yaw: float = param(0.1, "unmodelled yaw change per tick (slip, yaw noise), std", deg=True, lo=0.0,
                                hi=10.0)

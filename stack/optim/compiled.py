@@ -7,6 +7,11 @@ deterministic), the solver plugin, CasADi's version, the machine, the compiler a
 never loaded for another problem or another platform. Without a C compiler, when compiling fails, or when a
 library will not load, the solver is built on the interpreted functions instead, with one notice: it never
 fails for want of a compiler.
+
+With ``background`` a missing library is compiled by a detached compiler process while this process goes on with
+the interpreted functions: a first run on a fresh machine shows its result without waiting for the compiler, and
+the runs after it load what it left. Without, the library is compiled before the call returns (a sweep, whose
+workers keep their solvers for every run, wants the compiled ones from the start).
 """
 
 from __future__ import annotations
@@ -14,10 +19,12 @@ from __future__ import annotations
 import hashlib
 import os
 import platform
+import shlex
 import shutil
 import subprocess
 import tempfile
 import threading
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -65,16 +72,18 @@ class CodeCache:
     notice: Callable[[str], None] = lambda s: None
     compiler: str = "cc"
     flags: tuple[str, ...] = ("-O1",)
+    background: bool = False
+    """Compile a missing library in a detached process and go on interpreted (see the module docstring)."""
     _warned: bool = field(default=False, repr=False)
     _failed: set = field(default_factory=set, repr=False)
 
     @staticmethod
-    def default(notice: Callable[[str], None] = lambda s: None) -> "CodeCache":
+    def default(notice: Callable[[str], None] = lambda s: None, background: bool = False) -> "CodeCache":
         """The user's cache (see :func:`default_directory`), or none with ``STACK_NO_COMPILE=1``."""
         base = default_directory()
         if os.environ.get(NO_COMPILE_ENV, "") == "1" or base is None:
             return CodeCache(None, notice)
-        return CodeCache(base / f"casadi-{ca.__version__}", notice, os.environ.get("CC", "cc"))
+        return CodeCache(base / f"casadi-{ca.__version__}", notice, os.environ.get("CC", "cc"), background=background)
 
     def library(self, name: str, plugin: str, nlp: dict) -> Path | None:
         """The compiled library of ``plugin``'s functions of ``nlp`` (compiled now if this machine has not yet),
@@ -119,6 +128,9 @@ class CodeCache:
         if shutil.which(self.compiler) is None:
             self._give_up(target, f"no C compiler ({self.compiler})")
             return None
+        if self.background:
+            self._compile_behind(name, target, generate)
+            return None
         self.notice(f"compiling {name} once for this machine into {self.directory} (later runs load it)")
         try:
             _build_library(target, self.compiler, self.flags, generate)
@@ -126,6 +138,34 @@ class CodeCache:
             self._give_up(target, f"compiling {name} failed ({_first_line(e)})")
             return None
         return target
+
+    def _compile_behind(self, name: str, target: Path, generate: Callable[[Path], Path]) -> None:
+        """Start a detached compile of ``target`` (unless one is under way, from any process) and note it once; this
+        process uses the interpreted functions meanwhile (``target`` is not looked for again by this cache)."""
+        self._failed.add(target)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        lock = target.with_suffix(".building")
+        try:
+            if lock.exists() and time.time() - lock.stat().st_mtime < COMPILE_TIMEOUT:
+                return  # another process is compiling it
+            lock.write_text(str(os.getpid()))
+            tmp = Path(tempfile.mkdtemp(prefix="building-", dir=target.parent))
+            source = generate(tmp)
+        except (OSError, RuntimeError) as e:
+            self.notice(f"compiling {name} failed ({_first_line(e)}): running on interpreted functions (slower)")
+            lock.unlink(missing_ok=True)
+            return
+        built = tmp / target.name
+        # Compile, then rename into place atomically (a reader never sees half a library), then tidy up.
+        script = ('timeout "$1" "$2" -fPIC -shared ' + " ".join(shlex.quote(f) for f in self.flags) +
+                  ' "$3" -o "$4" && mv -f "$4" "$5"; rm -rf "$6"; rm -f "$7"')
+        subprocess.Popen(["sh", "-c", script, "sh", str(int(COMPILE_TIMEOUT)), self.compiler, str(source), str(built),
+                          str(target), str(tmp), str(lock)], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL, start_new_session=True)
+        if not self._warned:
+            self._warned = True
+            self.notice(f"compiling {name} for this machine in the background into {self.directory}: this run is "
+                        "interpreted (slower), later runs load the compiled code")
 
     def _give_up(self, target: Path, why: str) -> None:
         """Remember that ``target`` is not to be used, and say so once per cache."""

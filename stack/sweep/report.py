@@ -22,6 +22,13 @@ ERROR_METRICS = (
     ("final_position_error_m", "final position error [m]", "{:.3f}"),
     ("final_yaw_error_deg", "final yaw error [deg]", "{:.2f}"),
 )
+GEOMETRY_ERRORS = (
+    ("hitch_offset_m", "hitch offset [m]", 1.0, "{:.3f}"),
+    ("trailer_wheelbase_m", "trailer wheelbase [m]", 1.0, "{:.3f}"),
+    ("axle_distance_m", "axle distance L_H + L_T [m]", 1.0, "{:.3f}"),
+    ("hitch_bias_deg", "hitch sensor bias [deg]", 1.0, "{:.3f}"),
+)
+"""The observer's final estimates whose error against the simulated rig the report spreads (|estimated - simulated|)."""
 PERCENTILES = (50, 90, 99)
 SOLVE_STATS = ("median", "p95", "max")
 WILSON_Z = 1.959964
@@ -101,6 +108,9 @@ class Summary:
     """Failed NMPC solves over all closed-loop runs."""
     ticks: int
     """Closed-loop control ticks over all runs (the denominator of solver_failures)."""
+    geometry: dict | None = None
+    """Estimate -> Spread of the observer's final |estimated - simulated| over the closed-loop runs that had one (None
+    without any)."""
 
 
 def spread(values) -> Spread | None:
@@ -151,9 +161,13 @@ def summarise(rows: list[dict], planned: int) -> Summary:
              for s in SOLVE_STATS}
     failures = sum(int(r.get("closed_loop.solver_failures") or 0) for r in ok)
     ticks = sum(int(r.get("closed_loop.ticks") or 0) for r in ok)
+    geometry = {key: spread(abs(r[f"geometry.estimated.{key}"] - r[f"geometry.simulated.{key}"]) for r in ok
+                            if r.get(f"geometry.estimated.{key}") is not None
+                            and r.get(f"geometry.simulated.{key}") is not None)
+                for key, _, _, _ in GEOMETRY_ERRORS}
     return Summary(n, planned, errors, Rate(sum(bool(r.get("plan.found")) for r in ok), n),
                    Rate(sum(bool(r.get("plan.refined")) for r in ok), n), success, outcomes, spreads, solve, failures,
-                   ticks)
+                   ticks, geometry if any(v is not None for v in geometry.values()) else None)
 
 
 def _spread_cells(s: Spread | None, fmt: str) -> list[str]:
@@ -199,6 +213,13 @@ def markdown(s: Summary, meta: dict, plots: dict[str, str]) -> str:
         lines.append(f"| {st} | " + " | ".join(_spread_cells(s.solve[st], "{:.1f}")) + " |")
     rate = f" ({100 * s.solver_failures / s.ticks:.2f} % of {s.ticks} ticks)" if s.ticks else ""
     lines += ["", f"Failed solves (the previous solution shifted and applied instead): {s.solver_failures}{rate}.", ""]
+    if s.geometry:
+        lines += ["## Estimated geometry", "",
+                  "The observer's estimate at the end of each closed-loop run against the simulated rig, "
+                  "|estimated - simulated|.", "", "| estimate | runs | p50 | p90 | p99 | max |", "|---|---|---|---|---|---|"]
+        for key, title, _, fmt in GEOMETRY_ERRORS:
+            lines.append(f"| {title} | " + " | ".join(_spread_cells(s.geometry[key], fmt)) + " |")
+        lines.append("")
     if plots:
         lines += ["## Plots", ""]
         for caption, file in plots.items():

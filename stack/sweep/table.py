@@ -58,6 +58,8 @@ def row(record: dict) -> dict:
         if run is not None:
             _flat(f"{label}.", run, out)
             out[f"{label}.success"] = success(m, label)
+    if m.get("geometry"):
+        _flat("geometry.", m["geometry"], out)
     for k in ("wall_s", "worker", "folder", "error"):
         out[k] = record.get(k)
     return out

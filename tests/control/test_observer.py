@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from stack.control.observer import ModelErrorObserver
+from stack.control.observer import N_RIG, ModelErrorObserver
 from stack.core.config import ObserverConfig
 from stack.core.vehicle import VehicleParams
 from stack.optim.blocks import plant_function
@@ -63,7 +63,7 @@ def test_a_forward_drive_with_turns_finds_both_lengths_and_the_hitch_sensors_bia
     assert abs(errors[0]) < 0.01 and abs(errors[1]) < 0.01
     assert abs(g.hitch_offset + g.trailer_wheelbase - TRUE.hitch_offset - TRUE.trailer_wheelbase) < 0.01
     assert g.axle_std < 0.7 * math.hypot(0.05, 0.05)  # the data, not the prior, sets it
-    assert abs(obs.bias - math.radians(1.5)) <= 3.0 * math.sqrt(obs.cov[4, 4])  # it drifts by design (bias_drift)
+    assert abs(obs.bias - math.radians(1.5)) <= 3.0 * math.sqrt(obs.cov[N_RIG, N_RIG])  # it drifts by design (bias_drift)
 
 
 def test_without_estimate_geometry_the_lengths_and_the_sensor_bias_stay_as_believed():
@@ -96,12 +96,12 @@ def test_the_corrected_measurement_takes_the_sensor_bias_out_of_the_trailer_yaw(
 def test_a_gap_restarts_the_rig_state_from_the_measurement_and_keeps_the_parameters():
     obs = ModelErrorObserver(BELIEVED, ObserverConfig())
     _drive(obs, _pattern(straight=5.0, turn=5.0), 0, hitch_bias=0.0, steer_bias=math.radians(1.5))
-    before, cov = obs.theta.copy(), obs.cov[4:, 4:].copy()
+    before, cov = obs.theta.copy(), obs.cov[N_RIG:, N_RIG:].copy()
     far = np.array([50.0, 50.0, 0.0, 0.0])
     obs.update(far, 0.0, np.array([0.0, 0.0]), far, DT)  # standing still, far from where the filter left the rig
     np.testing.assert_allclose(obs.z[:2], far[:2], atol=0.02)  # not dragged from the old state
     np.testing.assert_allclose(obs.theta[:2], before[:2], atol=math.radians(0.05))
-    assert np.all(np.diag(obs.cov[4:, 4:]) <= 1.2 * np.diag(cov))  # a tick of drift, not the prior again
+    assert np.all(np.diag(obs.cov[N_RIG:, N_RIG:]) <= 1.2 * np.diag(cov))  # a tick of drift, not the prior again
 
 
 def test_trailer_gnss_fixes_pin_the_axle_distance_down_where_the_drive_alone_cannot():

@@ -110,3 +110,21 @@ def test_a_library_that_will_not_load_falls_back_with_one_notice(tmp_path):
 def test_another_solver_plugin_gets_a_library_of_its_own(tmp_path):
     cache = CodeCache(tmp_path)
     assert cache.library("rosen", "ipopt", _problem()) != cache.library("rosen", "sqpmethod", _problem())
+
+
+def test_in_the_background_a_missing_library_is_compiled_behind_an_interpreted_call(tmp_path):
+    import time
+
+    x = ca.SX.sym("x")
+    f = ca.Function("sq", [x], [x ** 2 + 1])
+    notices = []
+    first = CodeCache(tmp_path, notices.append, background=True)
+    assert first.function("sq", f) is f  # interpreted now: nothing waits for the compiler
+    assert len(notices) == 1 and "in the background" in notices[0]
+    assert first.function("sq", f) is f and len(notices) == 1  # asked again, it neither waits nor says it twice
+    deadline = time.monotonic() + 120.0
+    while list(tmp_path.glob("*.building")) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert list(tmp_path.glob("*.so")) and not list(tmp_path.glob("building-*"))  # in place, the sources gone
+    later = CodeCache(tmp_path, notices.append, background=True).function("sq", f)
+    assert later is not f and float(later(3.0)) == 10.0 and len(notices) == 1  # loaded, no compile

@@ -30,18 +30,18 @@
 # sensor with a constant 0.3 deg bias, the trailer's yaw the car's less the measured hitch) and the tracker's
 # observer went on by default (steer bias, speed scale, both lengths and the sensor's bias), with the same runs
 # (/tmp script: run_scenario(load(scenario), seed, []) for seeds 0 / 1 / 2):
-#   parallel         RMS 0.084 / 0.075 / 0.073 m, settled 0.058 / 0.038 / 0.030 m, max 0.203 m, final <= 0.078 m /
-#                    0.39 deg, min clearance >= 0.305 m, ratio 7.4 / 7.6 / 9.4
-#   perpendicular    RMS 0.066 / 0.063 / 0.062 m, settled 0.032 / 0.027 / 0.016 m, final <= 0.084 m / 0.29 deg,
-#                    min clearance >= 1.067 m, ratio 8.5 / 8.1 / 7.9 (car_park the same)
-#   bay_narrow_lane  RMS 0.068 / 0.066 / 0.064 m, settled 0.033 / 0.029 / 0.015 m, final <= 0.087 m / 1.06 deg,
-#                    min clearance >= 0.317 m, ratio 7.5 / 7.1 / 7.3 (garage the same, min clearance 0.193 m)
-#   three_point      RMS 0.118 / 0.131 / 0.123 m, settled 0.073 / 0.087 / 0.079 m, max 0.339 / 0.393 / 0.361 m,
-#                    final <= 0.055 m / 0.51 deg, min clearance >= 0.108 m, ratio 9.7 / 8.3 / 8.2
-#   aisle_crossing   RMS 0.069 / 0.057 / 0.056 m, settled 0.048 / 0.021 / 0.011 m, final <= 0.080 m / 0.55 deg,
+#   parallel         RMS 0.084 / 0.074 / 0.073 m, settled 0.057 / 0.035 / 0.029 m, max 0.203 m, final <= 0.075 m /
+#                    0.45 deg, min clearance >= 0.308 m, ratio 7.4 / 7.7 / 9.4
+#   perpendicular    RMS 0.066 / 0.063 / 0.062 m, settled 0.032 / 0.026 / 0.016 m, final <= 0.084 m / 0.27 deg,
+#                    min clearance >= 1.067 m, ratio 8.5 / 8.2 / 7.9 (car_park the same)
+#   bay_narrow_lane  RMS 0.068 / 0.065 / 0.064 m, settled 0.033 / 0.028 / 0.015 m, final <= 0.086 m / 1.02 deg,
+#                    min clearance >= 0.316 m, ratio 7.5 / 7.1 / 7.3 (garage the same, min clearance 0.195 m)
+#   three_point      RMS 0.118 / 0.132 / 0.123 m, settled 0.073 / 0.088 / 0.079 m, max 0.339 / 0.394 / 0.361 m,
+#                    final <= 0.053 m / 0.53 deg, min clearance >= 0.098 m, ratio 9.7 / 8.3 / 8.2
+#   aisle_crossing   RMS 0.070 / 0.057 / 0.056 m, settled 0.048 / 0.021 / 0.011 m, final <= 0.078 m / 0.55 deg,
 #                    min clearance >= 1.084 m, ratio 8.1 / 9.1 / 8.7
-#   passing_car      RMS 0.058 / 0.062 / 0.058 m, settled 0.020 / 0.032 / 0.017 m, final <= 0.064 m / 0.66 deg,
-#                    min clearance >= 1.058 m, ratio 9.6 / 8.0 / 8.3
+#   passing_car      RMS 0.059 / 0.061 / 0.058 m, settled 0.022 / 0.029 / 0.016 m, final <= 0.063 m / 0.69 deg,
+#                    min clearance >= 1.058 m, ratio 9.5 / 8.2 / 8.4
 # Every threshold still holds but aisle_crossing's settled RMS in seed 0: 0.048 m against 0.038 (0.053 m with the
 # observer off: the sensor's 0.3 deg bias, which that run's short reverse leaves unlearnt, +0.02 deg estimated, puts
 # the trailer a few centimetres to the side). Its threshold is the measured 0.048 m plus the file's 20 % margin;

@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from mcap.reader import make_reader
 from PIL import Image
 
@@ -88,3 +89,25 @@ def test_a_run_the_safety_layer_stopped_is_its_own_outcome_never_a_success_or_a_
     assert outcome(stopped, "closed_loop") == "stopped safe"
     s = summarise([stopped], 1)
     assert s.outcomes["closed_loop"] == {"stopped safe": 1} and s.success["closed_loop"].k == 0
+
+
+def test_the_report_spreads_the_observers_final_geometry_error_over_the_runs():
+    from stack.sweep.report import markdown, summarise
+    from stack.sweep.table import row
+
+    def record(i, estimated):
+        geometry = {"believed": {"axle_distance_m": 3.85}, "sigma": {"axle_distance_m": 0.03},
+                    "estimated": {"hitch_offset_m": 1.2, "trailer_wheelbase_m": 2.7, "axle_distance_m": estimated,
+                                  "hitch_bias_deg": 0.25},
+                    "simulated": {"hitch_offset_m": 1.209, "trailer_wheelbase_m": 2.723, "axle_distance_m": 3.932,
+                                  "hitch_bias_deg": 0.3}}
+        return {"index": i, "key": str(i), "status": "ok", "seed": i, "start": {"x": 0, "y": 0, "yaw_deg": 0, "hitch_deg": 0},
+                "params": {}, "metrics": {"plan": {"found": True}, "runs": {}, "geometry": geometry}}
+
+    rows = [row(record(i, 3.932 + d)) for i, d in enumerate((0.01, -0.02, 0.0))]
+    s = summarise(rows, 3)
+    assert s.geometry["axle_distance_m"].n == 3 and s.geometry["axle_distance_m"].max == pytest.approx(0.02)
+    assert s.geometry["hitch_bias_deg"].p50 == pytest.approx(0.05)
+    text = markdown(s, {"name": "g"}, {})
+    assert "## Estimated geometry" in text and "| axle distance L_H + L_T [m] | 3 |" in text
+    assert summarise([row(dict(record(0, 1.0), metrics={"plan": {"found": True}, "runs": {}}))], 1).geometry is None
