@@ -16,12 +16,14 @@ workers keep their solvers for every run, wants the compiled ones from the start
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
+import json
 import os
 import platform
-import shlex
 import shutil
 import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -129,7 +131,7 @@ class CodeCache:
             self._give_up(target, f"no C compiler ({self.compiler})")
             return None
         if self.background:
-            self._compile_behind(name, target, generate)
+            self._compile_behind(name, kind, graph, target)
             return None
         self.notice(f"compiling {name} once for this machine into {self.directory} (later runs load it)")
         try:
@@ -139,29 +141,32 @@ class CodeCache:
             return None
         return target
 
-    def _compile_behind(self, name: str, target: Path, generate: Callable[[Path], Path]) -> None:
-        """Start a detached compile of ``target`` (unless one is under way, from any process) and note it once; this
-        process uses the interpreted functions meanwhile (``target`` is not looked for again by this cache)."""
+    def _compile_behind(self, name: str, kind: str, graph: str, target: Path) -> None:
+        """Start a detached process that generates and compiles ``target`` from the problem serialised as ``graph``
+        (unless one is under way, from any process), and note it once; this process goes on with the interpreted
+        functions (``target`` is not looked for again by this cache). Generating the C is left to that process
+        too: for the tracker and the refinement it took seconds of the first run (measured 5.5 s of 12)."""
         self._failed.add(target)
-        target.parent.mkdir(parents=True, exist_ok=True)
         lock = target.with_suffix(".building")
         try:
+            target.parent.mkdir(parents=True, exist_ok=True)
             if lock.exists() and time.time() - lock.stat().st_mtime < COMPILE_TIMEOUT:
                 return  # another process is compiling it
             lock.write_text(str(os.getpid()))
             tmp = Path(tempfile.mkdtemp(prefix="building-", dir=target.parent))
-            source = generate(tmp)
-        except (OSError, RuntimeError) as e:
+            (tmp / "graph.casadi").write_text(graph)
+            spec = {"name": name, "kind": kind, "graph": str(tmp / "graph.casadi"), "target": str(target),
+                    "compiler": self.compiler, "flags": list(self.flags), "tmp": str(tmp), "lock": str(lock)}
+            (tmp / "spec.json").write_text(json.dumps(spec))
+            # Niced, and one at a time (see build_from_spec): on a two-core machine, compilers started side by side
+            # took the run's own core and made its interpreted refinement 2.7 times as slow (measured).
+            subprocess.Popen(["nice", "-n", "19", sys.executable, "-m", "stack.optim.compiled", str(tmp / "spec.json")],
+                             stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                             start_new_session=True, env={**os.environ, NO_COMPILE_ENV: "0"})
+        except OSError as e:
             self.notice(f"compiling {name} failed ({_first_line(e)}): running on interpreted functions (slower)")
             lock.unlink(missing_ok=True)
             return
-        built = tmp / target.name
-        # Compile, then rename into place atomically (a reader never sees half a library), then tidy up.
-        script = ('timeout "$1" "$2" -fPIC -shared ' + " ".join(shlex.quote(f) for f in self.flags) +
-                  ' "$3" -o "$4" && mv -f "$4" "$5"; rm -rf "$6"; rm -f "$7"')
-        subprocess.Popen(["sh", "-c", script, "sh", str(int(COMPILE_TIMEOUT)), self.compiler, str(source), str(built),
-                          str(target), str(tmp), str(lock)], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                         stderr=subprocess.DEVNULL, start_new_session=True)
         if not self._warned:
             self._warned = True
             self.notice(f"compiling {name} for this machine in the background into {self.directory}: this run is "
@@ -213,3 +218,34 @@ def _first_line(e: Exception) -> str:
     text = getattr(e, "stderr", None) or str(e)
     text = text if isinstance(text, str) else text.decode(errors="replace")
     return text.strip().splitlines()[0] if text.strip() else type(e).__name__
+
+
+def build_from_spec(spec: dict) -> None:
+    """What :meth:`CodeCache._compile_behind`'s detached process does: the problem back from its serialised graph,
+    its C generated and compiled into the spec's target (atomically), the sources and the lock removed."""
+    tmp, lock = Path(spec["tmp"]), Path(spec["lock"])
+    queue = open(Path(spec["target"]).parent / ".compile-queue", "w")  # noqa: SIM115 - held until the process ends
+    fcntl.flock(queue, fcntl.LOCK_EX)  # one detached compile at a time: the others wait their turn here
+    try:
+        f = ca.Function.deserialize(Path(spec["graph"]).read_text())
+        name, kind = spec["name"], spec["kind"]
+        if kind.startswith("nlpsol "):
+            sym = ca.SX.sym if f.is_a("SXFunction") else ca.MX.sym  # the graph's own kind, as it was built
+            inputs = [sym("x", f.size1_in(0))] + ([sym("p", f.size1_in(1))] if f.n_in() > 1 else [])
+            objective, rows = f(*inputs)
+            nlp = {"x": inputs[0], "f": objective, "g": rows, **({"p": inputs[1]} if len(inputs) > 1 else {})}
+            source = _generate_solver(name, kind.split(" ", 1)[1], nlp, tmp)
+        else:
+            source = _generate_function(f, name, tmp)
+        target = Path(spec["target"])
+        built = tmp / target.name
+        subprocess.run([spec["compiler"], "-fPIC", "-shared", *spec["flags"], str(source), "-o", str(built)],
+                       check=True, capture_output=True, timeout=COMPILE_TIMEOUT)
+        os.replace(built, target)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+        lock.unlink(missing_ok=True)
+
+
+if __name__ == "__main__":
+    build_from_spec(json.loads(Path(sys.argv[1]).read_text()))

@@ -128,3 +128,20 @@ def test_in_the_background_a_missing_library_is_compiled_behind_an_interpreted_c
     assert list(tmp_path.glob("*.so")) and not list(tmp_path.glob("building-*"))  # in place, the sources gone
     later = CodeCache(tmp_path, notices.append, background=True).function("sq", f)
     assert later is not f and float(later(3.0)) == 10.0 and len(notices) == 1  # loaded, no compile
+
+
+@needs_cc
+def test_in_the_background_a_solver_runs_interpreted_now_and_compiled_for_the_next_cache(tmp_path):
+    import time
+
+    notices: list[str] = []
+    now = CodeCache(tmp_path, notices.append, background=True).nlpsol("rosen", "ipopt", _problem(), OPTS)
+    assert len(notices) == 1 and "in the background" in notices[0]
+    deadline = time.monotonic() + 120.0
+    while list(tmp_path.glob("*.building")) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    libraries = list(tmp_path.glob("rosen-*.so"))
+    assert len(libraries) == 1 and not list(tmp_path.glob("building-*"))
+    later = CodeCache(tmp_path, notices.append, background=True)
+    assert later.library("rosen", "ipopt", _problem()) == libraries[0] and len(notices) == 1
+    np.testing.assert_allclose(_solve(later.nlpsol("rosen", "ipopt", _problem(), OPTS)), _solve(now), atol=1e-8)
