@@ -82,7 +82,10 @@ def observer_from(cal: Calibration, vehicle: VehicleParams, observer: ObserverCo
     """``observer`` started from ``cal``: the lengths' and the sensor bias's estimates and sigmas, geometry estimation
     on; ``vehicle`` (what the plan is made for) is what the estimates are errors of."""
     g = cal.estimate
-    return dataclasses.replace(observer, estimate_geometry=True,
+    # The sum's spread beside the lengths' gives their correlation: a drive knows L_H + L_T far better than either.
+    rho = (g.axle_std ** 2 - g.hitch_offset_std ** 2 - g.trailer_wheelbase_std ** 2) / \
+        (2.0 * g.hitch_offset_std * g.trailer_wheelbase_std)
+    return dataclasses.replace(observer, estimate_geometry=True, initial_length_correlation=min(max(rho, -1.0), 1.0),
                                initial_hitch_offset_error=g.hitch_offset - vehicle.hitch_offset,
                                initial_trailer_wheelbase_error=g.trailer_wheelbase - vehicle.trailer_wheelbase,
                                initial_hitch_bias=g.hitch_bias, initial_hitch_offset_std=g.hitch_offset_std,

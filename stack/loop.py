@@ -263,7 +263,7 @@ def run(label: str, setup: LoopSetup, controller: Controller, sinks: Iterable[Si
                 out = controller.step(t, measured)
                 u, diag = _checked(out.u, out.diagnostics, last_u)
                 if safety is not None:
-                    verdict = safety.check(t, u, diag.predicted, diag.geometry_uncertainty)
+                    verdict = safety.check(t, u, diag.predicted, diag.geometry_uncertainty, diag.geometry)
                     u = verdict.u
             tick = _tick_input(real, k)
             speed, wheel = plant.delivered(state, u, tick)

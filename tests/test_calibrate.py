@@ -64,6 +64,8 @@ def test_the_file_round_trips_and_starts_the_observer_there(tmp_path, scenario):
     assert scenario.vehicle.hitch_offset + obs.initial_hitch_offset_error == pytest.approx(1.2)
     assert scenario.vehicle.trailer_wheelbase + obs.initial_trailer_wheelbase_error == pytest.approx(2.72)
     assert obs.initial_hitch_offset_std == pytest.approx(0.011)
+    from stack.control.observer import ModelErrorObserver
+    assert ModelErrorObserver(sc.vehicle, obs).geometry().axle_std == pytest.approx(0.009, abs=1e-5)  # its sum's
     assert obs.initial_hitch_bias == pytest.approx(cal.estimate.hitch_bias)
     assert sc.vehicle == scenario.vehicle  # the plan is still made for the scenario's vehicle
 

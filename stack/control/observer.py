@@ -72,6 +72,10 @@ class ModelErrorObserver:
             self.z[N_RIG + HITCH_BIAS] = params.initial_hitch_bias
         self.cov = np.zeros((N_RIG + N_THETA, N_RIG + N_THETA))
         self.cov[N_RIG:, N_RIG:] = self._theta_cov0
+        if params.estimate_geometry:
+            i, j = N_RIG + HITCH_OFFSET, N_RIG + TRAILER_WHEELBASE
+            self.cov[i, j] = self.cov[j, i] = params.initial_length_correlation * \
+                params.initial_hitch_offset_std * params.initial_trailer_wheelbase_std
         self._last: np.ndarray | None = None
 
     @property

@@ -184,6 +184,9 @@ class ObserverConfig:
                                                   "leaves (the axle line is hidden under the car)", lo=0.0, hi=1.0)
     initial_trailer_wheelbase_std: float = param(0.05, "prior std of the believed trailer wheelbase [m]", lo=0.0,
                                                  hi=1.0)
+    initial_length_correlation: float = param(0.0, "prior correlation of the two lengths' errors (a calibration's: "
+                                                   "a drive pins their sum down better than either)", lo=-1.0,
+                                              hi=1.0)
     initial_hitch_offset_error: float = param(0.0, "where the hitch offset's estimate starts, minus vehicle's [m] (a "
                                                    "calibration's result; stack-run --calibration sets it)",
                                               lo=-1.0, hi=1.0)

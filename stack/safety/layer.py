@@ -27,7 +27,7 @@ from stack.core.config import SafetyConfig
 from stack.core.footprint import body_polygons
 from stack.core.footprint_kernels import polygons_clearance
 from stack.core.moving import touched
-from stack.core.records import Stop
+from stack.core.records import GeometryEstimate, Stop
 from stack.core.vehicle import VehicleParams
 from stack.core.world import FootprintChecker, bounds_clearance
 from stack.safety.pose_filter import CarriedMean
@@ -64,19 +64,22 @@ class Verdict:
     """True when the command's speed was lowered to one the rig can stop from in the room the sweep leaves."""
 
 
-def widened(p: VehicleParams, sigma: float, hitch: float) -> VehicleParams:
+def widened(p: VehicleParams, sigma: float, hitch: float, shift: float = 0.0) -> VehicleParams:
     """The believed rig with its trailer body grown to cover where the true one may be, when the true trailer axle
-    may lie up to ``sigma`` from the believed one along the trailer (at ``|hitch|`` up to ``hitch``).
+    lies ``shift`` behind the believed one along the trailer, give or take ``sigma`` (at ``|hitch|`` up to
+    ``hitch``).
 
-    Along the trailer the error is the hitch offset's and the trailer wheelbase's together: the body may be
-    ``sigma`` further back or forward. Across it only the hitch offset's share (taken as half) moves it, and only
-    by the sine of the hitch angle, since the hitch point moves along the car's axis.
+    Along the trailer the error is the hitch offset's and the trailer wheelbase's together: the body is ``shift``
+    further back, and may be ``sigma`` further back or forward from there, so its rear grows by ``shift + sigma``
+    and its front by ``sigma - shift`` (shrinks, where the estimate knows it is further back). Across it only the
+    hitch offset's share (taken as half) moves it, and only by the sine of the hitch angle, since the hitch point
+    moves along the car's axis.
     """
-    if sigma <= 0.0:
+    if sigma <= 0.0 and shift == 0.0:
         return p
-    across = 0.5 * sigma * math.sin(min(hitch, 0.5 * math.pi))
-    return dataclasses.replace(p, trailer_front=p.trailer_front + sigma, trailer_rear=p.trailer_rear + sigma,
-                               trailer_width=p.trailer_width + 2.0 * across)
+    across = 0.5 * (abs(shift) + sigma) * math.sin(min(hitch, 0.5 * math.pi))
+    return dataclasses.replace(p, trailer_front=max(p.trailer_front + sigma - shift, 0.0),
+                               trailer_rear=p.trailer_rear + shift + sigma, trailer_width=p.trailer_width + 2.0 * across)
 
 
 def point_speed(p: VehicleParams) -> float:
@@ -150,20 +153,29 @@ class SafetyLayer:
         return self.sent(self._ramp)
 
     def check(self, t: float, u: np.ndarray, predicted: np.ndarray | None,
-              length_uncertainty: float | None = None) -> Verdict:
+              length_uncertainty: float | None = None, geometry: GeometryEstimate | None = None) -> Verdict:
         """Let the proposed command ``u`` through, slow it, or begin a stop; ``predicted[N + 1, 4]`` is the
         tracker's prediction from this tick (None for a controller without one), ``length_uncertainty`` how far
         the true trailer axle may lie from the believed one along the trailer [m] (an observer's; None: the prior,
-        ``safety.length_uncertainty``)."""
+        ``safety.length_uncertainty``). With an observer's ``geometry`` the trailer is where its estimate puts it,
+        give or take two of its sigmas, instead (``length_uncertainty`` is then not used)."""
         cfg = self._cfg
         x = self._pose
         if not np.all(np.isfinite(x)):
             return Verdict(self.sent(u), np.inf)
         distance = stopping_distance(float(u[0]), self._period, cfg.deceleration) + cfg.reach
         sigma = cfg.length_uncertainty if length_uncertainty is None else length_uncertainty
+        shift = 0.0
+        if geometry is not None and geometry.axle_std > 0.0:  # an observer that estimates the lengths
+            v = self._vehicle
+            # Rounded, the shift to the millimetre and the spread up to it, so the bodies built for one tick serve
+            # the next ones (the estimate moves by less than that from tick to tick).
+            shift = round(geometry.hitch_offset + geometry.trailer_wheelbase - v.hitch_offset - v.trailer_wheelbase, 3)
+            sigma = math.ceil(1e3 * (2.0 * geometry.axle_std + 0.0005)) / 1e3
+        spread = (sigma, shift)
         # Most ticks the rig is further from everything than any of its points can move over the sweep: one
         # clearance then settles it.
-        now_clear = self._checker.polygon_clearance(body_polygons(x, self._widest(sigma))) - self._margins
+        now_clear = self._checker.polygon_clearance(body_polygons(x, self._widest(spread))) - self._margins
         bound = float(now_clear.min()) - self._point_speed * distance
         if bound >= cfg.stop_clearance:
             return Verdict(self.sent(u), bound)
@@ -171,7 +183,7 @@ class SafetyLayer:
         # The prediction starts from the raw measurement: moved to start from the averaged pose.
         intent = predicted - predicted[0] + x if predicted is not None and np.all(np.isfinite(predicted)) else None
         # Next, how far the bodies actually move along both paths: near the map, most ticks still pass here.
-        widest = self._widest(sigma)
+        widest = self._widest(spread)
         moved = moved_along(x, stopping[0], intent if intent is not None else np.zeros((0, 4)), distance,
                             widest.hitch_offset, car_reach(widest), trailer_reach(widest))
         bound = float(now_clear.min()) - moved
@@ -182,7 +194,7 @@ class SafetyLayer:
             paths.append(along(intent, distance))
         swept = np.concatenate([states for states, _ in paths])
         travel = np.concatenate([s for _, s in paths])
-        bodies = self._widened_for(sigma, float(np.abs(swept[:, 2] - swept[:, 3]).max()))
+        bodies = self._widened_for(spread, float(np.abs(swept[:, 2] - swept[:, 3]).max()))
         clear = self._clearance(swept, bodies)  # [M, 2]
         worst = clear.min(axis=1)
         least = float(worst.min())
@@ -221,19 +233,21 @@ class SafetyLayer:
         self._ramp = np.array([float(last[0]), float(u[1])])
         return Verdict(self.ramp(), least, stop)
 
-    def _widened_for(self, sigma: float, hitch: float) -> VehicleParams:
-        """:func:`widened` at the hitch rounded up to the next degree, kept for the next ticks."""
+    def _widened_for(self, sigma: tuple[float, float], hitch: float) -> VehicleParams:
+        """:func:`widened` for ``sigma = (spread, shift)`` at the hitch rounded up to the next degree, kept for the
+        next ticks."""
         key = (sigma, min(int(math.ceil(math.degrees(hitch))), 90))
         if key not in self._widened:
             if len(self._widened) > 256:  # a new uncertainty each tick (an observer's) would grow it without end
                 self._widened.clear()
-            self._widened[key] = widened(self._vehicle, sigma, math.radians(key[1]))
+            self._widened[key] = widened(self._vehicle, sigma[0], math.radians(key[1]), sigma[1])
         return self._widened[key]
 
-    def _widest(self, sigma: float) -> VehicleParams:
-        """The bodies :func:`widened` for ``sigma`` at the largest hitch the rig may have (kept for the next tick)."""
+    def _widest(self, sigma: tuple[float, float]) -> VehicleParams:
+        """The bodies :func:`widened` for ``sigma = (spread, shift)`` at the largest hitch the rig may have (kept for
+        the next tick)."""
         if self._widest_for is None or self._widest_for[0] != sigma:
-            self._widest_for = (sigma, widened(self._vehicle, sigma, self._vehicle.max_hitch))
+            self._widest_for = (sigma, widened(self._vehicle, sigma[0], self._vehicle.max_hitch, sigma[1]))
         return self._widest_for[1]
 
     def _clearance(self, states: np.ndarray, bodies: VehicleParams) -> np.ndarray:

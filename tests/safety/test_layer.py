@@ -215,3 +215,15 @@ def test_no_point_of_either_body_moves_faster_than_the_point_speed_bound():
         step = 1e-4
         moved = np.linalg.norm(body_polygons(hold(x, u, step, P), P) - body_polygons(x, P), axis=-1).max()
         assert moved / step <= bound + 1e-6
+
+
+def test_with_an_estimate_the_trailer_is_swept_where_the_estimate_puts_it_give_or_take_two_sigmas():
+    from stack.safety.layer import widened
+
+    p = VehicleParams()
+    both = widened(p, 0.1, 0.0)
+    assert (both.trailer_rear, both.trailer_front) == pytest.approx((p.trailer_rear + 0.1, p.trailer_front + 0.1))
+    back = widened(p, 0.02, 0.0, shift=0.08)  # the estimate: 8 cm further back, within 2 cm
+    assert back.trailer_rear == pytest.approx(p.trailer_rear + 0.10)
+    assert back.trailer_front == pytest.approx(p.trailer_front - 0.06)  # its front is known to be further back
+    assert widened(p, 0.02, math.radians(30.0), shift=-0.08).trailer_width == pytest.approx(p.trailer_width + 0.05)
