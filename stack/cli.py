@@ -161,6 +161,12 @@ def _print_runs(metrics: dict) -> None:
         st = cl["solve_time_ms"]
         print(f"{'NMPC solve [ms] med/p95/max':28s}{'':>16s}{st['median']:.1f}/{st['p95']:.1f}/{st['max']:.1f}"
               f"  failures {cl['solver_failures']}")
+    geometry = metrics.get("geometry")
+    if geometry:
+        e, sd, b, sim = (geometry[k] for k in ("estimated", "sigma", "believed", "simulated"))
+        print(f"geometry estimate: L_H + L_T {e['axle_distance_m']:.3f} +- {sd['axle_distance_m']:.3f} m (believed "
+              f"{b['axle_distance_m']:.3f}, simulated {sim['axle_distance_m']:.3f}), hitch sensor bias "
+              f"{e['hitch_bias_deg']:.2f} +- {sd['hitch_bias_deg']:.2f} deg (simulated {sim['hitch_bias_deg']:.2f})")
 
 
 def run(args, interrupt: "_Interrupt") -> int:

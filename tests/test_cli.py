@@ -179,3 +179,11 @@ def test_a_tracker_that_gives_up_ends_the_run_as_controller_failure_and_strict_e
     closed = json.loads((tmp_path / "run" / "metrics.json").read_text(encoding="utf-8"))["runs"]["closed_loop"]
     assert closed["outcome"] == "controller_failure"
     assert closed["ticks"] == 2 and closed["solver_failures"] == 2
+
+
+def test_the_summary_says_what_the_observer_made_of_the_geometry(perpendicular_run):
+    proc, out = perpendicular_run
+    geometry = json.loads((out / "metrics.json").read_text())["geometry"]
+    line = next(line for line in proc.stdout.splitlines() if line.startswith("geometry estimate:"))
+    assert f"{geometry['estimated']['axle_distance_m']:.3f} +- {geometry['sigma']['axle_distance_m']:.3f} m" in line
+    assert f"simulated {geometry['simulated']['axle_distance_m']:.3f}" in line
