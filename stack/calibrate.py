@@ -25,13 +25,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+# read and to_yaml_dict are re-exported: the calibration's drive and its file are one topic for a caller.
+from stack.calibration_file import Calibration, observer_from, read, to_yaml_dict  # noqa: F401
 from stack.control.observer import ModelErrorObserver
 from stack.core.kinematics import trailer_axle
-from stack.core.records import GeometryEstimate
 from stack.core.rig import actual_vehicle
 from stack.core.vehicle import VehicleParams
 from stack.optim.blocks import plant_function
-from stack.calibration_file import Calibration, observer_from, read, to_yaml_dict
 from stack.scenario import Scenario
 from stack.sim.disturbances import realise
 
@@ -109,9 +109,8 @@ def drive(sc: Scenario, seed: int = 0) -> CalibrationDrive:
             observer.update(y_prev, float(pat.u[k - 2, 1]) if k >= 2 else 0.0, pat.u[k - 1], y, dt)
         xs.append(z[:4].copy())
         rows.append(observer.geometry().row())
-        rate = np.zeros(4)
-        rate[3] = real.yaw_rate_noise[k]
-        z = np.asarray(advance(z, u, real.speed_scale, real.steer_bias + real.steer_noise[k], rate)).ravel()
+        tick = real.tick_input(k)
+        z = np.asarray(advance(z, u, tick.speed_scale, tick.steer_offset, tick.rate)).ravel()
         z[:4] += real.process_noise[k]
         y_prev = y
     cal = Calibration(observer.geometry(), pat.length, pat.duration)

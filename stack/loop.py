@@ -23,7 +23,7 @@ from stack.core.reference import Reference, next_leg, tracking_errors
 from stack.core.vehicle import VehicleParams
 from stack.safety import SafetyLayer
 from stack.sim.disturbances import Realisation
-from stack.sim.plant import Plant, PlantState, TickInput
+from stack.sim.plant import Plant, PlantState
 
 
 @dataclass(frozen=True, slots=True)
@@ -133,12 +133,6 @@ class _ReplanState:
             return f"no plan from where it stands ({plan or 'the planner found none'})"
         self.times.append(t)
         return plan
-
-
-def _tick_input(real: Realisation, k: int) -> TickInput:
-    rate = np.zeros(4)
-    rate[3] = real.yaw_rate_noise[k]
-    return TickInput(real.steer_bias + real.steer_noise[k], real.speed_scale, rate)
 
 
 def _unbiased(measured: np.ndarray, hitch_bias: float) -> np.ndarray:
@@ -265,7 +259,7 @@ def run(label: str, setup: LoopSetup, controller: Controller, sinks: Iterable[Si
                 if safety is not None:
                     verdict = safety.check(t, u, diag.predicted, diag.geometry_uncertainty, diag.geometry)
                     u = verdict.u
-            tick = _tick_input(real, k)
+            tick = real.tick_input(k)
             speed, wheel = plant.delivered(state, u, tick)
             leg = next_leg(reference, leg, speed, setup.sim.stop_speed, trailer_axle(state.x, p))
             e_ct, e_yaw = tracking_errors(reference, state.x, p, np.array([leg]))

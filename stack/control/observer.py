@@ -113,9 +113,6 @@ class ModelErrorObserver:
         out[3] += self.theta[HITCH_BIAS]
         return out
 
-    def _measurement(self, y: np.ndarray) -> np.ndarray:
-        return np.array([y[0], y[1], y[2], y[2] - y[3]])
-
     def _restart(self, y: np.ndarray, steer: float) -> None:
         """The rig state from the measurement ``y`` and the actuator at ``steer`` (the last command) alone; the
         parameters and their covariance carry over."""

@@ -13,6 +13,7 @@ import numpy as np
 from stack.core.config import DisturbanceConfig, SensorsConfig
 from stack.core.kinematics import state_from_trailer, trailer_axle
 from stack.core.vehicle import VehicleParams
+from stack.sim.plant import TickInput
 
 
 @dataclass(frozen=True, slots=True)
@@ -53,6 +54,13 @@ class Realisation:
             return None
         t = trailer_axle(np.asarray(x, dtype=float), p)
         return np.array([t[0], t[1], x[3]]) + self.trailer_noise[k]
+
+    def tick_input(self, k: int) -> TickInput:
+        """What acts on the plant over tick ``k`` besides the command: the steering bias and noise, the speed scale,
+        the trailer's slip as a yaw-rate disturbance."""
+        rate = np.zeros(4)
+        rate[3] = self.yaw_rate_noise[k]
+        return TickInput(self.steer_bias + self.steer_noise[k], self.speed_scale, rate)
 
     def measure(self, x: np.ndarray, k: int) -> np.ndarray:
         """What the sensors give at tick ``k`` of the true state ``x``: the car's pose, and the trailer's yaw as
