@@ -36,7 +36,7 @@ from stack.core.obstacle_index import ObstacleIndex
 from stack.core.records import ControlOutput, Diagnostics
 from stack.core.reference import Reference
 from stack.core.vehicle import VehicleParams
-from stack.optim.blocks import stage_model
+from stack.optim.blocks import rig_values, stage_model
 from stack.optim.buffered import BufferedFunction
 from stack.optim.compiled import CodeCache
 from stack.optim.exact_clearance import ExactTerms, StageTerms, TermCounts
@@ -81,7 +81,7 @@ class TrackerProblem:
     backend: Backend
     """Its solver."""
     step_model: ca.Function
-    """One control period of the rig model, ``(x, steer, v, steer_cmd, bias, gain, lengths) -> x+``."""
+    """One control period of the rig model, ``(x, steer, v, steer_cmd, bias, gain, rig, lengths) -> x+``."""
     moving_slots: int = 0
     """How many predicted moving-obstacle discs the clearance rows keep clear of."""
 
@@ -99,7 +99,7 @@ def build_tracker_problem(vehicle: VehicleParams, cfg: ControllerConfig, *, clea
     ocp = build_tracking_ocp(vehicle, cfg, counts, moving_slots=moving_slots if use_clearance else 0)
     code = (code or CodeCache.default()) if cfg.compiled else None
     return TrackerProblem(vehicle, cfg, counts, ocp, make_backend(cfg, ocp, code),
-                          stage_model(vehicle, cfg.dt, cfg.substeps, geometry=True),
+                          stage_model(cfg.dt, cfg.substeps, geometry=True),
                           moving_slots if use_clearance else 0)
 
 
@@ -148,6 +148,8 @@ class NmpcTracker:
         self._observer = ModelErrorObserver(vehicle, cfg.observer, cfg.substeps) if cfg.estimate_bias else None
         self._rig = vehicle
         """The rig as the tracker believes it now: ``vehicle`` with the observer's lengths."""
+        self._rig_vector = rig_values(vehicle)
+        """``vehicle`` as the problem's rig parameter (its lengths are the ``lengths`` parameter's)."""
         self._rig_of_rows = vehicle
         """The rig the remembered plan rows were found for."""
         if initial_steer is None:
@@ -367,6 +369,7 @@ class NmpcTracker:
         p[sl["steer0"]] = self._steer
         p[sl["bias"]] = self.bias_estimate
         p[sl["gain"]] = self.speed_gain_estimate
+        p[sl["rig"]] = self._rig_vector
         p[sl["lengths"]] = self._lengths()
         p[sl["plan_lengths"]] = self._reference.lengths
         p[sl["x_ref"]] = np.ravel(x_ref)
@@ -430,7 +433,8 @@ class NmpcTracker:
         x = np.array(x_start, dtype=float)
         w[lay.z[0]] = np.concatenate((x, [steer[0]]))
         for k in range(self._cfg.horizon):
-            x = self._step_model(x, steer[k], v[k], steer[k + 1], bias, gain, self._lengths())[0]
+            x = self._step_model(x, steer[k], v[k], steer[k + 1], bias, gain, self._rig_vector,
+                                 self._lengths())[0]
             w[lay.z[k + 1]] = np.concatenate((x, [steer[k + 1]]))
         return w
 
@@ -497,7 +501,8 @@ class NmpcTracker:
                 z, u = w[lay.z[j]], w[lay.u[j]]
                 u[1] = 0.0
                 w[lay.u[j]] = u
-                x_next = self._step_model(z[:4], z[4], u[0], z[4], bias, gain, self._lengths())[0]
+                x_next = self._step_model(z[:4], z[4], u[0], z[4], bias, gain, self._rig_vector,
+                                                 self._lengths())[0]
                 w[lay.z[j + 1]] = np.concatenate((x_next, [z[4]]))
         return w, lam_x, lam_g
 

@@ -23,7 +23,7 @@ from stack.core.config import ControllerConfig
 from stack.core.footprint import body_point_gaps, hitch_limit
 from stack.core.kinematics import casadi_math, trailer_axle_xy
 from stack.core.vehicle import VehicleParams
-from stack.optim.blocks import stage_model, with_lengths
+from stack.optim.blocks import RIG_SIZE, rig_from, rig_symbol, stage_model, with_lengths
 from stack.optim.builder import Nlp, NlpBuilder
 from stack.optim.exact_clearance import TermCounts, rows_function, stable_soft_min
 from stack.optim.layout import BlockLayout
@@ -95,6 +95,7 @@ def parameter_layout(horizon: int, counts: TermCounts | None, n_moving: int = 0)
         ("steer0", ()),  # actuator angle now: the last command sent
         ("bias", ()),  # estimated steering bias added to the wheel angle [rad]
         ("gain", ()),  # estimated delivered-per-commanded speed
+        ("rig", (RIG_SIZE,)),  # the rig believed (stack.optim.blocks.rig_values): a new rig compiles nothing
         ("lengths", (2,)),  # the rig's hitch offset and trailer wheelbase as estimated now [m]
         ("plan_lengths", (2,)),  # the lengths the reference was planned with: where its trailer axle is meant [m]
         ("x_ref", (n + 1, 4)),  # reference states of stages 0..N
@@ -176,7 +177,7 @@ class _Stage:
 
 
 def _tracking_function(st: _Stage) -> ca.Function:
-    """``(z[4], x_ref[4], lengths[2], plan_lengths[2]) -> [6]``: trailer axle position and yaw, car position and
+    """``(z[4], x_ref[4], rig[R], lengths[2], plan_lengths[2]) -> [6]``: trailer axle position and yaw, car position and
     yaw, against the reference. The rig's trailer axle is where the estimated ``lengths`` put it, the reference's
     where the plan meant it (its own lengths): once an estimate has moved, the tracker follows the planned trailer,
     not the planned car.
@@ -185,18 +186,18 @@ def _tracking_function(st: _Stage) -> ca.Function:
     C++: building the same expressions stage by stage in Python took most of the problem's build (measured).
     """
     cm, lengths, planned = casadi_math(), ca.SX.sym("lengths", 2), ca.SX.sym("plan_lengths", 2)
-    z, xr = ca.SX.sym("z", 4), ca.SX.sym("x_ref", 4)
-    tx, ty = trailer_axle_xy(z[0], z[1], z[2], z[3], with_lengths(st.vehicle, lengths), cm)
-    rtx, rty = trailer_axle_xy(xr[0], xr[1], xr[2], xr[3], with_lengths(st.vehicle, planned), cm)
+    z, xr, rig = ca.SX.sym("z", 4), ca.SX.sym("x_ref", 4), rig_symbol()
+    tx, ty = trailer_axle_xy(z[0], z[1], z[2], z[3], with_lengths(rig_from(rig), lengths), cm)
+    rtx, rty = trailer_axle_xy(xr[0], xr[1], xr[2], xr[3], with_lengths(rig_from(rig), planned), cm)
     wt, wy, wc, wcy = (st.weight(n) for n in ("w_trailer_pos", "w_trailer_yaw", "w_car_pos", "w_car_yaw"))
     r = ca.vertcat(wt * (tx - rtx), wt * (ty - rty), wy * (z[3] - xr[3]), wc * (z[0] - xr[0]),
                    wc * (z[1] - xr[1]), wcy * (z[2] - xr[2]))
-    return ca.Function("tracking_residuals", [z, xr, lengths, planned], [r])
+    return ca.Function("tracking_residuals", [z, xr, rig, lengths, planned], [r])
 
 
 def _tracking_residuals(st: _Stage, z, k: int, scale: float) -> list:
     """:func:`_tracking_function` against reference stage ``k``, scaled by ``scale``."""
-    r = scale * st.tracking(z[:4], st.view("x_ref")[:, k], st.view("lengths"), st.view("plan_lengths"))
+    r = scale * st.tracking(z[:4], st.view("x_ref")[:, k], st.view("rig"), st.view("lengths"), st.view("plan_lengths"))
     return [r[i] for i in range(r.shape[0])]
 
 
@@ -232,32 +233,32 @@ def _clearance_rows(b: NlpBuilder, st: _Stage, x, s, k: int) -> None:
     counts = st.counts
     corners = st.view("corners")[:, k * counts.corner_slots:(k + 1) * counts.corner_slots]
     points = st.view("points")[:, k * counts.point_slots:(k + 1) * counts.point_slots]
-    lengths = st.view("lengths")
-    rows = st.clearance(x, corners, points, st.view("shift")[:, k], st.view("relax")[:, k], lengths)
+    rig, lengths = st.view("rig"), st.view("lengths")
+    rows = st.clearance(x, corners, points, st.view("shift")[:, k], st.view("relax")[:, k], rig, lengths)
     if st.moving_slots:
         count = st.moving_slots
-        rows = st.moving(x, st.view("moving")[:, 2 * k * count:2 * (k + 1) * count], rows, lengths)
+        rows = st.moving(x, st.view("moving")[:, 2 * k * count:2 * (k + 1) * count], rows, rig, lengths)
     b.rows("clearance", rows + s, 0.0, INF)
 
 
 def _clearance_function(st: _Stage) -> ca.Function:
-    """Both bodies' static row terms at one stage: ``(x[4], corners[3, 8 F], points[2, 2 K], shift[2], relax[2]) ->
-    [2]``, each body's exact clearance (:func:`stack.optim.exact_clearance.rows_function`, shifted) less the margin
+    """Both bodies' static row terms at one stage: ``(x[4], corners[3, 8 F], points[2, 2 K], shift[2], relax[2],
+    rig[R], lengths[2]) -> [2]``, each body's exact clearance (:func:`stack.optim.exact_clearance.rows_function`, shifted) less the margin
     plus ``relax``."""
     counts = st.counts
     x, shift, relax = ca.SX.sym("x", 4), ca.SX.sym("shift", 2), ca.SX.sym("relax", 2)
     corners, points = ca.SX.sym("corners", 3, counts.corner_slots), ca.SX.sym("points", 2, counts.point_slots)
-    lengths = ca.SX.sym("lengths", 2)
-    body = rows_function(st.vehicle, counts, st.cfg.clearance_sharpness, shifted=True, geometry=True)(
-        x, corners, points, shift, lengths)
+    rig, lengths = rig_symbol(), ca.SX.sym("lengths", 2)
+    body = rows_function(counts, st.cfg.clearance_sharpness, shifted=True, geometry=True)(
+        x, corners, points, shift, rig, lengths)
     # Not inlined: the generated code calls it (and its derivatives) at every stage instead of repeating its
     # expressions stage by stage, which made compiling the tracker three times as slow (measured 107 s).
-    return ca.Function("stage_clearance", [x, corners, points, shift, relax, lengths],
+    return ca.Function("stage_clearance", [x, corners, points, shift, relax, rig, lengths],
                        [body - st.cfg.clearance_margin + relax], {"never_inline": True})
 
 
 def _moving_function(st: _Stage) -> ca.Function:
-    """``(z[4], discs[3, 2 K], static[2]) -> [2]``: each body's row term ``static`` soft-min joined with its soft-min
+    """``(z[4], discs[3, 2 K], static[2], rig[R], lengths[2]) -> [2]``: each body's row term ``static`` soft-min joined with its soft-min
     gap to its K predicted moving discs (the car's K, then the trailer's).
 
     One row per body for both kinds, not rows of their own: the QP keeps its size and sparsity (the same stage
@@ -276,17 +277,17 @@ def _moving_function(st: _Stage) -> ca.Function:
     """
     count, sharp, cm = st.moving_slots, st.cfg.clearance_sharpness, casadi_math()
     z, discs, static = ca.SX.sym("z", 4), ca.SX.sym("discs", 3, 2 * count), ca.SX.sym("static", 2)
-    lengths = ca.SX.sym("lengths", 2)
+    rig, lengths = rig_symbol(), ca.SX.sym("lengths", 2)
     # One call over all slots as vectors: the bodies' frames (the trailer axle, the sines) are built once per stage,
     # not once per disc; each body's gaps to the other body's slots are left out of the graph.
     both = body_point_gaps(z[0], z[1], z[2], z[3], discs[0, :].T, discs[1, :].T,
-                           with_lengths(st.vehicle, lengths), cm)
+                           with_lengths(rig_from(rig), lengths), cm)
     out = []
     for body in range(2):
         own = range(body * count, (body + 1) * count)
         gaps = [both[body][j] - discs[2, j] for j in own]
         out.append(stable_soft_min([static[body], stable_soft_min(gaps, sharp)], sharp))
-    return ca.Function("moving_join", [z, discs, static, lengths], [ca.vertcat(*out)])
+    return ca.Function("moving_join", [z, discs, static, rig, lengths], [ca.vertcat(*out)])
 
 
 def _declare_stage(b: NlpBuilder, st: _Stage, z_prev, k: int):
@@ -301,7 +302,8 @@ def _declare_stage(b: NlpBuilder, st: _Stage, z_prev, k: int):
     veh, n = st.vehicle, st.cfg.horizon
     u = b.variable("u", NU, [-veh.max_speed, -veh.max_steer_rate], [veh.max_speed, veh.max_steer_rate])
     steer_cmd = z_prev[4] + st.cfg.dt * u[1]
-    x_next = st.model(z_prev[:4], z_prev[4], u[0], steer_cmd, st.view("bias"), st.view("gain"), st.view("lengths"))
+    x_next = st.model(z_prev[:4], z_prev[4], u[0], steer_cmd, st.view("bias"), st.view("gain"), st.view("rig"),
+                      st.view("lengths"))
     last = k == n - 1
     s = _clearance_slacks(b, st) if st.counts is not None and last else None
     z = b.variable("z", NZ, [-INF] * 4 + [-veh.max_steer], [INF] * 4 + [veh.max_steer])
@@ -335,7 +337,7 @@ def build_tracking_ocp(vehicle: VehicleParams, cfg: ControllerConfig, counts: Te
         raise ValueError("moving obstacles need the clearance rows")
     params = parameter_layout(cfg.horizon, counts, moving_slots)
     p = ca.SX.sym("p", params.size)
-    st = _Stage(vehicle, cfg, params, p, stage_model(vehicle, cfg.dt, cfg.substeps, geometry=True), counts,
+    st = _Stage(vehicle, cfg, params, p, stage_model(cfg.dt, cfg.substeps, geometry=True), counts,
                 hitch_limit(vehicle),
                 moving_slots)
     st = dataclasses.replace(st, tracking=_tracking_function(st),

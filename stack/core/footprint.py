@@ -63,10 +63,10 @@ def body_point_gaps(x_r, y_r, psi1, psi2, px, py, p: VehicleParams, m: Any = NUM
     for (ax, ay, yaw), (ahead, behind, half_width) in zip(((x_r, y_r, psi1), (tx, ty, psi2)), body_extents(p)):
         c, s = m.cos(yaw), m.sin(yaw)
         dx, dy = px - ax, py - ay
-        along = c * dx + s * dy - 0.5 * (float(ahead) - float(behind))
+        along = c * dx + s * dy - 0.5 * (ahead - behind)
         across = c * dy - s * dx
-        qx = m.sqrt(along * along + eps * eps) - 0.5 * (float(ahead) + float(behind))
-        qy = m.sqrt(across * across + eps * eps) - float(half_width)
+        qx = m.sqrt(along * along + eps * eps) - 0.5 * (ahead + behind)
+        qy = m.sqrt(across * across + eps * eps) - half_width
         ox = 0.5 * (qx + m.sqrt(qx * qx + eps * eps))
         oy = 0.5 * (qy + m.sqrt(qy * qy + eps * eps))
         out.append(m.sqrt(ox * ox + oy * oy) - 2.2 * eps)

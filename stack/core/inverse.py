@@ -31,9 +31,9 @@ def steer_for_virtual(hitch, delta_t, p: VehicleParams, m: Any = NUMPY_MATH):
     """Eq. (10): the front steer angle that realises virtual steer ``delta_t`` at hitch angle ``hitch``.
 
     Defined for ``L_H != 0`` (a negative ``L_H`` flips the steer's sign); with ``L_H = 0`` only
-    ``delta_t = hitch`` is realisable and this raises.
+    ``delta_t = hitch`` is realisable and this raises (a symbolic ``L_H`` is the caller's to keep from 0).
     """
-    if p.hitch_offset == 0.0:
+    if isinstance(p.hitch_offset, (int, float)) and p.hitch_offset == 0.0:
         raise ValueError("eq. (10) needs a hitch offset: on the axle the virtual steer is the hitch angle")
     s, c, t = m.sin(hitch), m.cos(hitch), m.tan(delta_t)
     return m.atan(p.wheelbase / p.hitch_offset * (s - c * t) / (c + s * t))

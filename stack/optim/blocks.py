@@ -1,6 +1,10 @@
 """Problem blocks on the rig model: its discrete stage, the plant and its replay, and the soft minimum.
 
 The clearance rows of both optimisers are in :mod:`stack.optim.exact_clearance`.
+
+Every compiled function takes the rig as an input, :data:`RIG_FIELDS` in one vector (:func:`rig_symbol`,
+:func:`rig_values`), never as constants: its generated code, and the hash it is cached by, are then the same for
+every rig, so an estimate, a new rig or a preset never compiles anything.
 """
 
 from __future__ import annotations
@@ -15,23 +19,47 @@ from stack.core.rig import advance
 from stack.core.vehicle import VehicleParams
 
 
-def stage_model(p: VehicleParams, dt: float, substeps: int, *, geometry: bool = False) -> ca.Function:
-    """One period of the one rig model: ``F(x[4], steer, v, steer_cmd, bias, gain) -> x+``.
+RIG_FIELDS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(VehicleParams))
+"""The fields of :class:`~stack.core.vehicle.VehicleParams`, in the order of a rig vector."""
+RIG_SIZE = len(RIG_FIELDS)
+"""Length of a rig vector."""
+
+
+def rig_symbol(name: str = "rig") -> ca.SX:
+    """A rig vector's symbol (``[RIG_SIZE]``)."""
+    return ca.SX.sym(name, RIG_SIZE)
+
+
+def rig_from(values) -> VehicleParams:
+    """The rig of a rig vector (CasADi symbols or numbers): the model's lines only do arithmetic with its fields,
+    so the same code builds a graph with the whole rig as an input."""
+    return VehicleParams(**{n: values[i] for i, n in enumerate(RIG_FIELDS)})
+
+
+def rig_values(p: VehicleParams) -> np.ndarray:
+    """``p`` as a rig vector."""
+    return np.array([getattr(p, n) for n in RIG_FIELDS], dtype=float)
+
+
+def stage_model(dt: float | None, substeps: int, *, geometry: bool = False) -> ca.Function:
+    """One period of the one rig model: ``F(x[4], steer, v, steer_cmd, bias, gain, rig[R]) -> x+``.
 
     The actuator ramps from ``steer`` to ``steer_cmd`` over the period, exactly as the plant applies a command
     inside its limits (the callers bound the command instead of clipping it); ``bias`` adds to the wheel angle
-    and ``gain`` scales the speed. With ``geometry`` the lengths are a further input ``lengths[2]`` = (hitch offset,
-    trailer wheelbase) instead of ``p``'s: an estimate of them changes no code (:func:`with_lengths`).
+    and ``gain`` scales the speed; ``rig`` is the rig vector (:func:`rig_values`). With ``geometry`` the lengths are a
+    further input ``lengths[2]`` = (hitch offset, trailer wheelbase) that replaces the rig's (an estimate beside
+    the rig believed, :func:`with_lengths`); with ``dt`` None the period is a last input ``dt``.
     """
-    x = ca.SX.sym("x", 4)
+    x, rig, lengths, period = ca.SX.sym("x", 4), rig_symbol(), ca.SX.sym("lengths", 2), ca.SX.sym("dt")
     steer, v, cmd, bias, gain = (ca.SX.sym(n) for n in ("steer", "v", "steer_cmd", "bias", "gain"))
-    lengths = ca.SX.sym("lengths", 2)
-    rig = with_lengths(p, lengths) if geometry else p
-    x_next, _ = advance(tuple(x[i] for i in range(4)), steer, v, cmd, dt, substeps, rig, casadi_math(),
-                        speed_gain=gain, wheel_offset=bias, limits=False)
-    inputs, names = [x, steer, v, cmd, bias, gain], ["x", "steer", "v", "steer_cmd", "bias", "gain"]
+    p = with_lengths(rig_from(rig), lengths) if geometry else rig_from(rig)
+    x_next, _ = advance(tuple(x[i] for i in range(4)), steer, v, cmd, period if dt is None else dt, substeps, p,
+                        casadi_math(), speed_gain=gain, wheel_offset=bias, limits=False)
+    inputs, names = [x, steer, v, cmd, bias, gain, rig], ["x", "steer", "v", "steer_cmd", "bias", "gain", "rig"]
     if geometry:
         inputs, names = inputs + [lengths], names + ["lengths"]
+    if dt is None:
+        inputs, names = inputs + [period], names + ["dt"]
     return ca.Function("F", inputs, [ca.vertcat(*x_next)], names, ["x_next"])
 
 

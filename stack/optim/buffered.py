@@ -21,11 +21,14 @@ class BufferedFunction:
     refused, since a dense array would silently land in the wrong places. Outputs are always nonzeros (for a
     dense output that is every entry).
 
+    ``bound`` fills the function's last inputs once (a kernel's rig vector and period, say): a call then passes
+    only the ones before them.
+
     It owns one set of buffers and one evaluation memory, so it is not re-entrant: one caller at a time (one
     per search, one per solver backend). A failed evaluation raises ``RuntimeError`` as a plain call does.
     """
 
-    def __init__(self, function: ca.Function, *, nonzeros: bool = False) -> None:
+    def __init__(self, function: ca.Function, *, nonzeros: bool = False, bound: tuple = ()) -> None:
         if not nonzeros:
             for i in range(function.n_in()):
                 if function.nnz_in(i) != function.numel_in(i):
@@ -38,13 +41,19 @@ class BufferedFunction:
             self._buffer.set_arg(i, memoryview(a))
         for i, r in enumerate(self._res):
             self._buffer.set_res(i, memoryview(r))
+        free = len(self._args) - len(bound)
+        if free < 0:
+            raise ValueError(f"{function.name()} has {len(self._args)} inputs, fewer than the {len(bound)} bound")
+        for dst, src in zip(self._args[free:], bound):
+            dst[:] = np.ravel(src)
+        self._free = self._args[:free]
 
     def __call__(self, *args) -> list[np.ndarray]:
         """The outputs (fresh arrays) for the inputs ``args`` (each any array with the input's number of values,
-        in column-major order when raveled C-wise)."""
-        if len(args) != len(self._args):
-            raise TypeError(f"{self.function.name()} takes {len(self._args)} inputs, not {len(args)}")
-        for dst, src in zip(self._args, args):
+        in column-major order when raveled C-wise), the bound ones left out."""
+        if len(args) != len(self._free):
+            raise TypeError(f"{self.function.name()} takes {len(self._free)} inputs, not {len(args)}")
+        for dst, src in zip(self._free, args):
             dst[:] = np.ravel(src)
         self._evaluate()
         return [r.copy() for r in self._res]

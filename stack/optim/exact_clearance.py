@@ -34,7 +34,7 @@ from stack.core.kinematics import NUMPY_MATH, casadi_math, trailer_axle_xy
 from stack.core.obstacle_index import ObstacleIndex
 from stack.core.obstacle_kernels import soft_rows_into
 from stack.core.vehicle import VehicleParams
-from stack.optim.blocks import soft_min, soft_min_np, with_lengths
+from stack.optim.blocks import rig_from, rig_symbol, soft_min, soft_min_np, with_lengths
 
 FEATURES = 1
 """Obstacles per corner: the nearest. A corner in a nook (a bay's end wall and its side) sees one of them, and the
@@ -107,7 +107,7 @@ def body_terms(x_r, y_r, psi1, psi2, corners, points, p: VehicleParams, counts: 
     out = []
     for body, ((ax, ay, yaw), ext) in enumerate(zip(((x_r, y_r, psi1), (tx, ty, psi2)), body_extents(p))):
         c, s = m.cos(yaw), m.sin(yaw)
-        ahead, behind, half_width = (float(e) for e in ext)
+        ahead, behind, half_width = ext
         terms = []
         for j, (cx, cy) in enumerate(_corners(ax, ay, c, s, ahead, behind, half_width)):
             for q in range(f):
@@ -142,23 +142,25 @@ def _clamped_soft_min(values: list, shift, sharpness: float):
     return shift - ca.log(sum(ca.exp(ca.fmin(-sharpness * (v - shift), EXPONENT_CAP)) for v in values)) / sharpness
 
 
-def rows_function(p: VehicleParams, counts: TermCounts, sharpness: float, shifted: bool = False,
+def rows_function(counts: TermCounts, sharpness: float, shifted: bool = False,
                   geometry: bool = False) -> ca.Function:
-    """``(x[4], corners[3, 8 F], points[2, 2 K]) -> [2]``: each body's soft-min clearance [m] at the rig state
-    ``x`` from its terms (see the module docstring).
+    """``(x[4], corners[3, 8 F], points[2, 2 K], rig[R]) -> [2]``: each body's soft-min clearance [m] at the rig
+    state ``x`` from its terms (see the module docstring), the rig's bodies from the rig vector ``rig``
+    (:func:`stack.optim.blocks.rig_values`).
 
-    ``shifted``: the soft-min's shift is a further input ``shift[2]`` (any value near each body's smallest term,
-    :attr:`StageTerms.least` at the guess) instead of the terms' own minimum. The tracker's problem is inlined
-    stage by stage into generated code, where the minimum's chain of comparisons and its derivatives grew the
-    code by half (measured); its iterates stay near its guess, where the shift keeps the exponentials in range.
-    ``geometry``: the lengths (hitch offset, trailer wheelbase) are a last input ``lengths[2]`` instead of ``p``'s.
+    ``shifted``: the soft-min's shift is a further input ``shift[2]`` before ``rig`` (any value near each body's
+    smallest term, :attr:`StageTerms.least` at the guess) instead of the terms' own minimum. The tracker's problem
+    is inlined stage by stage into generated code, where the minimum's chain of comparisons and its derivatives grew
+    the code by half (measured); its iterates stay near its guess, where the shift keeps the exponentials in range.
+    ``geometry``: the lengths (hitch offset, trailer wheelbase) are a last input ``lengths[2]`` that replaces the
+    rig's.
     """
-    x = ca.SX.sym("x", 4)
+    x, rig = ca.SX.sym("x", 4), rig_symbol()
     corners, points = ca.SX.sym("corners", 3, counts.corner_slots), ca.SX.sym("points", 2, counts.point_slots)
     lengths = ca.SX.sym("lengths", 2)
-    rig = with_lengths(p, lengths) if geometry else p
-    car, trailer = body_terms(x[0], x[1], x[2], x[3], corners, points, rig, counts, casadi_math())
-    extra, extra_names = ([lengths], ["lengths"]) if geometry else ([], [])
+    p = with_lengths(rig_from(rig), lengths) if geometry else rig_from(rig)
+    car, trailer = body_terms(x[0], x[1], x[2], x[3], corners, points, p, counts, casadi_math())
+    extra, extra_names = ([rig, lengths], ["rig", "lengths"]) if geometry else ([rig], ["rig"])
     if shifted:
         shift = ca.SX.sym("shift", 2)
         rows = ca.vertcat(_clamped_soft_min(car, shift[0], sharpness), _clamped_soft_min(trailer, shift[1], sharpness))

@@ -12,6 +12,9 @@ mapped over a fixed number of branches and a fixed chunk of samples, and evaluat
 - a goal connection's Dubins words (:meth:`DriveKernel.schedule`): one call per chunk of samples, the
   words padded to the kernel's width;
 - a node's forward primitives (:class:`ForwardKernel`, the car leading at constant front steer): one call.
+
+The rig and the sample period are inputs of every kernel (bound once per kernel, :class:`BufferedFunction`'s
+``bound``), not constants of its code: a rig never seen before loads the code compiled for any other.
 """
 
 from __future__ import annotations
@@ -25,27 +28,31 @@ from stack.core.bounded_cache import BoundedCache
 from stack.core.kinematics import casadi_math
 from stack.core.rig import hold_vector
 from stack.core.vehicle import VehicleParams
+from stack.optim.blocks import rig_from, rig_symbol, rig_values
 from stack.optim.buffered import BufferedFunction
 from stack.optim.compiled import CodeCache
 from stack.planning.line_shot import LineKernel
-from stack.planning.primitives import STEER_TOLERANCE, Rollout, primitive_steer_range, reverse_command
+from stack.planning.primitives import STEER_TOLERANCE, Rollout, primitive_steer_range, reverse_command, reverse_law
 
 
-def _drive_step(p: VehicleParams, dt: float) -> ca.Function:
+def _drive_step() -> ca.Function:
     """One sample at virtual steer ``delta_t`` and trailer speed ``v_t`` (``active`` 0 stands still):
-    ``(x[4], delta_t, v_t, active, peak) -> (x+, u[2], peak+)``, ``peak`` the largest front steer asked for.
+    ``(x[4], delta_t, v_t, active, peak, rig[R], law[2], dt) -> (x+, u[2], peak+)``, ``peak`` the largest front
+    steer asked for, ``law`` :func:`~stack.planning.primitives.reverse_law`.
 
     One Function called on every sample's symbols, which CasADi inlines in C++ (built in Python sample by sample,
     the kernel's build cost every run a quarter of a second, measured).
     """
     m = casadi_math()
-    x, delta_t, v_t, active, peak = (ca.SX.sym(n, k) for n, k in (("x", 4), ("delta_t", 1), ("v_t", 1),
-                                                                  ("active", 1), ("peak", 1)))
-    v_r, steer = reverse_command(x[2] - x[3], v_t, delta_t, p, m)
+    x, delta_t, v_t, active, peak, dt = (ca.SX.sym(n, k) for n, k in (("x", 4), ("delta_t", 1), ("v_t", 1),
+                                                                      ("active", 1), ("peak", 1), ("dt", 1)))
+    rig, law = rig_symbol(), ca.SX.sym("law", 2)
+    p = rig_from(rig)
+    v_r, steer = reverse_command(x[2] - x[3], v_t, delta_t, p, m, law)
     v_r = active * v_r
     peak_next = ca.fmax(peak, active * ca.fabs(steer))
     steer = m.clip(steer, -p.max_steer, p.max_steer)
-    return ca.Function("drive_step", [x, delta_t, v_t, active, peak],
+    return ca.Function("drive_step", [x, delta_t, v_t, active, peak, rig, law, dt],
                        [hold_vector(x, v_r, steer, dt, p, m), ca.vertcat(v_r, steer), peak_next])
 
 
@@ -54,7 +61,8 @@ class DriveKernel:
     """``width`` branches of ``chunk`` samples each per call, under per-sample virtual steer and speed."""
 
     function: BufferedFunction
-    """``(x0[4, W], delta_t[C, W], v_t[C, W], active[C, W]) -> (x[4, W C], u[2, W C], steer_peak[1, W])``."""
+    """``(x0[4, W], delta_t[C, W], v_t[C, W], active[C, W]) -> (x[4, W C], u[2, W C], steer_peak[1, W])`` (the rig
+    and the period bound)."""
     held: BufferedFunction
     """``(x0[4], delta_t[W], v_t) -> (x[4, W (C + 1)], u[2, W C], steer_peak[1, W])``: every branch from the same
     state at its own constant virtual steer and one speed, each branch's block starting with ``x0`` (a node's
@@ -75,30 +83,35 @@ class DriveKernel:
         """The kernel of ``width`` branches of ``chunk`` samples of ``dt``, on generated C from ``code`` when
         given."""
         m = casadi_math()
-        x0 = ca.SX.sym("x0", 4)
+        x0, rig, law, period = ca.SX.sym("x0", 4), rig_symbol(), ca.SX.sym("law", 2), ca.SX.sym("dt")
         delta_t, v_t, active = ca.SX.sym("delta_t", chunk), ca.SX.sym("v_t", chunk), ca.SX.sym("active", chunk)
-        step = _drive_step(p, dt)
+        step = _drive_step()
         x, xs, us, peak = x0, [], [], ca.SX(0.0)
         for k in range(chunk):
-            x, u, peak = step(x, delta_t[k], v_t[k], active[k], peak)
+            x, u, peak = step(x, delta_t[k], v_t[k], active[k], peak, rig, law, period)
             xs.append(x)
             us.append(u)
-        one = ca.Function("drive", [x0, delta_t, v_t, active], [ca.horzcat(*xs), ca.horzcat(*us), peak])
+        one = ca.Function("drive", [x0, delta_t, v_t, active, rig, law, period],
+                          [ca.horzcat(*xs), ca.horzcat(*us), peak])
         steers, speed = ca.SX.sym("delta_t", width), ca.SX.sym("v_t")
-        branches = [one(x0, ca.repmat(steers[j], chunk, 1), ca.repmat(speed, chunk, 1), ca.DM.ones(chunk))
-                    for j in range(width)]
-        held = ca.Function("held", [x0, steers, speed], [ca.horzcat(*[ca.horzcat(x0, b[0]) for b in branches]),
-                                                         ca.horzcat(*[b[1] for b in branches]),
-                                                         ca.horzcat(*[b[2] for b in branches])])
-        lo, hi = primitive_steer_range(x0[2] - x0[3], p, m)
+        branches = [one(x0, ca.repmat(steers[j], chunk, 1), ca.repmat(speed, chunk, 1), ca.DM.ones(chunk), rig,
+                        law, period) for j in range(width)]
+        held = ca.Function("held", [x0, steers, speed, rig, law, period],
+                           [ca.horzcat(*[ca.horzcat(x0, b[0]) for b in branches]),
+                            ca.horzcat(*[b[1] for b in branches]), ca.horzcat(*[b[2] for b in branches])])
+        lo, hi = primitive_steer_range(x0[2] - x0[3], rig_from(rig), m, law)
         # virtual_steer_set's numbers: np.linspace(hi, lo, width) as numpy computes it, its last value set to lo.
         own = ca.vertcat(*[j * ((lo - hi) / max(width - 1, 1)) + hi for j in range(width - 1)], lo) if width > 1 \
             else hi
-        x_own, u_own, peak_own = held(x0, own, speed)
-        steered = ca.Function("steered", [x0, speed], [x_own, u_own, peak_own, own.T, hi - lo])
-        return DriveKernel(BufferedFunction(_compiled(code, "search_drive", one.map(width))),
-                           BufferedFunction(_compiled(code, "search_held", held)),
-                           BufferedFunction(_compiled(code, "search_steered", steered)), width, chunk, p.max_steer)
+        x_own, u_own, peak_own = held(x0, own, speed, rig, law, period)
+        steered = ca.Function("steered", [x0, speed, rig, law, period], [x_own, u_own, peak_own, own.T, hi - lo])
+        # The rig, its law and the period are shared by every branch of the map, not mapped.
+        mapped = one.map("drive_map", "serial", width, [4, 5, 6], [])
+        bound = (rig_values(p), reverse_law(p), dt)
+        return DriveKernel(BufferedFunction(_compiled(code, "search_drive", mapped), bound=bound),
+                           BufferedFunction(_compiled(code, "search_held", held), bound=bound),
+                           BufferedFunction(_compiled(code, "search_steered", steered), bound=bound), width, chunk,
+                           p.max_steer)
 
     def _call(self, x0: np.ndarray, delta_t: np.ndarray, v_t: np.ndarray, active: np.ndarray):
         """One call on ``W`` branches: ``x0[W, 4]``, the rest ``[W, C]`` -> ``(x[W, C, 4], u[W, C, 2], peak[W])``."""
@@ -171,20 +184,24 @@ class ForwardKernel:
         """The kernel of ``count`` forward primitives of ``steps`` samples of ``dt``, on generated C from ``code``
         when given."""
         m = casadi_math()
-        steer = np.linspace(p.max_steer, -p.max_steer, count)
-        x0, speed = ca.SX.sym("x0", 4), ca.SX.sym("speed")
+        x0, speed, rig, period = ca.SX.sym("x0", 4), ca.SX.sym("speed"), rig_symbol(), ca.SX.sym("dt")
         x, v, delta_f = ca.SX.sym("x", 4), ca.SX.sym("v"), ca.SX.sym("steer")
-        step = ca.Function("hold_step", [x, v, delta_f], [hold_vector(x, v, delta_f, dt, p, m)])  # see _drive_step
+        step = ca.Function("hold_step", [x, v, delta_f, rig, period],  # see _drive_step
+                           [hold_vector(x, v, delta_f, period, rig_from(rig), m)])
+        limit = rig_from(rig).max_steer
         cols, inputs = [], []
-        for delta in steer:
+        for j in range(count):
+            # np.linspace(max_steer, -max_steer, count) as numpy computes it, its last value set to the end.
+            delta = -limit if 0 < j == count - 1 else j * ((-limit - limit) / max(count - 1, 1)) + limit
             x = x0
             cols.append(x0)
             for _ in range(steps):
-                x = step(x, speed, float(delta))
+                x = step(x, speed, delta, rig, period)
                 cols.append(x)
-                inputs.append(ca.vertcat(speed, float(delta)))
-        f = ca.Function("forward", [x0, speed], [ca.horzcat(*cols), ca.horzcat(*inputs)])
-        return ForwardKernel(BufferedFunction(_compiled(code, "search_forward", f)), steer, steps)
+                inputs.append(ca.vertcat(speed, delta))
+        f = ca.Function("forward", [x0, speed, rig, period], [ca.horzcat(*cols), ca.horzcat(*inputs)])
+        return ForwardKernel(BufferedFunction(_compiled(code, "search_forward", f), bound=(rig_values(p), dt)),
+                             np.linspace(p.max_steer, -p.max_steer, count), steps)
 
     def primitives(self, x0: np.ndarray, speed: float) -> Rollout:
         """The forward primitives from ``x0`` at rear speed ``speed`` (all realisable: the steer is at its limits

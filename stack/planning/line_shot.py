@@ -30,6 +30,7 @@ from stack.core.inverse import admissible_virtual_steer, rear_speed_for_trailer_
 from stack.core.kinematics import NUMPY_MATH, casadi_math, trailer_axle, trailer_axle_xy
 from stack.core.rig import hold_vector
 from stack.core.vehicle import VehicleParams
+from stack.optim.blocks import rig_from, rig_symbol, rig_values
 from stack.optim.buffered import BufferedFunction
 from stack.optim.compiled import CodeCache
 from stack.planning.primitives import STEER_TOLERANCE, drive, virtual_command
@@ -99,9 +100,9 @@ def pursuit(x, goal, look, speed: float, dt: float, p: VehicleParams, m: Any = N
     return v_t, delta_t, remaining
 
 
-def _pursuit_step(p: VehicleParams, dt: float) -> ca.Function:
-    """One sample of :func:`pursuit` driven: ``(x[4], goal[4], look, speed, peak) -> (x+, u[2], peak+)``, with
-    ``peak`` the largest front steer asked for while moving.
+def _pursuit_step() -> ca.Function:
+    """One sample of :func:`pursuit` driven: ``(x[4], goal[4], look, speed, peak, rig[R], dt) -> (x+, u[2],
+    peak+)``, with ``peak`` the largest front steer asked for while moving.
 
     One Function called on every sample's symbols (CasADi inlines the call in C++): the same expressions built
     sample by sample in Python took most of the kernel's build, which every run pays (measured).
@@ -109,13 +110,15 @@ def _pursuit_step(p: VehicleParams, dt: float) -> ca.Function:
     m = casadi_math()
     x, goal, look, speed, peak = ca.SX.sym("x", 4), ca.SX.sym("goal", 4), ca.SX.sym("look"), ca.SX.sym("speed"), \
         ca.SX.sym("peak")
+    rig, dt = rig_symbol(), ca.SX.sym("dt")
+    p = rig_from(rig)
     v_t, delta_t, _ = pursuit(ca.vertsplit(x), ca.vertsplit(goal), look, speed, dt, p, m)
     hitch = x[2] - x[3]
     v_r = rear_speed_for_trailer_speed(-v_t, hitch, delta_t, m)
     steer = steer_for_virtual(hitch, delta_t, p, m)
     peak_next = ca.fmax(peak, ca.if_else(v_t > 0.0, ca.fabs(steer), 0.0))
     steer = m.clip(steer, -p.max_steer, p.max_steer)
-    return ca.Function("pursuit_step", [x, goal, look, speed, peak],
+    return ca.Function("pursuit_step", [x, goal, look, speed, peak, rig, dt],
                        [hold_vector(x, v_r, steer, dt, p, m), ca.vertcat(v_r, steer), peak_next])
 
 
@@ -139,18 +142,20 @@ class LineKernel:
         """The kernel for rig ``p`` at sample period ``dt``, on generated C from ``code`` when given."""
         x0, goal, look, speed = ca.SX.sym("x0", 4, width), ca.SX.sym("goal", 4), ca.SX.sym("look", width), \
             ca.SX.sym("speed")
-        step = _pursuit_step(p, dt)
+        rig, period = rig_symbol(), ca.SX.sym("dt")
+        step = _pursuit_step()
         xs, us, peaks = [], [], []
         for j in range(width):
             x, peak = x0[:, j], ca.SX(0.0)
             for _ in range(chunk):
-                x, u, peak = step(x, goal, look[j], speed, peak)
+                x, u, peak = step(x, goal, look[j], speed, peak, rig, period)
                 xs.append(x)
                 us.append(u)
             peaks.append(peak)
-        f = ca.Function("line_shot", [x0, goal, look, speed], [ca.horzcat(*xs), ca.horzcat(*us), ca.horzcat(*peaks)])
-        return LineKernel(BufferedFunction(f if code is None else code.function("search_line_shot", f)), width, chunk,
-                          p.max_steer)
+        f = ca.Function("line_shot", [x0, goal, look, speed, rig, period],
+                        [ca.horzcat(*xs), ca.horzcat(*us), ca.horzcat(*peaks)])
+        return LineKernel(BufferedFunction(f if code is None else code.function("search_line_shot", f),
+                                           bound=(rig_values(p), dt)), width, chunk, p.max_steer)
 
     def rollout(self, x0: np.ndarray, goal: tuple[float, float, float], look: np.ndarray, speed: float,
                 steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -95,17 +95,46 @@ def holds_virtual_steer(p: VehicleParams) -> bool:
     return p.hitch_offset > 0.0 and band >= 0.5 * p.max_virtual_steer
 
 
-def reverse_command(hitch, trailer_speed, delta_t, p: VehicleParams, m: Any = NUMPY_MATH):
+def reverse_law(p: VehicleParams) -> tuple[float, float]:
+    """``(holds, limit)``: 1 where reverse primitives hold their virtual steer exactly
+    (:func:`holds_virtual_steer`), else 0, and the hitch-steering primitives' virtual-steer limit
+    (:func:`hitch_steering_limit`). What :func:`reverse_command` and :func:`primitive_steer_range` derive from the
+    rig by branching and bisection; a compiled kernel takes them as inputs, so that its code holds both laws and a
+    new rig builds none."""
+    holds = holds_virtual_steer(p)
+    return (1.0 if holds else 0.0), (0.0 if holds else hitch_steering_limit(p))
+
+
+def reverse_command(hitch, trailer_speed, delta_t, p: VehicleParams, m: Any = NUMPY_MATH, law=None):
     """``(v_r, delta_f)`` of a reverse sample aiming the trailer at virtual steer ``delta_t`` at trailer speed
     ``trailer_speed`` (negative), over any math namespace.
 
     Hitch behind the axle: eqs. (9)-(10), the virtual steer exactly (the steer unclipped, so a caller sees when it
     leaves its limit). On or ahead of it: the front steer (clipped: saturating is how it turns fastest) that
     closes :data:`HITCH_GAIN` of the gap to the steady hitch of ``delta_t`` per metre, and eq. (9) at the virtual
-    steer that steer produces, so the trailer still moves at ``trailer_speed``.
+    steer that steer produces, so the trailer still moves at ``trailer_speed``. ``law`` (CasADi symbols of
+    :func:`reverse_law`) chooses between the two in the graph instead of here.
     """
-    if holds_virtual_steer(p):
-        return rear_speed_for_trailer_speed(trailer_speed, hitch, delta_t, m), steer_for_virtual(hitch, delta_t, p, m)
+    if law is None:
+        if holds_virtual_steer(p):
+            return _exact_command(hitch, trailer_speed, delta_t, p, m)
+        return _hitch_steering_command(hitch, trailer_speed, delta_t, p, m)
+    import casadi as ca  # only the symbolic form needs casadi
+
+    holds = law[0] > 0.5
+    # eq. (10) divides by L_H: where the law is the other one its branch may be inf, which if_else leaves out.
+    exact = _exact_command(hitch, trailer_speed, delta_t, p, m)
+    steered = _hitch_steering_command(hitch, trailer_speed, delta_t, p, m)
+    return ca.if_else(holds, exact[0], steered[0]), ca.if_else(holds, exact[1], steered[1])
+
+
+def _exact_command(hitch, trailer_speed, delta_t, p: VehicleParams, m: Any):
+    """Eqs. (9)-(10): the command that holds the virtual steer exactly (a hitch behind the axle)."""
+    return rear_speed_for_trailer_speed(trailer_speed, hitch, delta_t, m), steer_for_virtual(hitch, delta_t, p, m)
+
+
+def _hitch_steering_command(hitch, trailer_speed, delta_t, p: VehicleParams, m: Any):
+    """The command that steers the hitch towards the steady hitch of ``delta_t`` (see :func:`reverse_command`)."""
     rate = HITCH_GAIN * (hitch - steady_hitch(delta_t, p, m))  # d(hitch)/dt = v_r rate: decays in reverse
     steer = m.clip(steer_for_hitch_rate(hitch, rate, p, m), -p.max_steer, p.max_steer)
     return rear_speed_for_trailer_speed(trailer_speed, hitch, virtual_for_steer(hitch, steer, p, m), m), steer
@@ -129,13 +158,20 @@ def hitch_steering_limit(p: VehicleParams) -> float:
     return lo
 
 
-def primitive_steer_range(hitch, p: VehicleParams, m: Any = NUMPY_MATH):
+def primitive_steer_range(hitch, p: VehicleParams, m: Any = NUMPY_MATH, law=None):
     """``(lo, hi)`` the virtual steers a node's reverse primitives span: eq. (16) where they hold it exactly (``lo >
-    hi`` where there is none), else ``+-`` :func:`hitch_steering_limit` at every hitch."""
-    if holds_virtual_steer(p):
-        return admissible_virtual_steer(hitch, p, m)
-    limit = hitch_steering_limit(p)
-    return 0.0 * hitch - limit, 0.0 * hitch + limit
+    hi`` where there is none), else ``+-`` :func:`hitch_steering_limit` at every hitch. ``law`` as for
+    :func:`reverse_command`."""
+    if law is None:
+        if holds_virtual_steer(p):
+            return admissible_virtual_steer(hitch, p, m)
+        limit = hitch_steering_limit(p)
+        return 0.0 * hitch - limit, 0.0 * hitch + limit
+    import casadi as ca
+
+    holds = law[0] > 0.5
+    lo, hi = admissible_virtual_steer(hitch, p, m)
+    return ca.if_else(holds, lo, -law[1]), ca.if_else(holds, hi, law[1])
 
 
 def virtual_command(x: np.ndarray, trailer_speed, delta_t: np.ndarray, active: np.ndarray,

@@ -39,6 +39,7 @@ from stack.core.map_context import MapContext
 from stack.core.plan import Plan, RefineStats, gears_of
 from stack.core.rig import steer_after
 from stack.core.vehicle import VehicleParams
+from stack.optim.blocks import rig_values
 from stack.optim.exact_clearance import ExactTerms, StageTerms
 from stack.planning.refinement_problem import Built, Problem, RefinementSolvers, Shape, bucketed, row_bounds
 
@@ -83,9 +84,9 @@ def _goal_tolerance(cfg: RefineConfig, goal: Goal) -> tuple[float, float]:
     return min(cfg.goal_position, goal.tolerance.position), min(cfg.goal_yaw, goal.tolerance.yaw)
 
 
-def _warm_start(problem: Problem, x_ref: np.ndarray, v_ref: np.ndarray, search: Plan) -> np.ndarray:
+def _warm_start(built: Built, x_ref: np.ndarray, v_ref: np.ndarray, search: Plan) -> np.ndarray:
     """The search path with its inputs: states as planned, steer commands ramped within the rate limit."""
-    veh, dt, n = problem.shape.vehicle, problem.shape.dt, problem.n
+    problem, veh, dt, n = built.problem, built.vehicle, built.dt, built.problem.n
     wheel = np.concatenate((search.u[:-1, 1], np.full(n - len(search.u) + 1, search.u[-1, 1])))
     steer = np.empty(n + 1)
     steer[0] = np.clip(wheel[0], -veh.max_steer, veh.max_steer)
@@ -221,19 +222,19 @@ def refine(search: Plan, world: MapContext, vehicle: VehicleParams, goal: Goal, 
     n = bucketed(moving + extra)
     x_ref, v_ref, gear = _reference(search, n - moving)
     t_build = clock()
-    built = solvers.get(Shape(vehicle, cfg, dt, n))
+    built = solvers.get(vehicle, dt, Shape(cfg, n))
     build = clock() - t_build
     problem, solver = built.problem, built.solver
     clearance = ExactTerms(world.obstacles, vehicle, problem.shape.counts, cfg.clearance_sharpness)
     margin = stage_margins(x_ref, world, vehicle, cfg)
     lbw, ubw = _bounds(vehicle, x_ref[0], gear)
     lbg, ubg = row_bounds(n, built.hitch_bound, *_goal_tolerance(cfg, goal))
-    w = _warm_start(problem, x_ref, v_ref, search)
+    w = _warm_start(built, x_ref, v_ref, search)
     iterations, status, solved = 0, "not solved", None
     for _ in range(cfg.linearisations):
         terms = clearance.at(problem.unpack(w)[0][1:, :4])
-        p = problem.params.pack(x_ref=x_ref[1:], v_ref=v_ref, margin=margin, corners=terms.corners,
-                                points=terms.points, goal=[goal.x, goal.y, goal.yaw])
+        p = problem.params.pack(rig=rig_values(vehicle), dt=dt, x_ref=x_ref[1:], v_ref=v_ref, margin=margin,
+                                corners=terms.corners, points=terms.points, goal=[goal.x, goal.y, goal.yaw])
         sol = solver(x0=w, p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
         w = np.asarray(sol["x"]).ravel()
         stats = solver.stats()

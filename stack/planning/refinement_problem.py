@@ -1,9 +1,10 @@
 """The refinement's optimal control problem, declared once per shape and solved for any plan of that shape.
 
-Everything that belongs to one plan is a parameter: the search path as reference, its speeds, the clearance
-margins, the exact clearance terms of both bodies (:mod:`stack.optim.exact_clearance`), and the goal. The start, the gears and the
-goal tolerance are bounds. So the problem depends only on the rig, the tunables, the period and the number of
-stages, and its solver is built once for a shape and reused (:class:`RefinementSolvers`); plan lengths are
+Everything that belongs to one plan is a parameter: the rig (:func:`stack.optim.blocks.rig_values`) and the
+plan's period, the search path as reference, its speeds, the clearance margins, the exact clearance terms of both
+bodies (:mod:`stack.optim.exact_clearance`), and the goal. The start, the gears and the goal tolerance are bounds.
+So the problem depends only on the tunables and the number of stages, and its solver is built once for a shape and
+reused (:class:`RefinementSolvers`) for every rig: a rig never seen before compiles nothing. Plan lengths are
 rounded up to a multiple of :data:`STAGE_BUCKET` stages with rest stages, so a few shapes cover every plan.
 
 Stage state ``z = (x_r, y_r, psi1, psi2, steer)``, ``steer`` the actuator angle; stage input ``u = (v,
@@ -25,7 +26,7 @@ from stack.core.config import RefineConfig
 from stack.core.footprint import hitch_limit
 from stack.core.kinematics import casadi_math, trailer_axle_xy
 from stack.core.vehicle import VehicleParams
-from stack.optim.blocks import replay_function, stage_model
+from stack.optim.blocks import RIG_SIZE, replay_function, rig_from, rig_symbol, stage_model
 from stack.optim.compiled import CodeCache
 from stack.optim.exact_clearance import TermCounts, rows_function
 from stack.optim.layout import BlockLayout
@@ -38,12 +39,8 @@ STAGE_BUCKET = 20
 class Shape:
     """What the problem's structure depends on (and its solver is cached by)."""
 
-    vehicle: VehicleParams
-    """The believed rig."""
     cfg: RefineConfig
     """The refinement's tunables."""
-    dt: float
-    """Stage length: the plan's sampling period [s]."""
     stages: int
     """Number of stages N."""
 
@@ -56,6 +53,8 @@ class Shape:
 def parameter_layout(stages: int, counts: TermCounts) -> BlockLayout:
     """The parameter vector of one plan (stage-major, stage k = row k, for stages 1..N)."""
     return BlockLayout.of(
+        ("rig", (RIG_SIZE,)),  # the believed rig (stack.optim.blocks.rig_values)
+        ("dt", ()),  # stage length: the plan's sampling period [s]
         ("x_ref", (stages, 4)),  # the search path's states, the pull's reference
         ("v_ref", (stages,)),  # the search path's speeds (0 on the rest stages)
         ("margin", (stages, 2)),  # the soft clearance margin of each body [m]
@@ -66,21 +65,22 @@ def parameter_layout(stages: int, counts: TermCounts) -> BlockLayout:
 
 
 def _stage_function(shape: Shape) -> ca.Function:
-    """One stage, mapped over all stages: ``(z, u, z+, s, v_prev, x_ref+, v_ref, margin, corners, points) -> (gap,
-    rows, r)``: the rig model's continuity, the hitch and per body the soft margin (with its slack ``s``) and the
-    hard floor, and the least-squares residuals."""
-    veh, cfg, dt = shape.vehicle, shape.cfg, shape.dt
-    counts = shape.counts
-    model = stage_model(veh, dt, cfg.substeps)
+    """One stage, mapped over all stages: ``(z, u, z+, s, v_prev, x_ref+, v_ref, margin, corners, points, rig, dt)
+    -> (gap, rows, r)``: the rig model's continuity, the hitch and per body the soft margin (with its slack ``s``)
+    and the hard floor, and the least-squares residuals."""
+    cfg, counts = shape.cfg, shape.counts
+    rig, dt = rig_symbol(), ca.SX.sym("dt")
+    veh = rig_from(rig)
+    model = stage_model(None, cfg.substeps)
     z, u, zn, s = ca.SX.sym("z", 5), ca.SX.sym("u", 2), ca.SX.sym("zn", 5), ca.SX.sym("s", 2)
     v_prev, x_ref, v_ref = ca.SX.sym("v_prev"), ca.SX.sym("x_ref", 4), ca.SX.sym("v_ref")
     margin = ca.SX.sym("margin", 2)
     corners = ca.SX.sym("corners", 3 * counts.corner_slots)
     points = ca.SX.sym("points", 2 * counts.point_slots)
     cmd = z[4] + dt * u[1]
-    gap = zn - ca.vertcat(model(z[:4], z[4], u[0], cmd, 0.0, 1.0), cmd)
-    body = rows_function(veh, counts, cfg.clearance_sharpness)(
-        zn[:4], ca.reshape(corners, 3, counts.corner_slots), ca.reshape(points, 2, counts.point_slots))
+    gap = zn - ca.vertcat(model(z[:4], z[4], u[0], cmd, 0.0, 1.0, rig, dt), cmd)
+    body = rows_function(counts, cfg.clearance_sharpness)(
+        zn[:4], ca.reshape(corners, 3, counts.corner_slots), ca.reshape(points, 2, counts.point_slots), rig)
     rows = ca.vertcat(zn[2] - zn[3], body - margin + s, body - cfg.clearance_floor)
     cm = casadi_math()
     tx, ty = trailer_axle_xy(zn[0], zn[1], zn[2], zn[3], veh, cm)
@@ -89,7 +89,8 @@ def _stage_function(shape: Shape) -> ca.Function:
                      math.sqrt(cfg.w_speed) * (u[0] - v_ref), math.sqrt(cfg.w_path) * (tx - rx),
                      math.sqrt(cfg.w_path) * (ty - ry), math.sqrt(cfg.w_hitch) * (zn[2] - zn[3]),
                      math.sqrt(0.1 * cfg.w_clearance) * s)
-    return ca.Function("stage", [z, u, zn, s, v_prev, x_ref, v_ref, margin, corners, points], [gap, rows, res])
+    return ca.Function("stage", [z, u, zn, s, v_prev, x_ref, v_ref, margin, corners, points, rig, dt],
+                       [gap, rows, res])
 
 
 @dataclass(frozen=True, slots=True)
@@ -138,9 +139,9 @@ def declare(shape: Shape) -> Problem:
     gap, rows, res = _stage_function(shape).map(n, "serial")(
         z[:, :-1], u, z[:, 1:], s, v_prev, stage_block("x_ref", 4), stage_block("v_ref", 1),
         stage_block("margin", 2), stage_block("corners", 3 * counts.corner_slots),
-        stage_block("points", 2 * counts.point_slots))
+        stage_block("points", 2 * counts.point_slots), p[params["rig"].slice], p[params["dt"].slice])
     zn, goal = z[:, -1], p[params["goal"].slice]
-    tx, ty = trailer_axle_xy(zn[0], zn[1], zn[2], zn[3], shape.vehicle, casadi_math())
+    tx, ty = trailer_axle_xy(zn[0], zn[1], zn[2], zn[3], rig_from(p[params["rig"].slice]), casadi_math())
     # The heading error through its sine (a gradient at zero error, where IPOPT ends) and its cosine (which tells a
     # trailer facing the wrong way, and carries tolerances past 90 deg); whole turns do not count.
     heading = zn[3] - goal[2]
@@ -172,11 +173,16 @@ def _ipopt_options(cfg: RefineConfig) -> dict:
 
 @dataclass(frozen=True, slots=True)
 class Built:
-    """Everything of one shape that is built once: the problem, its solver, and what checks a solution."""
+    """Everything of one rig, period and shape that is built once: the problem, its solver (the shape's, shared by
+    every rig), and what checks a solution."""
 
     problem: Problem
     solver: ca.Function
     """IPOPT on ``problem``."""
+    vehicle: VehicleParams
+    """The believed rig."""
+    dt: float
+    """Stage length: the plan's sampling period [s]."""
     hitch_bound: float
     """The planner's hitch bound [rad] (it scans the body geometry)."""
     replay: ca.Function
@@ -185,7 +191,7 @@ class Built:
 
 @dataclass(slots=True)
 class RefinementSolvers:
-    """The refinement's solvers, built on first use per :class:`Shape` and kept for the next plan.
+    """The refinement's solvers, built on first use per :class:`Shape` and kept for the next plan, of any rig.
 
     One is owned by whoever plans repeatedly (a run and its replans, a benchmark): building a solver costs
     about a second, solving a plan a fraction of that.
@@ -193,17 +199,22 @@ class RefinementSolvers:
 
     code: CodeCache = field(default_factory=CodeCache.default)
     """Where the compiled problems are kept (:class:`stack.optim.compiled.CodeCache`)."""
+    _solvers: BoundedCache = field(default_factory=lambda: BoundedCache(8))
     _built: BoundedCache = field(default_factory=lambda: BoundedCache(8))
 
-    def get(self, shape: Shape) -> Built:
-        """What is built for ``shape`` (the least recently used of more than eight shapes is dropped)."""
-        return self._built.get(shape, lambda: self._build(shape))
+    def get(self, vehicle: VehicleParams, dt: float, shape: Shape) -> Built:
+        """What is built for rig ``vehicle`` at period ``dt`` and ``shape`` (the least recently used of more than
+        eight is dropped)."""
+        return self._built.get((vehicle, dt, shape), lambda: self._build(vehicle, dt, shape))
 
-    def _build(self, shape: Shape) -> Built:
+    def _build(self, vehicle: VehicleParams, dt: float, shape: Shape) -> Built:
+        problem, solver = self._solvers.get(shape, lambda: self._solver(shape))
+        return Built(problem, solver, vehicle, dt, hitch_limit(vehicle),
+                     replay_function(vehicle, dt, shape.cfg.check_substeps, shape.stages))
+
+    def _solver(self, shape: Shape) -> tuple[Problem, ca.Function]:
         problem = declare(shape)
-        solver = self.code.nlpsol("refine", "ipopt", problem.nlp, _ipopt_options(shape.cfg))
-        return Built(problem, solver, hitch_limit(shape.vehicle),
-                     replay_function(shape.vehicle, shape.dt, shape.cfg.check_substeps, shape.stages))
+        return problem, self.code.nlpsol("refine", "ipopt", problem.nlp, _ipopt_options(shape.cfg))
 
 
 def bucketed(stages: int) -> int:

@@ -10,7 +10,7 @@ from stack.core.footprint import car_polygon, disc_cover, trailer_polygon
 from stack.core.rig import advance_np
 from stack.core.vehicle import VehicleParams
 from stack.core.world import FootprintChecker, World
-from stack.optim.blocks import stage_model
+from stack.optim.blocks import rig_values, stage_model
 from stack.optim.exact_clearance import TermCounts
 from stack.sim.plant import Plant, PlantState, TickInput
 
@@ -25,23 +25,24 @@ def states():
 
 def test_the_stage_model_is_the_rig_model_integrated_the_same_way(states):
     p = VehicleParams()
-    F = stage_model(p, 0.1, 2)
+    F, rig = stage_model(0.1, 2), rig_values(p)
     for x in states[:10]:
         expected, _ = advance_np(x, 0.1, np.array([-1.2, 0.15]), 0.1, 2, p)
-        np.testing.assert_allclose(np.asarray(F(x, 0.1, -1.2, 0.15, 0.0, 1.0)).ravel(), expected, atol=1e-12)
+        np.testing.assert_allclose(np.asarray(F(x, 0.1, -1.2, 0.15, 0.0, 1.0, rig)).ravel(), expected, atol=1e-12)
     # Bias adds to the wheel angle and the gain scales the speed.
     expected, _ = advance_np(states[0], 0.1, np.array([-1.0, 0.15]), 0.1, 2, p, speed_gain=1.1, wheel_offset=0.05)
-    np.testing.assert_allclose(np.asarray(F(states[0], 0.1, -1.0, 0.15, 0.05, 1.1)).ravel(), expected, atol=1e-12)
+    np.testing.assert_allclose(np.asarray(F(states[0], 0.1, -1.0, 0.15, 0.05, 1.1, rig)).ravel(), expected,
+                               atol=1e-12)
 
 
 def test_the_stage_model_takes_the_lengths_as_inputs_and_compiles_nothing_for_a_new_rig(states):
     """With ``geometry`` the lengths are inputs: one function predicts any rig's lengths exactly."""
     p = VehicleParams()
-    F = stage_model(p, 0.1, 2, geometry=True)
+    F = stage_model(0.1, 2, geometry=True)
     for lengths in ([1.159, 2.693], [0.4, 5.5], [-0.3, 3.0]):
         rig = dataclasses.replace(p, hitch_offset=lengths[0], trailer_wheelbase=lengths[1])
         expected, _ = advance_np(states[1], 0.1, np.array([-1.0, 0.15]), 0.1, 2, rig)
-        got = np.asarray(F(states[1], 0.1, -1.0, 0.15, 0.0, 1.0, lengths)).ravel()
+        got = np.asarray(F(states[1], 0.1, -1.0, 0.15, 0.0, 1.0, rig_values(p), lengths)).ravel()
         np.testing.assert_allclose(got, expected, atol=1e-12)
 
 
@@ -64,7 +65,7 @@ def test_with_every_disturbance_off_the_ocp_predicts_the_plants_next_state_to_1e
         w[lay.z[0]] = [*x, steer]
         w[lay.u[0]] = [v, rate]
         w[lay.z[1]] = [*nxt.x, nxt.steer]
-        p_vec = ocp.params.pack(x0=x, steer0=steer, bias=0.0, gain=1.0, x_ref=0.0, u_ref=0.0,
+        p_vec = ocp.params.pack(x0=x, steer0=steer, bias=0.0, gain=1.0, x_ref=0.0, u_ref=0.0, rig=rig_values(p),
                                 lengths=[p.hitch_offset, p.trailer_wheelbase], plan_lengths=0.0)
         gap = np.asarray(g(w, p_vec)).ravel()[lay.g_dyn[:2]]
         assert np.abs(gap).max() < 1e-9

@@ -70,3 +70,15 @@ def test_a_fresh_buffer_call_gives_a_plain_calls_numbers_call_after_call_and_its
         d, v = rng.normal(size=3), rng.normal(size=3)
         got = call(d, v)[0]
         np.testing.assert_allclose(got, np.asarray(f(ca.DM(ca.Sparsity.diag(3), d.tolist()), v)).ravel(), rtol=1e-15)
+
+
+def test_bound_inputs_are_filled_once_and_a_call_passes_only_the_ones_before_them():
+    x, rig, dt = ca.SX.sym("x", 2), ca.SX.sym("rig", 3), ca.SX.sym("dt")
+    f = ca.Function("f", [x, rig, dt], [x * rig[0] + rig[1:] * dt])
+    buffered = BufferedFunction(f, bound=(np.array([2.0, 3.0, 4.0]), 0.5))
+    np.testing.assert_allclose(buffered(np.array([1.0, -1.0]))[0], [3.5, 0.0], rtol=1e-15)
+    np.testing.assert_allclose(buffered(np.array([0.0, 1.0]))[0], [1.5, 4.0], rtol=1e-15)
+    with pytest.raises(TypeError, match="takes 1 inputs"):
+        buffered(np.ones(2), np.ones(3))
+    with pytest.raises(ValueError, match="fewer than the 4 bound"):
+        BufferedFunction(f, bound=(1.0, 2.0, 3.0, 4.0))

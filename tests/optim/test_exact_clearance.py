@@ -15,6 +15,7 @@ from stack.core.obstacle_index import ObstacleIndex
 from stack.core.vehicle import VehicleParams
 from stack.core.world import FootprintChecker, World
 from stack.optim.blocks import soft_min_np
+from stack.optim.blocks import rig_values
 from stack.optim.exact_clearance import ExactTerms, StageTerms, TermCounts, rows_function
 from stack.scenario import load
 
@@ -91,14 +92,15 @@ def test_the_symbolic_rows_are_the_numeric_rows_at_the_terms_and_promise_nothing
     world = _cluttered(4)
     counts = TermCounts(2, 6)
     terms = ExactTerms(ObstacleIndex.build(world), P, counts, 150.0)
-    f = rows_function(P, counts, 150.0)
-    shifted = rows_function(P, counts, 150.0, shifted=True)
+    rig = rig_values(P)
+    f = rows_function(counts, 150.0)
+    shifted = rows_function(counts, 150.0, shifted=True)
     x = _poses(world, 300, 5)
     found = terms.at(x)
     for i in range(0, 300, 7):
-        got = np.asarray(f(x[i], found.corners[i].T, found.points[i].T)).ravel()
+        got = np.asarray(f(x[i], found.corners[i].T, found.points[i].T, rig)).ravel()
         np.testing.assert_allclose(got, found.rows[i], atol=1e-12)
-        again = np.asarray(shifted(x[i], found.corners[i].T, found.points[i].T, found.least[i])).ravel()
+        again = np.asarray(shifted(x[i], found.corners[i].T, found.points[i].T, found.least[i], rig)).ravel()
         np.testing.assert_allclose(again, found.rows[i], atol=1e-12)
     # Moved by up to 0.3 m and 5 deg, the terms found at x (the optimiser's view between two linearisations) never
     # promise more than the map has, up to the rows' soft-min rounding, except where a new obstacle came in reach.
@@ -112,7 +114,7 @@ def test_the_symbolic_rows_are_the_numeric_rows_at_the_terms_and_promise_nothing
     # The numpy evaluation of found terms elsewhere is the symbolic one.
     sub = StageTerms(found.corners[:1], found.points[:1], found.rows[:1], found.least[:1])
     np.testing.assert_allclose(terms.rows(moved[:1], sub)[0],
-                               np.asarray(f(moved[0], found.corners[0].T, found.points[0].T)).ravel(), atol=1e-12)
+                               np.asarray(f(moved[0], found.corners[0].T, found.points[0].T, rig)).ravel(), atol=1e-12)
 
 
 def test_its_derivatives_are_finite_on_the_outline_and_at_the_terms():
@@ -121,7 +123,7 @@ def test_its_derivatives_are_finite_on_the_outline_and_at_the_terms():
     terms = ExactTerms(ObstacleIndex.build(world), P, counts, 150.0)
     x = ca.SX.sym("x", 4)
     c, q = ca.SX.sym("c", 3, counts.corner_slots), ca.SX.sym("q", 2, counts.point_slots)
-    rows = rows_function(P, counts, 150.0)(x, c, q)
+    rows = rows_function(counts, 150.0)(x, c, q, rig_values(P))
     jac = ca.Function("j", [x, c, q], [ca.jacobian(rows, x), ca.hessian(rows[0] + rows[1], x)[0]])
     for s in _poses(world, 200, 8):
         found = terms.at(s[None])

@@ -7,9 +7,13 @@ import pytest
 
 from stack.core.vehicle import VehicleParams
 from stack.planning.drive_kernel import DriveKernel, ForwardKernel
-from stack.planning.primitives import drive, forward_rollout, reverse_rollout, virtual_command, virtual_steer_set
+from stack.planning.primitives import (drive, forward_rollout, holds_virtual_steer, reverse_rollout, virtual_command,
+                                      virtual_steer_set)
 
 P = VehicleParams()
+TRUCK = VehicleParams(wheelbase=3.9, hitch_offset=0.9, trailer_wheelbase=7.6, width=2.5, trailer_width=2.55,
+                      trailer_front=6.0, trailer_rear=1.8, max_steer=np.radians(35.0))
+"""A rig of another size and the other reverse law (it steers the hitch): the kernels take the rig as an input."""
 
 
 def _random_state(rng) -> np.ndarray:
@@ -17,23 +21,25 @@ def _random_state(rng) -> np.ndarray:
     return np.array([rng.uniform(-5, 5), rng.uniform(-5, 5), psi1, psi1 + rng.uniform(-0.9, 0.9)])
 
 
-def test_the_kernel_reproduces_the_numpy_primitives_and_their_feasibility_over_random_states():
-    kernel = DriveKernel.build(P, 0.1, 10, 7)
+@pytest.mark.parametrize("rig", [P, TRUCK], ids=["car", "truck"])
+def test_the_kernel_reproduces_the_numpy_primitives_and_their_feasibility_over_random_states(rig):
+    kernel = DriveKernel.build(rig, 0.1, 10, 7)
     rng = np.random.default_rng(7)
     infeasible = 0
     for _ in range(200):
         x0 = _random_state(rng)
         # Beyond the admissible set too, so that some primitives leave the steering limit.
-        delta_t = virtual_steer_set(x0[2] - x0[3], 7, P) * rng.uniform(1.0, 1.6)
+        delta_t = virtual_steer_set(x0[2] - x0[3], 7, rig) * rng.uniform(1.0, 1.6)
         if len(delta_t) == 0:
             continue
-        a, b = reverse_rollout(x0, delta_t, 1.0, 0.1, 10, P), kernel.primitives(x0, delta_t, 1.0)
+        a, b = reverse_rollout(x0, delta_t, 1.0, 0.1, 10, rig), kernel.primitives(x0, delta_t, 1.0)
         np.testing.assert_allclose(b.x, a.x, atol=1e-12)
         np.testing.assert_allclose(b.u, a.u, atol=1e-12)
         np.testing.assert_array_equal(b.feasible, a.feasible)
         np.testing.assert_array_equal(b.gear, a.gear)
         infeasible += int((~a.feasible).sum())
-    assert infeasible > 0  # the feasibility flag was exercised both ways
+    # The feasibility flag was exercised both ways (steering the hitch clips its steer: always feasible).
+    assert infeasible > 0 if holds_virtual_steer(rig) else infeasible == 0
 
 
 def test_the_kernel_reproduces_a_schedule_of_unequal_lengths_over_several_chunks():
@@ -61,12 +67,13 @@ def test_a_kernel_refuses_more_branches_than_it_is_wide():
         kernel.schedule(np.zeros(4), np.zeros((4, 6)), np.ones(4), np.ones((4, 6), dtype=bool))
 
 
-def test_the_forward_kernel_reproduces_the_numpy_forward_primitives_over_random_states():
-    kernel = ForwardKernel.build(P, 0.1, 10, 7)
+@pytest.mark.parametrize("rig", [P, TRUCK], ids=["car", "truck"])
+def test_the_forward_kernel_reproduces_the_numpy_forward_primitives_over_random_states(rig):
+    kernel = ForwardKernel.build(rig, 0.1, 10, 7)
     rng = np.random.default_rng(5)
     for _ in range(50):
         x0, speed = _random_state(rng), rng.uniform(0.3, 1.5)
-        a, b = forward_rollout(x0, 7, speed, 0.1, 10, P), kernel.primitives(x0, speed)
+        a, b = forward_rollout(x0, 7, speed, 0.1, 10, rig), kernel.primitives(x0, speed)
         np.testing.assert_allclose(b.x, a.x, atol=1e-12)
         np.testing.assert_allclose(b.u, a.u, atol=1e-15)
         np.testing.assert_array_equal(b.steer, a.steer)
