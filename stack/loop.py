@@ -58,14 +58,15 @@ class Replanning:
 
     cfg: ReplanConfig
     """Triggers and budget."""
-    plan_from: Callable[[np.ndarray, tuple], Plan | str | None]
-    """A new plan starting at the measured state ``[4]`` (its times from 0) around the extra standing polygons
-    given (``[n, 2]`` each; the moving obstacles' footprints when waiting for them took too long), or why there is
-    none (a sentence, or None)."""
+    plan_from: Callable[..., Plan | str | None]
+    """``plan_from(measured, avoid, vehicle)``: a new plan starting at the measured state ``[4]`` (its times from 0)
+    for the rig ``vehicle`` (VehicleParams) around the extra standing polygons ``avoid`` (``[n, 2]`` each; the moving
+    obstacles' footprints when waiting for them took too long), or why there is none (a sentence, or None)."""
     believed: object
     """stack.core.vehicle.VehicleParams the controller's references use."""
-    plan_after_stop: Callable[[np.ndarray], Plan | str | None] | None = None
-    """The planner from where the safety layer stopped the rig (None: ``plan_from`` with no extra polygons)."""
+    plan_after_stop: Callable[..., Plan | str | None] | None = None
+    """``plan_after_stop(measured, vehicle)``: the planner from where the safety layer stopped the rig (None:
+    ``plan_from`` with no extra polygons)."""
 
 
 class _ReplanState:
@@ -73,6 +74,10 @@ class _ReplanState:
 
     def __init__(self, replanning: Replanning | None):
         self.replanning = replanning
+        self.vehicle = replanning.believed if replanning is not None else None
+        """The rig the reference was planned for: the believed one, then the estimate a replan was made for."""
+        self.estimate = self.vehicle
+        """The rig as the controller estimates it now (the believed one without an estimate)."""
         self.slack_ticks = 0
         self.last = -np.inf
         self.attempts = 0
@@ -86,11 +91,14 @@ class _ReplanState:
     def due(self, t: float, reference: Reference, leg: int, measured: np.ndarray, last: Diagnostics | None,
             dt: float) -> str | None:
         """Why to replan now, or None: 'drift' (too far from the plan), 'clearance' (the tracker kept missing its
-        clearance margin) or 'moving' (it has waited too long for moving obstacles)."""
+        clearance margin), 'moving' (it has waited too long for moving obstacles) or 'estimate' (the geometry
+        estimate has moved the plan's trailer ahead by more than ``max_estimate_shift``)."""
         r = self.replanning
         if r is None or not r.cfg.enabled or not np.all(np.isfinite(measured)):
             return None
         cfg = r.cfg
+        if last is not None and last.geometry is not None:
+            self.estimate = last.geometry.vehicle(r.believed)
         self.slack_ticks = self.slack_ticks + 1 if last is not None and last.clearance_slack > cfg.max_clearance_slack \
             else 0
         self.waited = self.waited + dt if last is not None and last.yielding else 0.0
@@ -100,10 +108,15 @@ class _ReplanState:
             return "moving"
         if t >= reference.duration:
             return None
-        e_ct, e_yaw = tracking_errors(reference, measured, r.believed, np.array([leg]))
+        e_ct, e_yaw = tracking_errors(reference, measured, self.vehicle, np.array([leg]))
         if abs(e_ct[0]) > cfg.max_cross_track or abs(e_yaw[0]) > cfg.max_yaw_error:
             return "drift"
-        return "clearance" if self.slack_ticks >= cfg.slack_ticks else None
+        if self.slack_ticks >= cfg.slack_ticks:
+            return "clearance"
+        if cfg.max_estimate_shift > 0.0 and estimate_shift(reference, t, self.vehicle, self.estimate) > \
+                cfg.max_estimate_shift:
+            return "estimate"
+        return None
 
     def attempt(self, t: float, measured: np.ndarray, avoid: tuple = ()) -> Plan | None:
         """Plan from ``measured`` around the standing polygons ``avoid``; counts against the budget whether or not
@@ -112,10 +125,11 @@ class _ReplanState:
         self.last = t
         self.slack_ticks = 0
         self.waited = 0.0
-        plan = self.replanning.plan_from(measured, avoid)
+        plan = self.replanning.plan_from(measured, avoid, self.estimate)
         if not isinstance(plan, Plan):
             return None
         self.times.append(t)
+        self.vehicle = self.estimate
         return plan
 
     def after_stop(self, t: float, measured: np.ndarray, budget: int) -> Plan | str:
@@ -128,11 +142,25 @@ class _ReplanState:
             return f"its {budget} replan{'s' if budget != 1 else ''} after stops (safety.max_replans) are spent"
         self.stop_replans += 1
         self.last, self.slack_ticks, self.waited = t, 0, 0.0
-        plan = r.plan_after_stop(measured) if r.plan_after_stop is not None else r.plan_from(measured, ())
+        plan = r.plan_after_stop(measured, self.estimate) if r.plan_after_stop is not None \
+            else r.plan_from(measured, (), self.estimate)
         if not isinstance(plan, Plan):
             return f"no plan from where it stands ({plan or 'the planner found none'})"
         self.times.append(t)
+        self.vehicle = self.estimate
         return plan
+
+
+def estimate_shift(reference: Reference, t: float, planned: VehicleParams, estimate: VehicleParams) -> float:
+    """How far the trailer axle of the reference from ``t`` on lies from where the plan meant it [m]: the reference's
+    car states with the ``estimate``'s lengths against the same states with the ``planned`` rig's (the largest)."""
+    if estimate is planned or (estimate.hitch_offset == planned.hitch_offset
+                               and estimate.trailer_wheelbase == planned.trailer_wheelbase):
+        return 0.0
+    ahead = reference.x[np.searchsorted(reference.t, t):]
+    if len(ahead) == 0:
+        return 0.0
+    return float(np.max(np.hypot(*(trailer_axle(ahead, estimate) - trailer_axle(ahead, planned)).T)))
 
 
 def _unbiased(measured: np.ndarray, hitch_bias: float) -> np.ndarray:
@@ -242,13 +270,14 @@ def run(label: str, setup: LoopSetup, controller: Controller, sinks: Iterable[Si
             if safety is not None:
                 safety.observe(_unbiased(measured, hitch_bias))
             if safety is not None and safety.standing:
-                new_plan, ending, stopped_reason = _after_stop(safety, replans, t, measured, state.x, setup.goal, p)
+                new_plan, ending, stopped_reason = _after_stop(safety, replans, t, _unbiased(measured, hitch_bias),
+                                                               state.x, setup.goal, p)
             elif safety is None or not safety.stopping:
                 why = replans.due(t, reference, leg, measured, last_diag, dt)
                 avoid = tuple(o.polygon_at(t) for o in plant.moving) if why == "moving" else ()
-                new_plan = replans.attempt(t, measured, avoid) if why else None
+                new_plan = replans.attempt(t, _unbiased(measured, hitch_bias), avoid) if why else None
             if new_plan is not None:
-                reference, leg = _retarget(controller, new_plan, t, replanning.believed), 0
+                reference, leg = _retarget(controller, new_plan, t, replans.vehicle), 0
             if ending is not None:
                 u, diag = safety.sent(np.array([0.0, last_u[1]])), Diagnostics(status=f"safety stop: {ending}")
             elif safety is not None and safety.stopping:

@@ -136,20 +136,23 @@ def _replanning(sc: Scenario, world: MapContext, vehicle: VehicleParams, clock,
     """The closed loop's replanning: the scenario's planner (refinement included) from the measured state, on the
     map with the standing polygons it is given added (the map built again for them)."""
 
-    def plan_from(measured: np.ndarray, avoid: tuple = (), cfg: PlannerConfig = sc.planner) -> Plan | str:
-        start = start_from_state(measured, vehicle)
+    def plan_from(measured: np.ndarray, avoid: tuple = (), rig: VehicleParams = vehicle,
+                  cfg: PlannerConfig = sc.planner) -> Plan | str:
+        start = start_from_state(measured, rig)
         if start is None:
             return "the hitch is beyond what a plan may start from"
-        here = world if not avoid else MapContext.build(world.world.with_obstacles(avoid), vehicle,
-                                                        world.clearance.cap)
+        # The map's checks hold the rig's bodies: one estimated anew gets its own.
+        here = world if not avoid and rig == vehicle else \
+            MapContext.build(world.world.with_obstacles(avoid) if avoid else world.world, rig, world.clearance.cap)
         try:
-            return run_planner(here, vehicle, start, sc.goal, cfg, clock, cache)
+            return run_planner(here, rig, start, sc.goal, cfg, clock, cache)
         except PlanningFailed as e:
             return f"{e.reason}, {e.stats.expansions} expansions"
 
     # Stopped short of something, a reverse-only planner can only reverse on into it: a driver pulls forward.
     recovery = dataclasses.replace(sc.planner, allow_forward=True) if sc.safety.replan_forward else sc.planner
-    return Replanning(sc.controller.replan, plan_from, vehicle, lambda measured: plan_from(measured, (), recovery))
+    return Replanning(sc.controller.replan, plan_from, vehicle,
+                      lambda measured, rig: plan_from(measured, (), rig, recovery))
 
 
 def run_scenario(sc: Scenario, seed: int, sinks: Iterable[Sink], progress: Callable[[str], None] = lambda s: None,

@@ -120,7 +120,7 @@ def _replanning(max_replans: int, calls: list):
     from stack.core.config import ReplanConfig
     from stack.loop import Replanning
 
-    def plan_from(measured, avoid=()):
+    def plan_from(measured, avoid=(), vehicle=None):
         calls.append(measured)
         return _plan_of(REF)
 
@@ -175,7 +175,7 @@ def test_waiting_too_long_for_moving_obstacles_replans_around_where_they_stand()
     moving_setup = dataclasses.replace(base, plant=dataclasses.replace(base.plant, moving=(walker,)))
     calls = []
 
-    def plan_from(measured, avoid=()):
+    def plan_from(measured, avoid=(), vehicle=None):
         calls.append(avoid)
         return _plan_of(REF)
 
@@ -213,3 +213,36 @@ def test_a_controller_that_takes_trailer_fixes_gets_them_at_the_sensors_rate_bef
     assert len(times) == len(res.t[::5])
     for (t, fix), x in zip(ctrl.fixes, res.x[::5]):
         np.testing.assert_allclose(fix, [*trailer_axle(x, P), x[3]], atol=1e-12)
+
+
+class _Estimating(_Retargeting):
+    """A replay whose observer reports the trailer 0.12 m longer than believed (the hitch sensor exact)."""
+
+    def step(self, t, measured):
+        from stack.core.records import GeometryEstimate
+
+        out = super().step(t, measured)
+        g = GeometryEstimate(P.hitch_offset, P.trailer_wheelbase + 0.12, 0.0, 0.01, 0.01, 0.0, 0.01)
+        return ControlOutput(out.u, dataclasses.replace(out.diagnostics, geometry=g))
+
+
+def test_an_estimate_that_moves_the_planned_trailer_beyond_the_threshold_replans_for_the_rig_as_estimated():
+    from stack.core.config import ReplanConfig
+    from stack.loop import Replanning, estimate_shift
+
+    estimated = dataclasses.replace(P, trailer_wheelbase=P.trailer_wheelbase + 0.12)
+    assert abs(estimate_shift(REF, 0.0, P, estimated) - 0.12) < 1e-9  # a straight rig: the length's own change
+    rigs = []
+
+    def plan_from(measured, avoid=(), vehicle=None):
+        rigs.append(vehicle)
+        return _plan_of(REF)
+
+    # Once replanned for the estimate, the plan's trailer is where the estimate puts it: no second replan in the
+    # rest of the run (5 s), though min_interval (2 s) would allow two more.
+    for threshold, replans in ((0.1, 1), (0.15, 0), (0.0, 0)):
+        rigs.clear()
+        res = run("closed_loop", setup(), _Estimating(REF), [],
+                  replanning=Replanning(ReplanConfig(max_estimate_shift=threshold), plan_from, P))
+        assert len(res.replan_times) == replans and res.t[-1] >= 5.0, threshold
+        assert rigs == [estimated] * replans

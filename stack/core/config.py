@@ -243,6 +243,9 @@ class ReplanConfig:
     min_interval: float = param(2.0, "seconds between two replans at least", lo=0.0, hi=1e4)
     moving_max_wait: float = param(8.0, "or the tracker has waited this long in a row for moving obstacles [s]: the "
                                         "new plan goes around where they stand then", lo=0.0, lo_open=True, hi=1e4)
+    max_estimate_shift: float = param(0.1, "or the tracker's geometry estimate puts the trailer of the plan ahead this "
+                                           "far from where the plan's lengths put it [m]: the new plan is made for the "
+                                           "rig as estimated (0: never)", lo=0.0, hi=10.0)
 
 
 @dataclass(frozen=True, slots=True)

@@ -98,7 +98,7 @@ def _forward_from(measured: np.ndarray, seconds: float = 2.0):
 def test_a_stop_the_planner_goes_on_from_is_followed_by_the_new_plan():
     w, calls = world(), []
 
-    def plan_from(measured, avoid=()):
+    def plan_from(measured, avoid=(), vehicle=None):
         calls.append(measured)
         return _forward_from(measured)
 
@@ -114,7 +114,7 @@ def test_a_stop_the_planner_goes_on_from_is_followed_by_the_new_plan():
 def test_a_planner_that_finds_nothing_ends_the_run_stopped_safe_with_its_reason():
     w = world()
     res = run("closed_loop", setup(w), _Retargeting(REF), [],
-              replanning=Replanning(ReplanConfig(), lambda x, avoid=(): "no_path, 812 expansions", P),
+              replanning=Replanning(ReplanConfig(), lambda x, avoid=(), vehicle=None: "no_path, 812 expansions", P),
               safety=layer(w))
     assert res.outcome == "stopped_safe" and "no_path, 812 expansions" in res.stopped_reason
 
@@ -176,7 +176,7 @@ def test_a_stop_inside_the_goal_region_ends_the_run_at_the_goal_without_a_replan
     wide = Goal(x=-5.0, y=0.0, yaw=0.0, tolerance=GoalTolerance(position=2.0, yaw=math.radians(5.0)))
     s = dataclasses.replace(setup(w), goal=wide)
     res = run("closed_loop", s, _Retargeting(REF), [],
-              replanning=Replanning(ReplanConfig(), lambda x, avoid=(): calls.append(x) or "never asked", P),
+              replanning=Replanning(ReplanConfig(), lambda x, avoid=(), vehicle=None: calls.append(x) or "never asked", P),
               safety=layer(w))
     assert res.outcome == "goal" and len(res.stops) == 1 and not calls and res.stopped_reason == ""
     assert res.t[-1] < REF.duration  # before the plan's end: the wall is short of the planned goal
