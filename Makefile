@@ -10,6 +10,8 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -e '.[test]'
+	# Compiled once here, not in the first run: numba's kernels and the shipped demo's CasADi code (stack-warm).
+	$(BIN)/python -m stack.warm
 	touch $(STAMP)
 
 install: $(STAMP)

@@ -1,9 +1,9 @@
 """``stack-calibrate SCENARIO [--seed N] [--out FILE]``: drive the scenario's simulated rig through the calibration
 pattern (:mod:`stack.calibrate`) and write what it estimated, for ``stack-run SCENARIO --calibration FILE``.
 
-Writes FILE (default ``logs/<name>/calibration-seed<N>.yaml``) and beside it ``<FILE stem>.png``: the drive from
-above, and the estimates against time within one sigma, with the simulated rig's values. Exit codes: 0 done, 2
-bad input (the message names the file and the key).
+Writes FILE (default ``logs/<name>/calibration-seed<N>.yaml``) and beside it ``<FILE stem>.png``, the drive from
+above and the estimates against time within one sigma with the simulated rig's values, and the same as a Rerun
+recording, ``<FILE stem>.rrd``. Exit codes: 0 done, 2 bad input (the message names the file and the key).
 """
 
 from __future__ import annotations
@@ -52,9 +52,13 @@ def run(args) -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     text = yaml.safe_dump(to_yaml_dict(d.calibration, sc.name, args.seed), sort_keys=False)
     out.write_text(f"# stack-calibrate {args.scenario} --seed {args.seed}\n{text}", encoding="utf-8")
-    picture = out.with_suffix(".png")
+    picture, recording = out.with_suffix(".png"), out.with_suffix(".rrd")
     _draw(d, picture)
-    print(f"wrote {out} and {picture}; use it with: stack-run {args.scenario} --calibration {out}")
+    from stack.sinks.calibration_recording import record_calibration
+
+    record_calibration(recording, d.t, d.x, d.geometry, d.simulated, d.hitch_bias,
+                       f"{sc.name}-calibration-seed{args.seed}")
+    print(f"wrote {out}, {picture} and {recording}; use it with: stack-run {args.scenario} --calibration {out}")
     return 0
 
 

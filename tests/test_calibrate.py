@@ -90,7 +90,7 @@ def test_stack_calibrate_writes_the_file_and_its_picture_and_stack_run_reads_it(
                            str(out)], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert "drove " in done.stdout and " m in " in done.stdout
-    assert out.with_suffix(".png").stat().st_size > 10_000
+    assert out.with_suffix(".png").stat().st_size > 10_000 and out.with_suffix(".rrd").stat().st_size > 10_000
     cal = calibrate.read(out).estimate
     assert 1.1 < cal.hitch_offset < 1.3
     bad = subprocess.run([sys.executable, "-m", "stack.cli", str(PARALLEL), "--calibration", str(tmp_path / "none.yaml"),

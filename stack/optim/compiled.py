@@ -172,6 +172,21 @@ class CodeCache:
             self.notice(f"compiling {name} for this machine in the background into {self.directory}: this run is "
                         "interpreted (slower), later runs load the compiled code")
 
+    def wait_for_background(self, timeout: float = COMPILE_TIMEOUT, poll: float = 0.5) -> bool:
+        """Wait until no detached compile (of any process) is under way in this cache's directory; False when one
+        still was after ``timeout`` [s]."""
+        if self.directory is None:
+            return True
+        deadline = time.monotonic() + timeout
+        while True:
+            busy = [lock for lock in self.directory.glob("*.building")
+                    if time.time() - lock.stat().st_mtime < COMPILE_TIMEOUT]
+            if not busy:
+                return True
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(poll)
+
     def _give_up(self, target: Path, why: str) -> None:
         """Remember that ``target`` is not to be used, and say so once per cache."""
         self._failed.add(target)

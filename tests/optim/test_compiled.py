@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import os
 import shutil
+import time
 
 import casadi as ca
 import numpy as np
 import pytest
 
-from stack.optim.compiled import CodeCache
+from stack.optim.compiled import COMPILE_TIMEOUT, CodeCache
 
 
 def _problem(scale: float = 1.0) -> dict:
@@ -145,3 +147,14 @@ def test_in_the_background_a_solver_runs_interpreted_now_and_compiled_for_the_ne
     later = CodeCache(tmp_path, notices.append, background=True)
     assert later.library("rosen", "ipopt", _problem()) == libraries[0] and len(notices) == 1
     np.testing.assert_allclose(_solve(later.nlpsol("rosen", "ipopt", _problem(), OPTS)), _solve(now), atol=1e-8)
+
+
+def test_waiting_for_the_background_ends_when_no_compile_is_under_way(tmp_path):
+    cache = CodeCache(tmp_path)
+    assert cache.wait_for_background(timeout=0.0)
+    lock = tmp_path / "tracker-0123.building"
+    lock.write_text("1")
+    assert not cache.wait_for_background(timeout=0.3, poll=0.05)
+    stale = time.time() - COMPILE_TIMEOUT - 1.0  # a compile that died long ago holds nothing up
+    os.utime(lock, (stale, stale))
+    assert cache.wait_for_background(timeout=0.3, poll=0.05)
