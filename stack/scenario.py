@@ -21,6 +21,7 @@ import yaml
 from stack.core.config import (MOVED_KEYS, ControllerConfig, DisturbanceConfig, Goal, PlannerConfig, SafetyConfig,
                                SensorsConfig, SimConfig, StartPose)
 from stack.core.errors import ScenarioError
+from stack.rig_defaults import scaled_defaults
 from stack.core.footprint import trailer_polygon
 from stack.core.geometry import box_polygon, is_convex
 from stack.core.grid import MAX_CELLS
@@ -187,6 +188,8 @@ TOP_KEYS = ("version", "name", "vehicle", "map", "start", "goal", "planner", "co
             "safety", "sensors")
 MAP_KEYS = ("bounds", "resolution", "obstacles", "moving")
 """The ``map`` keys of a map drawn from bounds and obstacles."""
+MIN_BOX_SIDE = 0.001
+"""[m] A box's shortest side: a thinner one has no edge length the clearance tests can divide by (found by fuzzing)."""
 IMAGE_KEYS = ("image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh", "mode")
 """ROS map_server's map keys, with nav2's meaning (``map: {ros_yaml: FILE}`` reads them from FILE)."""
 
@@ -356,8 +359,9 @@ class _Reader:
             if not isinstance(b, list) or len(b) != 2:
                 self.fail(f"{key}.box", f"expected [length, width] in metres, got {b!r}")
             shape = tuple(self.coordinate(v, f"{key}.box[{i}]") for i, v in enumerate(b))
-            if min(shape) <= 0.0:
-                self.fail(f"{key}.box", f"length and width must be > 0, got {list(shape)}")
+            if min(shape) < MIN_BOX_SIDE:
+                self.fail(f"{key}.box", f"length and width must be > 0 (at least {MIN_BOX_SIDE} m), got "
+                                        f"{list(shape)}")
         else:
             shape = self.obstacle({"polygon": data["polygon"]}, key).values
         if "trajectory" not in data:
@@ -463,8 +467,9 @@ class _Reader:
             if not isinstance(b, list) or len(b) != 5:
                 self.fail(f"{key}.box", f"expected [cx, cy, length, width, yaw_deg], got {b!r}")
             vals = tuple(self.coordinate(v, f"{key}.box[{i}]") for i, v in enumerate(b))
-            if vals[2] <= 0 or vals[3] <= 0:
-                self.fail(f"{key}.box", f"length and width must be > 0, got {vals[2]} and {vals[3]}")
+            if vals[2] < MIN_BOX_SIDE or vals[3] < MIN_BOX_SIDE:
+                self.fail(f"{key}.box", f"length and width must be > 0 (at least {MIN_BOX_SIDE} m), got {vals[2]} and "
+                                        f"{vals[3]}")
             return Obstacle("box", vals)
         pts = data["polygon"]
         if not isinstance(pts, list) or len(pts) < 3:
@@ -486,15 +491,23 @@ def _image_bounds(image: MapImage) -> tuple[float, float, float, float]:
 
 def _check_geometry(r: _Reader, sc: Scenario) -> None:
     v = sc.vehicle
-    if v.trailer_front >= v.trailer_wheelbase:
+    if v.trailer_front >= v.trailer_wheelbase and not v.fifth_wheel:
         r.fail("vehicle.trailer_front", f"must be less than trailer_wheelbase ({v.trailer_wheelbase} m) so the "
-                                        f"trailer body clears the hitch, got {v.trailer_front}")
+                                        f"trailer body clears the hitch, got {v.trailer_front} (a semitrailer whose "
+                                        f"body reaches over the tractor: coupling: fifth_wheel)")
     if v.trailer_length <= 0.0:
         r.fail("vehicle.trailer_rear", "trailer_front + trailer_rear must be > 0: the trailer body needs a length")
+    if v.fifth_wheel and not -v.hitch_offset < v.cab_back < v.wheelbase + v.front_overhang:
+        r.fail("vehicle.cab_back", f"the back of the cab must lie ahead of the fifth wheel (cab_back > -hitch_offset "
+                                   f"= {-v.hitch_offset:g} m) and behind the front bumper (cab_back < wheelbase + "
+                                   f"front_overhang = {v.wheelbase + v.front_overhang:g} m), got {v.cab_back:g}")
     if v.drawbar_gap <= 0.0:
-        r.fail("vehicle.trailer_front", f"the trailer body would overlap the car with the rig straight (hitch_offset "
-                                        f"+ trailer_wheelbase - trailer_front - rear_overhang = {v.drawbar_gap:.3f} "
-                                        f"m); it must be > 0: shorten trailer_front or move the hitch back")
+        behind = "the back of the cab" if v.fifth_wheel else "the car's rear bumper"
+        formula = "+ cab_back" if v.fifth_wheel else "- rear_overhang"
+        r.fail("vehicle.trailer_front", f"the trailer body would overlap the car with the rig straight: it must start "
+                                        f"behind {behind} (hitch_offset + trailer_wheelbase - trailer_front "
+                                        f"{formula} = {v.drawbar_gap:.3f} m must be > 0); shorten trailer_front or "
+                                        f"move the hitch back")
     if -v.hitch_offset >= v.wheelbase:
         r.fail("vehicle.hitch_offset", f"a coupling ahead of the rear axle must stay behind the front axle "
                                        f"(-hitch_offset < wheelbase {v.wheelbase} m), got {v.hitch_offset}")
@@ -503,7 +516,7 @@ def _check_geometry(r: _Reader, sc: Scenario) -> None:
         if value <= 0.0:
             r.fail(f"disturbances.model_error.{key}", f"leaves the simulated rig's {key} at {value:.3f} m; it must "
                                                       f"stay > 0 (the offset is added to vehicle.{key})")
-    if true.trailer_front >= true.trailer_wheelbase or true.drawbar_gap <= 0.0:
+    if (true.trailer_front >= true.trailer_wheelbase and not true.fifth_wheel) or true.drawbar_gap <= 0.0:
         r.fail("disturbances.model_error", "the simulated rig's trailer body would reach the hitch or overlap the car; "
                                            "make the offsets smaller")
     if abs(sc.start.hitch) > v.max_hitch:
@@ -556,6 +569,10 @@ def parse(data: Any, source: str = "<memory>", default_name: str = "scenario",
         r.fail("name", f"expected a plain name usable as a folder name, got {name!r}")
     sections = {k: r.vehicle(data.get(k)) if k == "vehicle" else r.dataclass(cls, data.get(k), k)
                 for k, cls in SECTIONS.items()}
+    # A rig larger than a car's scales the lengths the scenario left at their defaults (stack.rig_defaults).
+    sections["planner"], sections["controller"] = scaled_defaults(
+        sections["vehicle"], sections["planner"], sections["controller"],
+        {k: data.get(k) for k in ("planner", "controller")})
     if r.calibration is not None:
         cal = read_calibration(r.calibration)
         ctl = sections["controller"]

@@ -10,7 +10,7 @@ After changing a config dataclass run ``python -m stack.scenario_schema``: it re
 nothing and exits 1 when either is stale (the tests do the same comparison).
 
 What the schema cannot say, the reader still checks: convex polygons, ``trailer_front < trailer_wheelbase``,
-the straight rig's trailer body behind the car's rear bumper (``VehicleParams.drawbar_gap > 0``), start hitch within ``max_hitch_deg``, start and goal inside the map and clear of
+the straight rig's trailer body behind the car's rear bumper or, over a fifth wheel, its cab (``VehicleParams.drawbar_gap > 0``), start hitch within ``max_hitch_deg``, start and goal inside the map and clear of
 obstacles, the grid-size limit, and finite numbers (JSON has no NaN or infinity; YAML has).
 """
 

@@ -370,6 +370,7 @@ class NmpcTracker:
         p[sl["bias"]] = self.bias_estimate
         p[sl["gain"]] = self.speed_gain_estimate
         p[sl["rig"]] = self._rig_vector
+        p[sl["dt"]] = self._cfg.dt
         p[sl["lengths"]] = self._lengths()
         p[sl["plan_lengths"]] = self._reference.lengths
         p[sl["x_ref"]] = np.ravel(x_ref)

@@ -96,6 +96,7 @@ def parameter_layout(horizon: int, counts: TermCounts | None, n_moving: int = 0)
         ("bias", ()),  # estimated steering bias added to the wheel angle [rad]
         ("gain", ()),  # estimated delivered-per-commanded speed
         ("rig", (RIG_SIZE,)),  # the rig believed (stack.optim.blocks.rig_values): a new rig compiles nothing
+        ("dt", ()),  # the stage length, the control period [s]: a rig-scaled period compiles nothing either
         ("lengths", (2,)),  # the rig's hitch offset and trailer wheelbase as estimated now [m]
         ("plan_lengths", (2,)),  # the lengths the reference was planned with: where its trailer axle is meant [m]
         ("x_ref", (n + 1, 4)),  # reference states of stages 0..N
@@ -301,9 +302,9 @@ def _declare_stage(b: NlpBuilder, st: _Stage, z_prev, k: int):
     """
     veh, n = st.vehicle, st.cfg.horizon
     u = b.variable("u", NU, [-veh.max_speed, -veh.max_steer_rate], [veh.max_speed, veh.max_steer_rate])
-    steer_cmd = z_prev[4] + st.cfg.dt * u[1]
+    steer_cmd = z_prev[4] + st.view("dt") * u[1]
     x_next = st.model(z_prev[:4], z_prev[4], u[0], steer_cmd, st.view("bias"), st.view("gain"), st.view("rig"),
-                      st.view("lengths"))
+                      st.view("lengths"), st.view("dt"))
     last = k == n - 1
     s = _clearance_slacks(b, st) if st.counts is not None and last else None
     z = b.variable("z", NZ, [-INF] * 4 + [-veh.max_steer], [INF] * 4 + [veh.max_steer])
@@ -337,7 +338,7 @@ def build_tracking_ocp(vehicle: VehicleParams, cfg: ControllerConfig, counts: Te
         raise ValueError("moving obstacles need the clearance rows")
     params = parameter_layout(cfg.horizon, counts, moving_slots)
     p = ca.SX.sym("p", params.size)
-    st = _Stage(vehicle, cfg, params, p, stage_model(cfg.dt, cfg.substeps, geometry=True), counts,
+    st = _Stage(vehicle, cfg, params, p, stage_model(None, cfg.substeps, geometry=True), counts,
                 hitch_limit(vehicle),
                 moving_slots)
     st = dataclasses.replace(st, tracking=_tracking_function(st),

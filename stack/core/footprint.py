@@ -80,9 +80,17 @@ def body_extents(p: VehicleParams) -> tuple[np.ndarray, np.ndarray]:
             np.array([p.trailer_front, p.trailer_rear, 0.5 * p.trailer_width]))
 
 
+def cab_polygon(x: np.ndarray, p: VehicleParams) -> np.ndarray:
+    """The towing vehicle's cab ``[..., 4, 2]``: its body from the back of the cab (``cab_back`` ahead of the rear
+    axle) to the front bumper, what a semitrailer's body must keep clear of over a fifth wheel."""
+    return rectangles(x[..., 0], x[..., 1], x[..., 2], p.wheelbase + p.front_overhang, -p.cab_back, 0.5 * p.width)
+
+
 def self_overlap(x: np.ndarray, p: VehicleParams) -> np.ndarray:
-    """Whether the car and trailer bodies overlap each other (a folded hitch) ``[...]``."""
-    return separation(car_polygon(x, p), trailer_polygon(x, p)) <= 0.0
+    """Whether the trailer body overlaps the car's (a folded hitch) ``[...]``: the whole car body behind a ball,
+    the cab alone over a fifth wheel (the trailer reaches over the chassis behind it)."""
+    towing = cab_polygon(x, p) if p.fifth_wheel else car_polygon(x, p)
+    return separation(towing, trailer_polygon(x, p)) <= 0.0
 
 
 def centreline_points(x: np.ndarray, p: VehicleParams, spacing: float) -> np.ndarray:

@@ -82,6 +82,47 @@ PICKUP_GOOSENECK = RigPreset(
             "The neck over the bed is not part of the body (see docs/scenarios.md, 'Couplings over the car').",
 )
 
+TRACTOR_SEMITRAILER_EU = RigPreset(
+    name="tractor_semitrailer_eu",
+    summary="a 4x2 cab-over tractor (Mercedes-Benz Actros 1845 LS class) with a 13.6 m tri-axle semitrailer on a "
+            "fifth wheel, 16.5 m over all",
+    vehicle=VehicleParams(wheelbase=3.7, hitch_offset=-0.6, trailer_wheelbase=7.7, width=2.5, front_overhang=1.4,
+                          rear_overhang=0.9, trailer_width=2.55, trailer_front=9.3, trailer_rear=4.3,
+                          coupling="fifth_wheel", cab_back=2.8),
+    sources="Limits: EU Directive 96/53/EC (as amended by 2015/719) gives an articulated vehicle at most 16.50 m, "
+            "2.55 m of width, 12.00 m from the kingpin to the semitrailer's rear and a 2.04 m front swing radius "
+            "about the kingpin. Semitrailer: the standard 13.6 m body at the 2.55 m width; the kingpin 1.6 m behind "
+            "its front wall (derived: the 2.04 m swing radius over half of 2.55 m allows at most 1.59 m), so 12.0 m "
+            "from the kingpin to the rear; the tri-axle group's centre 7.7 m behind the kingpin (an estimate, a rear "
+            "overhang of 4.3 m behind the middle axle as on common curtainsiders), so trailer_front 9.3, "
+            "trailer_rear 4.3. Tractor: 3.70 m, the common wheelbase of 4x2 long-haul tractors such as the Actros "
+            "1845 LS (an estimate from its class); 2.5 m wide; the fifth wheel 0.6 m ahead of the rear axle (an "
+            "estimate of the usual lead of a 4x2 tractor's fifth wheel); front overhang 1.4 m (an estimate, which "
+            "makes the combination exactly 16.5 m), rear overhang 0.9 m (an estimate); the back of the cab 2.3 m "
+            "behind the front bumper (an estimate for a long-haul cab-over), so cab_back 3.7 + 1.4 - 2.3 = 2.8 m, "
+            "0.6 m ahead of the trailer's front wall with the rig straight.",
+)
+
+DAYCAB_53FT = RigPreset(
+    name="daycab_53ft",
+    summary="a US 6x4 day cab (a 116 in BBC conventional) with a 53 ft dry van on a fifth wheel, its tandem set "
+            "for a 40 ft kingpin-to-rear-axle",
+    vehicle=VehicleParams(wheelbase=4.6, hitch_offset=-0.3, trailer_wheelbase=11.6, width=2.5, front_overhang=1.0,
+                          rear_overhang=1.0, trailer_width=2.59, trailer_front=12.5, trailer_rear=3.65,
+                          coupling="fifth_wheel", cab_back=2.65),
+    sources="Trailer: the 53 ft (16.15 m) van at the 102 in (2.59 m) width federal law allows on the national network "
+            "(Surface Transportation Assistance Act, 1982); the kingpin at the usual 36 in (0.91 m) behind the front "
+            "wall; the tandem slid so that the kingpin to its rear axle is 40 ft (12.19 m), California's limit for a "
+            "53 ft trailer, and its centre half a 49 in spread ahead of that (an estimate of the spread), 11.6 m "
+            "behind the kingpin: trailer_front 0.91 + 11.6 = 12.5 m (rounded), trailer_rear 16.15 - 12.5 = 3.65 m. "
+            "Tractor: a 116 in (2.95 m) bumper-to-back-of-cab day cab, as Freightliner's Cascadia 116; a 4.6 m "
+            "wheelbase from the steer axle to the tandem's centre (an estimate for a day cab); the front bumper 1.0 "
+            "m ahead of the steer axle and the frame 1.0 m behind the tandem's centre (estimates); 2.5 m wide (an "
+            "estimate of the cab's width); the fifth wheel 12 in (0.3 m) ahead of the tandem's centre (an estimate "
+            "of the usual setting): cab_back 4.6 + 1.0 - 2.95 = 2.65 m.",
+)
+
 PRESETS: Mapping[str, RigPreset] = MappingProxyType({p.name: p for p in (COMPACT_UTILITY, SUV_CARAVAN,
-                                                                         PICKUP_GOOSENECK)})
+                                                                         PICKUP_GOOSENECK, TRACTOR_SEMITRAILER_EU,
+                                                                         DAYCAB_53FT)})
 """Every preset by name (read only)."""

@@ -33,6 +33,11 @@ class VehicleParams:
     max_steer_rate: float = param(35.0, "|d delta_f / dt| actuator limit [deg/s]", lo=0.0, lo_open=True, hi=1000.0,
                                   deg=True)
     max_speed: float = param(1.5, "|v_r| actuator limit [m/s]", lo=0.0, lo_open=True, hi=20.0)
+    coupling: str = param("ball", "'ball': a tow ball or pintle, the trailer's body wholly behind the car's rear bumper; "
+                                  "'fifth_wheel': a fifth wheel or gooseneck whose trailer body reaches over the "
+                                  "towing vehicle's chassis behind its cab (cab_back)", choices=("ball", "fifth_wheel"))
+    cab_back: float = param(0.0, "with a fifth wheel: rear axle centre to the back of the cab, positive ahead of the "
+                                 "axle [m]; the trailer body may reach over the chassis behind it", lo=-10.0, hi=20.0)
 
     @property
     def car_length(self) -> float:
@@ -50,11 +55,19 @@ class VehicleParams:
         return 0.5 * max(self.width, self.trailer_width)
 
     @property
-    def drawbar_gap(self) -> float:
-        """Straight rig: from the car's rear bumper back to the trailer body's front face [m] (< 0: they overlap).
+    def fifth_wheel(self) -> bool:
+        """Whether the trailer's body may reach over the chassis behind the cab (``coupling: fifth_wheel``)."""
+        return self.coupling == "fifth_wheel"
 
-        With the hitch behind the bumper the gap is at least the hitch-to-body distance; with a coupling over the
+    @property
+    def drawbar_gap(self) -> float:
+        """Straight rig: from what the trailer body must stay behind (the car's rear bumper, or with a fifth wheel
+        the back of its cab) back to the trailer body's front face [m] (< 0: they overlap).
+
+        With a ball behind the bumper the gap is at least the hitch-to-body distance; with a coupling over the
         car (``L_H < rear_overhang``, a gooseneck over a bed) the trailer's front reaches over the car from the
-        hitch, and the body (the part at the car body's height, its deck) must still start behind the bumper.
+        hitch, and the body (the part at the car body's height, its deck) must still start behind the bumper. A
+        semitrailer on a fifth wheel reaches over the chassis to just behind the cab.
         """
-        return self.hitch_offset + self.trailer_wheelbase - self.trailer_front - self.rear_overhang
+        front = self.hitch_offset + self.trailer_wheelbase - self.trailer_front  # behind the rear axle
+        return front + self.cab_back if self.fifth_wheel else front - self.rear_overhang

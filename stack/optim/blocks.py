@@ -19,8 +19,9 @@ from stack.core.rig import advance
 from stack.core.vehicle import VehicleParams
 
 
-RIG_FIELDS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(VehicleParams))
-"""The fields of :class:`~stack.core.vehicle.VehicleParams`, in the order of a rig vector."""
+RIG_FIELDS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(VehicleParams) if f.type in ("float", float))
+"""The numeric fields of :class:`~stack.core.vehicle.VehicleParams`, in the order of a rig vector (the coupling's kind
+is not one: no compiled function tests the bodies against each other)."""
 RIG_SIZE = len(RIG_FIELDS)
 """Length of a rig vector."""
 

@@ -185,7 +185,7 @@ def closest(x: np.ndarray, world: MapContext, vehicle: VehicleParams, dt: float)
 
 
 def check_drivable(plan: Plan, world: MapContext, goal: Goal, vehicle: VehicleParams, built: Built,
-                   drift: float = 0.0) -> str | None:
+                   drift: float = 0.0, hitch_bound: float | None = None) -> str | None:
     """Why ``plan`` (:func:`replayed`, ``drift`` from the solution) is not drivable as it stands (None when it is):
     the replay stays within the refinement's ``replay_tolerance`` of the solution, the exact footprints clear by
     the floor, the hitch within its bound and the end in the goal."""
@@ -193,7 +193,7 @@ def check_drivable(plan: Plan, world: MapContext, goal: Goal, vehicle: VehiclePa
     if drift > cfg.replay_tolerance:
         return f"its inputs do not reproduce its states (drift {drift:.2g})"
     hitch = np.abs(plan.x[:, 2] - plan.x[:, 3]).max()
-    if hitch > built.hitch_bound + 1e-6:
+    if hitch > (built.hitch_bound if hitch_bound is None else hitch_bound) + 1e-6:
         return f"hitch {math.degrees(hitch):.1f} deg beyond the bound"
     floor = cfg.clearance_floor
     clear = float(world.checker.clearance(plan.x).min())
@@ -228,7 +228,9 @@ def refine(search: Plan, world: MapContext, vehicle: VehicleParams, goal: Goal, 
     clearance = ExactTerms(world.obstacles, vehicle, problem.shape.counts, cfg.clearance_sharpness)
     margin = stage_margins(x_ref, world, vehicle, cfg)
     lbw, ubw = _bounds(vehicle, x_ref[0], gear)
-    lbg, ubg = row_bounds(n, built.hitch_bound, *_goal_tolerance(cfg, goal))
+    # Inside the rig's limit by the margin (the tracker's room), or at the start's hitch where that is beyond it.
+    hitch_bound = min(built.hitch_bound, max(built.hitch_bound - cfg.hitch_margin, abs(x_ref[0, 2] - x_ref[0, 3])))
+    lbg, ubg = row_bounds(n, hitch_bound, *_goal_tolerance(cfg, goal))
     w = _warm_start(built, x_ref, v_ref, search)
     iterations, status, solved = 0, "not solved", None
     for _ in range(cfg.linearisations):
@@ -256,7 +258,7 @@ def refine(search: Plan, world: MapContext, vehicle: VehicleParams, goal: Goal, 
         # vanishing legs dropped, its states replayed (the checks below are on those).
         drift = replayed(plan, built)[1]
         plan = replayed(_without_vanishing_legs(plan), built)[0]
-        reason = check_drivable(plan, world, goal, vehicle, built, drift)
+        reason = check_drivable(plan, world, goal, vehicle, built, drift, hitch_bound)
     elapsed = clock() - t0
     if reason is not None:
         return _with_refine(search, RefineStats(False, reason, elapsed, iterations, build))

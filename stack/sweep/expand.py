@@ -17,6 +17,8 @@ import re
 from dataclasses import dataclass
 from typing import Any
 
+from stack.core.config import ControllerConfig, PlannerConfig
+from stack.rig_defaults import SCALED, scaled_defaults
 from stack.scenario import Scenario, ScenarioError, parse, to_dict
 from stack.sweep.spec import SEED, SweepError, SweepSpec, thaw
 
@@ -96,6 +98,23 @@ def set_path(d: dict, path: str, value: Any) -> None:
     node[key] = value
 
 
+PRESET = "vehicle.preset"
+"""The axis that swaps the whole rig: its value is a preset's name (:data:`stack.core.rigs.PRESETS`)."""
+
+
+def set_preset(d: dict, name: Any, base: Scenario) -> None:
+    """Make the resolved ``d`` (of ``base``) a scenario of the rig preset ``name``: its vehicle the preset's, and every
+    rig-scaled key (:data:`stack.rig_defaults.SCALED`) the base left at its default dropped, so that the new rig
+    scales it for itself (the resolved file writes every key out; a value equal to the base rig's scaled default
+    is taken as the default)."""
+    d["vehicle"] = {"preset": name}
+    planner, controller = scaled_defaults(base.vehicle, PlannerConfig(), ControllerConfig(), {})
+    for section, defaults in (("planner", planner), ("controller", controller)):
+        for key in SCALED[section]:
+            if key in d.get(section, {}) and d[section][key] == getattr(defaults, key):
+                del d[section][key]
+
+
 def run_key(scenario: dict, seed: int) -> str:
     """16 hex digits of SHA-256 over the canonical JSON of the resolved scenario and the seed."""
     text = json.dumps({"scenario": scenario, "seed": seed}, sort_keys=True, separators=(",", ":"))
@@ -137,7 +156,7 @@ def expand(spec: SweepSpec, base: Scenario) -> tuple[Run, ...]:
             raise SweepError(spec.source, f"overrides.{p}", str(e)) from None
     for a in spec.axes:
         for p in a.paths:
-            if p != SEED:
+            if p not in (SEED, PRESET):
                 try:
                     _locate(d0, p)
                 except ValueError as e:
@@ -148,16 +167,18 @@ def expand(spec: SweepSpec, base: Scenario) -> tuple[Run, ...]:
         d = copy.deepcopy(d0)
         seed = seed0
         params = []
-        for a, values in zip(spec.axes, point):
-            for p, v in zip(a.paths, values):
-                v = thaw(v)
-                if p == SEED:
-                    seed = v
-                else:
-                    set_path(d, p, v)
-                    node, k = _locate(d, p)
-                    v = node[k]
-                params.append((p, v))
+        pairs = [(p, thaw(v)) for a, values in zip(spec.axes, point) for p, v in zip(a.paths, values)]
+        for p, v in pairs:  # the rig first: the other axes' keys then go over the preset's scenario
+            if p == PRESET:
+                set_preset(d, v, base)
+        for p, v in pairs:
+            if p == SEED:
+                seed = v
+            elif p != PRESET:
+                set_path(d, p, v)
+                node, k = _locate(d, p)
+                v = node[k]
+            params.append((p, v))
         text = json.dumps(d, sort_keys=True)
         if text not in resolved:
             try:

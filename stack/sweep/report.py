@@ -111,6 +111,32 @@ class Summary:
     geometry: dict | None = None
     """Estimate -> Spread of the observer's final |estimated - simulated| over the closed-loop runs that had one (None
     without any)."""
+    rigs: dict | None = None
+    """With ``vehicle.preset`` among the sweep's axes: preset -> :class:`RigSummary` of its runs (None without)."""
+
+
+RIG_AXIS = "vehicle.preset"
+"""The axis the report groups its results by, when the sweep varies it."""
+
+
+@dataclass(frozen=True, slots=True)
+class RigSummary:
+    """One rig's share of a sweep that varies ``vehicle.preset``."""
+
+    plan_found: Rate
+    """Plans found."""
+    plan_refined: Rate
+    """Plans refined."""
+    success: Rate
+    """Closed-loop successes."""
+    outcomes: dict
+    """Closed-loop outcome -> count."""
+    final_position: Spread | None
+    """The closed loop's final position error [m]."""
+    min_clearance: Spread | None
+    """The closed loop's minimum clearance [m]."""
+    least_clearance: float | None
+    """The least of them [m]."""
 
 
 def spread(values) -> Spread | None:
@@ -167,7 +193,31 @@ def summarise(rows: list[dict], planned: int) -> Summary:
                 for key, _, _, _ in GEOMETRY_ERRORS}
     return Summary(n, planned, errors, Rate(sum(bool(r.get("plan.found")) for r in ok), n),
                    Rate(sum(bool(r.get("plan.refined")) for r in ok), n), success, outcomes, spreads, solve, failures,
-                   ticks, geometry if any(v is not None for v in geometry.values()) else None)
+                   ticks, geometry if any(v is not None for v in geometry.values()) else None, _by_rig(rows))
+
+
+def _by_rig(rows: list[dict]) -> dict | None:
+    """Each preset's :class:`RigSummary` (in the order they first appear), or None when no row names one."""
+    names = list(dict.fromkeys(r[RIG_AXIS] for r in rows if r.get(RIG_AXIS) is not None))
+    if not names:
+        return None
+    out = {}
+    for name in names:
+        mine = [r for r in rows if r.get(RIG_AXIS) == name]
+        ok = [r for r in mine if r.get("status") == "ok"]
+        counts: dict[str, int] = {}
+        for r in mine:
+            o = outcome(r, "closed_loop")
+            counts[o] = counts.get(o, 0) + 1
+        out[name] = RigSummary(Rate(sum(bool(r.get("plan.found")) for r in ok), len(mine)),
+                               Rate(sum(bool(r.get("plan.refined")) for r in ok), len(mine)),
+                               Rate(sum(bool(r.get("closed_loop.success")) for r in ok), len(mine)),
+                               dict(sorted(counts.items(), key=lambda kv: -kv[1])),
+                               spread(r.get("closed_loop.final_position_error_m") for r in ok),
+                               spread(r.get("closed_loop.min_clearance_m") for r in ok),
+                               min((float(r["closed_loop.min_clearance_m"]) for r in ok
+                                    if r.get("closed_loop.min_clearance_m") is not None), default=None))
+    return out
 
 
 def _spread_cells(s: Spread | None, fmt: str) -> list[str]:
@@ -213,6 +263,19 @@ def markdown(s: Summary, meta: dict, plots: dict[str, str]) -> str:
         lines.append(f"| {st} | " + " | ".join(_spread_cells(s.solve[st], "{:.1f}")) + " |")
     rate = f" ({100 * s.solver_failures / s.ticks:.2f} % of {s.ticks} ticks)" if s.ticks else ""
     lines += ["", f"Failed solves (the previous solution shifted and applied instead): {s.solver_failures}{rate}.", ""]
+    if s.rigs:
+        lines += ["## By rig", "",
+                  "The sweep varies `vehicle.preset`: each rig's runs apart (rates over its recorded runs; the closed "
+                  "loop's final position error and minimum clearance, median and least or largest).", "",
+                  "| rig | plan found | refined | closed loop success | outcomes | final error p50 / max [m] | "
+                  "min clearance p50 / least [m] |", "|---|---|---|---|---|---|---|"]
+        for name, g in s.rigs.items():
+            final = f"{g.final_position.p50:.3f} / {g.final_position.max:.3f}" if g.final_position else "-"
+            clear = f"{g.min_clearance.p50:.3f} / {g.least_clearance:.3f}" if g.min_clearance else "-"
+            outcomes = ", ".join(f"{o} {c}" for o, c in g.outcomes.items())
+            lines.append(f"| `{name}` | {g.plan_found.text()} | {g.plan_refined.text()} | {g.success.text()} | "
+                         f"{outcomes} | {final} | {clear} |")
+        lines.append("")
     if s.geometry:
         lines += ["## Estimated geometry", "",
                   "The observer's estimate at the end of each closed-loop run against the simulated rig, "

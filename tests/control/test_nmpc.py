@@ -195,7 +195,7 @@ def test_the_parameters_clearance_terms_and_slacks_are_those_of_the_exact_terms_
         rows = here.rows - cfg.clearance_margin + relax
         want_p = ocp.params.pack(x0=y, steer0=p[ocp.params["steer0"].slice][0], bias=ctrl.bias_estimate,
                                  gain=ctrl.speed_gain_estimate, x_ref=x_ref, u_ref=u_ref, corners=here.corners,
-                                 points=here.points, shift=here.least, relax=relax, rig=rig_values(P),
+                                 points=here.points, shift=here.least, relax=relax, rig=rig_values(P), dt=cfg.dt,
                                  lengths=[ctrl.rig.hitch_offset, ctrl.rig.trailer_wheelbase],
                                  plan_lengths=straight.lengths)
         np.testing.assert_allclose(p, want_p, rtol=0, atol=1e-11)

@@ -65,7 +65,7 @@ def test_with_every_disturbance_off_the_ocp_predicts_the_plants_next_state_to_1e
         w[lay.z[0]] = [*x, steer]
         w[lay.u[0]] = [v, rate]
         w[lay.z[1]] = [*nxt.x, nxt.steer]
-        p_vec = ocp.params.pack(x0=x, steer0=steer, bias=0.0, gain=1.0, x_ref=0.0, u_ref=0.0, rig=rig_values(p),
+        p_vec = ocp.params.pack(x0=x, steer0=steer, bias=0.0, gain=1.0, x_ref=0.0, u_ref=0.0, rig=rig_values(p), dt=cfg.dt,
                                 lengths=[p.hitch_offset, p.trailer_wheelbase], plan_lengths=0.0)
         gap = np.asarray(g(w, p_vec)).ravel()[lay.g_dyn[:2]]
         assert np.abs(gap).max() < 1e-9

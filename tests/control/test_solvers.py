@@ -29,7 +29,7 @@ def _guess(ocp, rng):
     w[lay.u] = np.column_stack((np.full(n, -0.5), rng.normal(0, 0.05, n)))
     values = {"x0": x_ref[0] + [0.0, 0.1, 0.02, 0.0], "steer0": 0.0, "bias": 0.01, "gain": 1.0, "x_ref": x_ref,
               "u_ref": np.column_stack((np.full(n, -0.5), np.zeros(n))), "corners": 0.0, "points": 0.0,
-              "shift": 0.0, "relax": 0.0, "rig": rig_values(P), "lengths": [1.159, 2.693], "plan_lengths": [1.159, 2.693]}
+              "shift": 0.0, "relax": 0.0, "rig": rig_values(P), "dt": 0.1, "lengths": [1.159, 2.693], "plan_lengths": [1.159, 2.693]}
     if ocp.counts is not None:
         # A wall along y = -1.3 (gradient +y): every corner's model; the vertices a row of posts along y = -1.6.
         corners = np.zeros((n, ocp.counts.corner_slots, 3))

@@ -111,3 +111,23 @@ def test_the_report_spreads_the_observers_final_geometry_error_over_the_runs():
     text = markdown(s, {"name": "g"}, {})
     assert "## Estimated geometry" in text and "| axle distance L_H + L_T [m] | 3 |" in text
     assert summarise([row(dict(record(0, 1.0), metrics={"plan": {"found": True}, "runs": {}}))], 1).geometry is None
+
+
+def test_a_sweep_over_rig_presets_reports_each_rig_apart():
+    from stack.sweep.report import markdown, summarise
+
+    def run(preset, success, final, clearance, found=True):
+        return {"status": "ok", "vehicle.preset": preset, "plan.found": found, "plan.refined": found,
+                "closed_loop.success": success, "closed_loop.collision": False, "closed_loop.jackknife": False,
+                "closed_loop.outcome": "goal" if success else "stopped_safe",
+                "closed_loop.final_position_error_m": final, "closed_loop.min_clearance_m": clearance}
+
+    rows = [run("tractor_semitrailer_eu", True, 0.05, 0.2), run("tractor_semitrailer_eu", False, 1.0, 0.04),
+            run("daycab_53ft", True, 0.08, 0.3)]
+    s = summarise(rows, 3)
+    eu, us = s.rigs["tractor_semitrailer_eu"], s.rigs["daycab_53ft"]
+    assert (eu.success.k, eu.success.n, us.success.k, us.success.n) == (1, 2, 1, 1)
+    assert eu.outcomes == {"success": 1, "stopped safe": 1} and eu.least_clearance == 0.04
+    text = markdown(s, {"name": "rigs"}, {})
+    assert "## By rig" in text and "| `daycab_53ft` | 1/1" in text
+    assert summarise([{k: v for k, v in rows[0].items() if k != "vehicle.preset"}], 1).rigs is None

@@ -251,3 +251,22 @@ def test_out_folder_must_be_new_unless_resuming(tmp_path, capsys, keep_sigterm):
 def test_sweep_error_is_a_scenario_error_with_the_same_shape():
     e = SweepError("s.yaml", "axes.seed", "bad")
     assert str(e) == "s.yaml: axes.seed: bad" and e.key == "axes.seed"
+
+
+def test_a_preset_axis_swaps_the_rig_and_its_scaled_defaults(tmp_path):
+    """vehicle.preset replaces the rig; the keys the base left at its defaults scale for each new rig, the rest stay."""
+    spec, runs = runs_of(tmp_path, """
+        scenario: straight.yaml
+        overrides:
+          map.bounds: [-30, -12, 40, 12]
+          planner.yaw_resolution_deg: 4.0
+        axes:
+          vehicle.preset: [compact_utility, tractor_semitrailer_eu]
+    """)
+    car, semi = (parse(r.scenario_dict()) for r in runs)
+    assert [dict(r.params)["vehicle.preset"] for r in runs] == ["compact_utility", "tractor_semitrailer_eu"]
+    assert not car.vehicle.fifth_wheel and semi.vehicle.fifth_wheel and semi.vehicle.trailer_wheelbase == 7.7
+    assert car.planner.step_length == 1.0 and semi.planner.step_length > 1.7  # the semitrailer's own defaults
+    assert car.planner.yaw_resolution == semi.planner.yaw_resolution == math.radians(4.0)  # set: kept for both
+    with pytest.raises(SweepError, match="axes.vehicle.preset"):
+        runs_of(tmp_path, "scenario: straight.yaml\naxes: {vehicle.preset: [no_such_rig]}\n")
