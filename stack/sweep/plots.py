@@ -22,7 +22,8 @@ from stack.sweep.execute import RUN_LABELS
 from stack.sweep.report import ERROR_METRICS, SOLVE_STATS, outcome
 
 COLOURS = {"success": "#1a9850", "missed goal": "#fdae61", "collision": "#d73027", "jackknife": "#7b3294",
-           "controller failure": "#2c7bb6", "no plan": "#4d4d4d", "error": "#000000"}
+           "controller failure": "#2c7bb6", "stopped safe": "#80cdc1", "no plan": "#4d4d4d", "error": "#000000"}
+"""One colour per :func:`stack.sweep.report.outcome`."""
 RUN_COLOURS = {"open_loop": "tab:orange", "closed_loop": "tab:blue"}
 SUCCESS_CMAP = LinearSegmentedColormap.from_list("success", ["#d73027", "#fdae61", "#1a9850"])
 ARROW_M = 0.9

@@ -67,6 +67,11 @@
 # Margins: +20 % on the worst RMS and settled RMS, +0.03 m on the max (it is the 0.2 m initial offset itself,
 # which the tracker can only shrink), the scenario's goal tolerance for the final pose, 80 % of the smallest
 # ratio, and the drivable-plans issue's 5 cm for the minimum clearance (measured >= 0.188 m).
+# Measured 2026-12-22 (stop 34) for truck_dock (issue 28: the EU semitrailer from the yard to a door between parked
+# trailers, rig-scaled defaults) with the same runs (/tmp script: run_scenario(load(scenario), seed, []) for seeds
+# 0 / 1 / 2, IPOPT and RTI alike within 7 mm): RMS 0.107 / 0.077 / 0.078 m, settled 0.094 / 0.058 / 0.059 m, max
+# 0.249 / 0.268 / 0.242 m, final <= 0.162 m / 0.87 deg, min clearance 0.148 / 0.242 / 0.149 m (the issue's target is
+# 0.10 m, held here); the replay collides, ratio 17.6 / 24.1 / 22.7. 15-20 s a run.
 defaults:
   seeds: [0, 1, 2]
   min_clearance_m: 0.05
@@ -112,3 +117,9 @@ scenarios:
     rms_cross_track_settled_max_m: 0.052
     max_cross_track_max_m: 0.233
     ratio_open_over_closed_min: 5.9
+  truck_dock:
+    rms_cross_track_max_m: 0.129
+    rms_cross_track_settled_max_m: 0.113
+    max_cross_track_max_m: 0.308
+    ratio_open_over_closed_min: 13.7
+    min_clearance_m: 0.10

@@ -131,3 +131,16 @@ def test_a_sweep_over_rig_presets_reports_each_rig_apart():
     text = markdown(s, {"name": "rigs"}, {})
     assert "## By rig" in text and "| `daycab_53ft` | 1/1" in text
     assert summarise([{k: v for k, v in rows[0].items() if k != "vehicle.preset"}], 1).rigs is None
+
+
+def test_every_outcome_has_its_colour_in_the_plots():
+    from stack.sweep.plots import COLOURS
+    from stack.sweep.report import outcome
+
+    ran = {"status": "ok", "plan.found": True}
+    rows = [{"status": "error"}, {"status": "ok", "plan.found": False}, {**ran, "closed_loop.success": True},
+            {**ran, "closed_loop.collision": True}, {**ran, "closed_loop.jackknife": True},
+            {**ran, "closed_loop.outcome": "controller_failure"}, {**ran, "closed_loop.outcome": "stopped_safe"},
+            {**ran, "closed_loop.outcome": "time_limit"}]
+    outcomes = {outcome(r, "closed_loop") for r in rows}
+    assert len(outcomes) == 8 and outcomes <= set(COLOURS)

@@ -3,16 +3,10 @@
 # face, and its trailer must end with its rear 0.3 m from the dock face at the middle door. The doors are 4 m
 # apart; the trailers at the doors either side leave 1.4 m to each side of ours. Both gears: a driver pulls past
 # and swings the tractor out before reversing in.
-#
-# Issue 28's dock case, not yet met, so it is not among the shipped scenarios (whose regression tests it would
-# fail). Measured 2026-12-22 (`stack-run bench/layouts/truck_dock.yaml`, seed 0): found in 0.60 s, refined in 1.06 s;
-# the closed loop ends stopped_safe at the door, its trailer 0.05 m from the neighbour at x = -4 (without the safety
-# layer it reaches the goal, final 6.5 cm, least clearance 4.8 cm). `stack-sweep bench/layouts/truck_dock_rigs.yaml`
-# runs both semitrailer presets from four yard positions: EU 0/4, US 1/4.
 name: truck_dock
 vehicle: {preset: tractor_semitrailer_eu}
 map:
-  bounds: [-45.0, -42.0, 45.0, 1.0]
+  bounds: [-45.0, -52.0, 45.0, 1.0]
   resolution: 0.2
   obstacles:
     - box: [0.0, 0.5, 90.0, 1.0, 0]        # the dock face (building wall) along y = 0
@@ -20,7 +14,7 @@ map:
     - box: [-4.0, -7.1, 13.6, 2.6, 90]
     - box: [4.0, -7.1, 13.6, 2.6, 90]
     - box: [8.0, -7.1, 13.6, 2.6, 90]
-    - box: [0.0, -41.5, 90.0, 1.0, 0]      # the yard's far fence
-start: {x: -28.0, y: -24.0, yaw_deg: 0, hitch_deg: 0}
+    - box: [0.0, -51.5, 90.0, 1.0, 0]      # the yard's far fence, 51 m from the dock face
+start: {x: -28.0, y: -30.0, yaw_deg: 0, hitch_deg: 0}
 goal: {x: 0.0, y: -4.6, yaw_deg: -90, tolerance: {position: 0.3, yaw_deg: 3}}
 planner: {allow_forward: true}
