@@ -3,7 +3,8 @@
 The defaults of :class:`~stack.core.config.PlannerConfig` and :class:`~stack.core.config.ControllerConfig` are
 absolute lengths tuned on car-trailer rigs up to :data:`REFERENCE_REACH` from the front axle to the trailer axle.
 For a truck or a semitrailer they are too fine: the search spends its budget on cells a tenth of the rig's length
-and finds nothing (measured: a 3.5 m truck with an 8 m trailer, 20,000 expansions in 8 s without a plan). So unless
+(measured on a 3.5 m truck with an 8 m trailer reversing into a 12 m bay: 14,772 expansions and 5.7 s with the car's
+cells and steps, 4,898 and 1.9 s with these, and a refinement of 14.7 s against 0.5 s). So unless
 a scenario sets them, a rig longer than that scales them by ``scale = reach / REFERENCE_REACH``
 (:func:`rig_scale`), each key as :data:`SCALED` says; a car-scale rig (``scale`` 1) keeps every default. The
 resolved scenario writes the values they resolved to.
@@ -20,8 +21,8 @@ from stack.core.params import file_key
 from stack.core.vehicle import VehicleParams
 
 REFERENCE_REACH = 8.1
-"""[m] Front axle to trailer axle of the largest rig the defaults are tuned on (the shipped scenarios' rigs reach 6.7
-m, the caravan preset 8.06 m)."""
+"""[m] Front axle to trailer axle of the largest rig the defaults are tuned on (the shipped car scenarios' rigs reach
+6.7 m, the caravan preset 8.06 m)."""
 
 
 def rig_scale(v: VehicleParams) -> float:
