@@ -53,6 +53,12 @@ SCALED: dict[str, dict[str, Rule]] = {
         "car_discs": lambda d, s, v: _discs(d, v.car_length, v.width, _CAR_ASPECT),
         "trailer_discs": lambda d, s, v: _discs(d, v.trailer_length, v.trailer_width, _TRAILER_ASPECT),
     },
+    "planner.refine": {
+        # Room for the tracker below the jackknife guard: a semitrailer's dock plan at the 60 deg guard jackknifed
+        # in closed loop. Cars keep 0: their fold angle (55.5 deg for the default rig) already bounds their plans,
+        # and 5 deg less left three of 36 tight car plans unrefined (bench/planner.py, measured).
+        "hitch_margin_deg": lambda d, s, v: max(d, math.radians(5.0)),
+    },
     "controller": {
         # The control period with the plan's: the same horizon of stages then looks as far ahead in trailer travel
         # per primitive (a long trailer needs most of its length to correct an offset before a bay's mouth:
@@ -76,11 +82,17 @@ def scaled_defaults(vehicle: VehicleParams, planner: PlannerConfig, controller: 
     given = {k: dict(v) if isinstance(v, dict) else {} for k, v in given.items()}
     if "sample_dt" in given.get("planner", {}) or "dt" in given.get("controller", {}):  # the periods go together
         given.setdefault("planner", {})["sample_dt"] = given.setdefault("controller", {})["dt"] = True
-    out = []
-    for section, cfg in (("planner", planner), ("controller", controller)):
-        explicit = given.get(section) or {}
-        fields = {file_key(f): f for f in dataclasses.fields(cfg)}
-        changes = {fields[key].name: rule(getattr(cfg, fields[key].name), s, vehicle)
-                   for key, rule in SCALED[section].items() if key not in explicit}
-        out.append(dataclasses.replace(cfg, **changes))
-    return out[0], out[1]
+    refine_given = given.get("planner", {}).get("refine")
+    explicit = {"planner": given.get("planner", {}), "controller": given.get("controller", {}),
+                "planner.refine": refine_given if isinstance(refine_given, dict) else {}}
+    planner = _scaled(planner, SCALED["planner"], explicit["planner"], s, vehicle)
+    planner = dataclasses.replace(planner, refine=_scaled(planner.refine, SCALED["planner.refine"],
+                                                          explicit["planner.refine"], s, vehicle))
+    return planner, _scaled(controller, SCALED["controller"], explicit["controller"], s, vehicle)
+
+
+def _scaled(cfg, rules: dict[str, Rule], explicit: dict, s: float, vehicle: VehicleParams):
+    """``cfg`` with each key of ``rules`` that is not in ``explicit`` (a file's mapping) scaled."""
+    fields = {file_key(f): f for f in dataclasses.fields(cfg)}
+    return dataclasses.replace(cfg, **{fields[key].name: rule(getattr(cfg, fields[key].name), s, vehicle)
+                                       for key, rule in rules.items() if key not in explicit})

@@ -82,9 +82,10 @@ class RefineConfig:
                                      "nearest obstacle)", lo=1, hi=50)
     margin_gain: float = param(0.1, "where the search path has less than the margin, ask this much more than it "
                                     "has [m]", lo=0.0, hi=2.0)
-    hitch_margin: float = param(5.0, "the refined plan keeps its hitch this far inside the rig's limit (the smaller "
+    hitch_margin: float = param(0.0, "the refined plan keeps its hitch this far inside the rig's limit (the smaller "
                                      "of max_hitch_deg and where the bodies touch; a plan that starts beyond it "
-                                     "keeps its start's): the tracker's room to correct without a jackknife",
+                                     "keeps its start's): the tracker's room to correct without a jackknife (5 deg "
+                                     "for a rig larger than a car's, see the rig-scaled defaults)",
                                 deg=True, lo=0.0, hi=45.0)
     linearisations: int = param(4, "solves at most, the clearance terms remade at each solution",
                                 lo=1, hi=100)

@@ -109,10 +109,24 @@ def set_preset(d: dict, name: Any, base: Scenario) -> None:
     is taken as the default)."""
     d["vehicle"] = {"preset": name}
     planner, controller = scaled_defaults(base.vehicle, PlannerConfig(), ControllerConfig(), {})
-    for section, defaults in (("planner", planner), ("controller", controller)):
+    for section, defaults in (("planner", planner), ("controller", controller), ("planner.refine", planner.refine)):
+        node = d.get("planner", {}).get("refine", {}) if section == "planner.refine" else d.get(section, {})
         for key in SCALED[section]:
-            if key in d.get(section, {}) and d[section][key] == getattr(defaults, key):
-                del d[section][key]
+            if key in node and node[key] == _file_value(defaults, key):
+                del node[key]
+
+
+def _file_value(cfg, key: str):
+    """The value of ``cfg``'s field under the file key ``key`` as the resolved file writes it (degrees where the file
+    uses degrees)."""
+    import dataclasses
+    import math
+
+    from stack.core.params import file_key
+
+    f = next(f for f in dataclasses.fields(cfg) if file_key(f) == key)
+    v = getattr(cfg, f.name)
+    return round(math.degrees(v), 10) if f.metadata.get("deg") else v
 
 
 def run_key(scenario: dict, seed: int) -> str:
