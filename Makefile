@@ -6,11 +6,11 @@ STAMP := $(VENV)/.installed-stamp
 
 .PHONY: run test bench fuzz stress install clean
 
+# The install compiles numba's kernels and the demo's CasADi code once (stack-warm), so the first run does not.
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -e '.[test]'
-	# Compiled once here, not in the first run: numba's kernels and the shipped demo's CasADi code (stack-warm).
 	$(BIN)/python -m stack.warm
 	touch $(STAMP)
 
