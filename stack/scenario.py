@@ -591,15 +591,16 @@ def load(path: str | Path) -> Scenario:
 
 
 def _dataclass_to_dict(obj) -> dict:
-    out = {}
-    for f in dataclasses.fields(obj):
-        v = getattr(obj, f.name)
-        if dataclasses.is_dataclass(v):
-            v = _dataclass_to_dict(v)
-        elif f.metadata.get("deg"):
-            v = round(math.degrees(v), 10)
-        out[file_key(f)] = v
-    return out
+    return {file_key(f): file_value(obj, f) for f in dataclasses.fields(obj)}
+
+
+def file_value(obj, f: dataclasses.Field):
+    """Field ``f`` of the section ``obj`` as the resolved file writes it: degrees where the file uses degrees, a
+    nested section as its mapping."""
+    v = getattr(obj, f.name)
+    if dataclasses.is_dataclass(v):
+        return _dataclass_to_dict(v)
+    return round(math.degrees(v), 10) if f.metadata.get("deg") else v
 
 
 def to_dict(sc: Scenario) -> dict:

@@ -9,6 +9,7 @@ same key, and a changed base scenario gives new keys (which is what makes ``--re
 from __future__ import annotations
 
 import copy
+import dataclasses
 import difflib
 import hashlib
 import itertools
@@ -19,7 +20,8 @@ from typing import Any
 
 from stack.core.config import ControllerConfig, PlannerConfig
 from stack.rig_defaults import SCALED, scaled_defaults
-from stack.scenario import Scenario, ScenarioError, parse, to_dict
+from stack.core.params import file_key
+from stack.scenario import Scenario, ScenarioError, file_value, parse, to_dict
 from stack.sweep.spec import SEED, SweepError, SweepSpec, thaw
 
 _SEGMENT = re.compile(r"^([A-Za-z_]\w*)((?:\[\d+\])*)$")
@@ -111,22 +113,10 @@ def set_preset(d: dict, name: Any, base: Scenario) -> None:
     planner, controller = scaled_defaults(base.vehicle, PlannerConfig(), ControllerConfig(), {})
     for section, defaults in (("planner", planner), ("controller", controller), ("planner.refine", planner.refine)):
         node = d.get("planner", {}).get("refine", {}) if section == "planner.refine" else d.get(section, {})
+        fields = {file_key(f): f for f in dataclasses.fields(defaults)}
         for key in SCALED[section]:
-            if key in node and node[key] == _file_value(defaults, key):
+            if key in node and node[key] == file_value(defaults, fields[key]):
                 del node[key]
-
-
-def _file_value(cfg, key: str):
-    """The value of ``cfg``'s field under the file key ``key`` as the resolved file writes it (degrees where the file
-    uses degrees)."""
-    import dataclasses
-    import math
-
-    from stack.core.params import file_key
-
-    f = next(f for f in dataclasses.fields(cfg) if file_key(f) == key)
-    v = getattr(cfg, f.name)
-    return round(math.degrees(v), 10) if f.metadata.get("deg") else v
 
 
 def run_key(scenario: dict, seed: int) -> str:
